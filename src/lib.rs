@@ -27,6 +27,7 @@ pub mod dead_reckoning;
 pub mod discretize;
 pub mod dvl;
 pub mod earth;
+pub mod engine;
 pub mod error_model;
 pub mod filters;
 pub mod imu;

@@ -4,35 +4,15 @@
 //! what a parse cannot, naming the key and the file.
 
 use crate::dvl::{DepthModel, DepthSpec, DvlModel, DvlSpec};
-use crate::earth::{EarthModel, SphericalEarth, Wgs84};
-use crate::filters::FilterKind;
+use crate::engine::config::FilterOptions;
 use crate::imu::{AccelErrors, GyroErrors, ImuModel};
-use crate::seed::Discretisation;
 use crate::trajectory::{Profile, TrajectorySpec};
-use crate::units::{Angle, Dimensionless, Frequency, Length, Qty, Velocity};
+use crate::units::{Angle, Frequency, Length, Qty, Velocity};
 use anyhow::{bail, Context, Result};
 use serde::Deserialize;
 use std::path::Path;
 
-/// Which Earth the truth and the navigation use.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize, Default)]
-#[serde(rename_all = "kebab-case")]
-pub enum EarthChoice {
-    /// The seed's sphere, R = 6371 km, constant g = 9.80665 m/s².
-    #[default]
-    Seed,
-    /// WGS-84 ellipsoid with normal gravity.
-    Wgs84,
-}
-
-impl EarthChoice {
-    pub fn model(self) -> Box<dyn EarthModel> {
-        match self {
-            EarthChoice::Seed => Box::new(SphericalEarth::SEED),
-            EarthChoice::Wgs84 => Box::new(Wgs84),
-        }
-    }
-}
+pub use crate::engine::config::{EarthChoice, FilterSpec, Initial};
 
 fn hundred_hz() -> Qty<Frequency> {
     Qty::new(100.0)
@@ -61,23 +41,6 @@ pub struct InitialSpec {
     pub heading: Option<Qty<Angle>>,
 }
 
-#[derive(Debug, Clone, Deserialize, Default)]
-#[serde(deny_unknown_fields)]
-pub struct FilterSpec {
-    /// A filter name of `--filter` (conventional, joseph, …).
-    pub kind: Option<String>,
-    /// `seed` (Φ by series, diagonal Q_k) or `van-loan`.
-    pub discretisation: Option<String>,
-    /// NIS threshold above which a DVL ping is rejected (2 degrees of freedom); 0 disables.
-    pub gate: Option<Qty<Dimensionless>>,
-    /// 13 (the seed's model) or 16 (plus accelerometer biases).
-    pub states: Option<u32>,
-    /// `estimate` (plain EKF, default), `fej` (first-estimates Jacobian of the transition) or
-    /// `oc` (observability-constrained transition); both keep the heading-rotation direction
-    /// unobserved by the measurements (docs/simulation.md).
-    pub jacobians: Option<String>,
-}
-
 /// The file as written.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -95,15 +58,6 @@ pub struct ScenarioFile {
     pub filter: FilterSpec,
 }
 
-/// Initial 1σ errors in SI.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
-pub struct Initial {
-    pub position: f64,
-    pub velocity: f64,
-    pub tilt: f64,
-    pub heading: f64,
-}
-
 /// A validated scenario in SI, with its timing resolved.
 #[derive(Debug, Clone)]
 pub struct Scenario {
@@ -118,14 +72,9 @@ pub struct Scenario {
     pub dvl: DvlModel,
     pub depth: DepthModel,
     pub initial: Initial,
-    pub filter: FilterKind,
-    pub discretisation: Discretisation,
-    /// NIS gate (None: accept every ping).
-    pub gate: Option<f64>,
-    /// Error states: 13 (seed) or 16 (with accelerometer biases).
-    pub states: usize,
-    /// Where the filter's Jacobians are evaluated.
-    pub jacobians: crate::closed_loop::Jacobians,
+    /// The filter (kind, discretisation, Jacobians, states, gate), the same schema as a
+    /// process configuration's.
+    pub filter: FilterOptions,
     /// Filter epochs (one per DVL ping interval) and IMU samples per epoch.
     pub epochs: usize,
     pub epoch_samples: usize,
@@ -142,27 +91,18 @@ fn gcd(a: usize, b: usize) -> usize {
     }
 }
 
-/// Number of IMU samples in `interval`, which must be a whole even number.
+/// Number of IMU samples in `interval`, which must be a whole number (the simulation emits
+/// each measurement on an IMU sample; the engine itself takes measurements at any time).
 fn samples_in(key: &str, interval: f64, dt: f64) -> Result<usize> {
     let n = interval / dt;
     let r = n.round();
-    if (n - r).abs() > 1e-6 || r < 2.0 || (r as usize) % 2 != 0 {
-        bail!(
-            "`{key}` ({interval} s) must be a whole, even number of IMU samples (IMU interval {dt} s): the mechanization takes samples in pairs"
-        );
+    if (n - r).abs() > 1e-6 || r < 1.0 {
+        bail!("`{key}` ({interval} s) must be a whole number of IMU samples (IMU interval {dt} s)");
     }
     Ok(r as usize)
 }
 
-pub fn parse_filter_kind(name: &str) -> Result<FilterKind> {
-    <FilterKind as clap::ValueEnum>::from_str(name, true).map_err(|_| {
-        let known: Vec<String> = <FilterKind as clap::ValueEnum>::value_variants()
-            .iter()
-            .filter_map(|v| clap::ValueEnum::to_possible_value(v).map(|p| p.get_name().to_string()))
-            .collect();
-        anyhow::anyhow!("unknown filter `{name}`; known: {}", known.join(", "))
-    })
-}
+pub use crate::engine::config::parse_filter_kind;
 
 impl ScenarioFile {
     pub fn resolve(self, name: &str) -> Result<Scenario> {
@@ -200,35 +140,8 @@ impl ScenarioFile {
             tilt: self.initial.attitude.si,
             heading: self.initial.heading.map(|q| q.si).unwrap_or(self.initial.attitude.si),
         };
-        for (k, v) in [
-            ("initial.position", initial.position),
-            ("initial.velocity", initial.velocity),
-            ("initial.attitude", initial.tilt),
-            ("initial.heading", initial.heading),
-        ] {
-            if !(v >= 0.0) {
-                bail!("`{k}` is a standard deviation and must not be negative");
-            }
-        }
-        let filter = parse_filter_kind(self.filter.kind.as_deref().unwrap_or("conventional")).context("in `filter.kind`")?;
-        let discretisation = match self.filter.discretisation.as_deref().unwrap_or("seed") {
-            "seed" => Discretisation::Seed,
-            "van-loan" => Discretisation::VanLoan,
-            other => bail!("`filter.discretisation` must be `seed` or `van-loan`, got `{other}`"),
-        };
-        let gate = match self.filter.gate.map(|q| q.si) {
-            None => Some(crate::closed_loop::DEFAULT_GATE),
-            Some(g) if g == 0.0 => None,
-            Some(g) if g > 0.0 => Some(g),
-            Some(g) => bail!("`filter.gate` must be positive (or 0 to disable), got {g}"),
-        };
-        let states = match self.filter.states.unwrap_or(13) {
-            13 => 13,
-            16 => 16,
-            n => bail!("`filter.states` must be 13 (the seed's model) or 16 (with accelerometer biases), got {n}"),
-        };
-        let jacobians = crate::closed_loop::Jacobians::parse(self.filter.jacobians.as_deref().unwrap_or("oc"))
-            .context("in `filter.jacobians`")?;
+        initial.validate()?;
+        let filter = self.filter.resolve()?;
         let epoch_samples = samples_in("dvl.interval", dvl.interval, dt)?;
         let depth_samples = samples_in("depth_sensor.interval", depth.interval, dt)?;
         let epochs = (profile.duration / dvl.interval + 1e-9).floor() as usize;
@@ -256,10 +169,6 @@ impl ScenarioFile {
             depth,
             initial,
             filter,
-            discretisation,
-            gate,
-            states,
-            jacobians,
             epochs,
             epoch_samples,
             depth_samples,

@@ -92,10 +92,18 @@ impl<E: EarthModel> Strapdown<E> {
         Some(f)
     }
 
-    /// One update from two consecutive IMU samples.
+    /// One update from two consecutive IMU samples of interval Δt each.
     #[inline]
     pub fn update(&mut self, dth1: &Vector3<f64>, dv1: &Vector3<f64>, dth2: &Vector3<f64>, dv2: &Vector3<f64>) {
-        let t = 2.0 * self.dt;
+        self.update_interval(dth1, dv1, dth2, dv2, 2.0 * self.dt);
+    }
+
+    /// One update over `t` seconds from two consecutive IMU samples (their intervals need not
+    /// be equal: the coning and sculling terms are then the equal-interval ones, an
+    /// approximation of the order of the rate change over the pair), or from one sample with
+    /// the second pair of increments zero (no coning/sculling, rotation compensation only).
+    #[inline]
+    pub fn update_interval(&mut self, dth1: &Vector3<f64>, dv1: &Vector3<f64>, dth2: &Vector3<f64>, dv2: &Vector3<f64>, t: f64) {
         let dth = dth1 + dth2;
         let dv = dv1 + dv2;
 

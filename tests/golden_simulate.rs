@@ -123,5 +123,5 @@ fn simulate_reproduces_the_golden_outputs_for_every_scenario_and_filter() {
         let handles: Vec<_> = jobs.chunks(jobs.len().div_ceil(2)).map(|c| sc.spawn(move || c.iter().flat_map(|(s, k, g)| check(s, k, g)).collect::<Vec<_>>())).collect();
         handles.into_iter().flat_map(|h| h.join().unwrap()).collect()
     });
-    assert!(diffs.is_empty(), "{} differences:\n{}", diffs.len(), diffs.iter().take(40).cloned().collect::<Vec<_>>().join("\n"));
+    assert!(diffs.is_empty(), "{} differences:\n{}", diffs.len(), diffs.iter().take(120).cloned().collect::<Vec<_>>().join("\n"));
 }

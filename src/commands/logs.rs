@@ -16,7 +16,8 @@
 //! Initial attitude: given in `[start]`, or a coarse alignment over the first
 //! `start.alignment` seconds, the vehicle stationary (module [`alignment`]).
 
-use crate::closed_loop::{dvl_innovation, feedback, Corrections, FilterModel, DEFAULT_GATE};
+use crate::engine::aiding::dvl_innovation;
+use crate::engine::model::{feedback, Corrections, FilterModel, DEFAULT_GATE};
 use crate::commands::process::{LocalFrame, ProcessArgs};
 use crate::discretize::van_loan;
 use crate::dvl::{DepthModel, DepthSpec, DvlSpec};

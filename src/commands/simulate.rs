@@ -88,11 +88,11 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
     let monitor_cfg = a.monitor.config()?;
     let mut sc = Scenario::from_file(&a.scenario)?;
     if let Some(j) = &a.jacobians {
-        sc.jacobians = closed_loop::Jacobians::parse(j)?;
+        sc.filter.jacobians = crate::engine::Jacobians::parse(j)?;
     }
     let kind: FilterKind = match &a.filter {
         Some(f) => parse_filter_kind(f)?,
-        None => sc.filter,
+        None => sc.filter.kind,
     };
     let dir = output_dir(a.out.as_deref(), &format!("simulate-{}", sc.name))?;
     let t0 = std::time::Instant::now();
@@ -168,9 +168,9 @@ pub fn summarise(sc: &Scenario, mc: &McResult, distance: f64, kind: FilterKind, 
         "description": sc.description,
         "earth": sc.earth,
         "filter": kind.name(),
-        "jacobians": sc.jacobians,
-        "discretisation": sc.discretisation,
-        "error_states": sc.states,
+        "jacobians": sc.filter.jacobians,
+        "discretisation": sc.filter.discretisation,
+        "error_states": sc.filter.states,
         "runs": mc.runs,
         "seed": seed,
         "imu_rate_hz": 1.0 / sc.dt,

@@ -1,0 +1,286 @@
+//! The engine's configuration: one schema for the `[filter]` table of a scenario file and of a
+//! process configuration ([`FilterSpec`], serde, units written out), resolved and validated
+//! into [`FilterOptions`]; with the sensor models and the initial uncertainty it makes the
+//! [`NavConfig`] a [`crate::engine::Navigator`] is built from.
+//!
+//! Defaults (the same for simulation and real data): `kind = "joseph"`,
+//! `discretisation = "van-loan"`, `jacobians = "oc"`, `states = 13`, a χ² gate accepting a
+//! fraction `gate_probability = 0.9999` of consistent measurements, with the lock-out guard
+//! `gate_max_rejections = 10` (after ten χ² rejections in a row of one aid, its next
+//! measurement is used whatever its NIS; `filters::gate`, "Lock-out").
+
+use crate::dvl::{DepthModel, DvlModel};
+use crate::filters::{FilterKind, SageHusaTuning, Tuning, VbTuning};
+use crate::imu::ImuModel;
+use crate::seed::Discretisation;
+use crate::units::{Dimensionless, Qty, Time};
+use super::model::Jacobians;
+use anyhow::{bail, Context, Result};
+use serde::Deserialize;
+
+/// Which Earth the truth and the navigation use.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum EarthChoice {
+    /// The seed's sphere, R = 6371 km, constant g = 9.80665 m/s².
+    #[default]
+    Seed,
+    /// WGS-84 ellipsoid with normal gravity.
+    Wgs84,
+}
+
+impl EarthChoice {
+    /// The model as a trait object.
+    pub fn model(self) -> Box<dyn crate::earth::EarthModel> {
+        match self {
+            EarthChoice::Seed => Box::new(crate::earth::SphericalEarth::SEED),
+            EarthChoice::Wgs84 => Box::new(crate::earth::Wgs84),
+        }
+    }
+}
+
+/// Initial 1σ errors in SI.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Initial {
+    /// Horizontal position, per axis, m.
+    pub position: f64,
+    /// Horizontal velocity, per axis, m/s.
+    pub velocity: f64,
+    /// Tilt (roll, pitch), rad.
+    pub tilt: f64,
+    /// Heading, rad.
+    pub heading: f64,
+}
+
+impl Initial {
+    /// Check that every σ is a finite, non-negative number.
+    pub fn validate(&self) -> Result<()> {
+        for (k, v) in [
+            ("initial.position", self.position),
+            ("initial.velocity", self.velocity),
+            ("initial.attitude", self.tilt),
+            ("initial.heading", self.heading),
+        ] {
+            if !(v >= 0.0 && v.is_finite()) {
+                bail!("`{k}` is a standard deviation and must be finite and not negative, got {v}");
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Sage–Husa tuning as written (`[filter.sage_husa]`).
+#[derive(Debug, Clone, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct SageHusaSpec {
+    /// Fading factor b ∈ (0, 1).
+    pub fading: Option<f64>,
+    /// Floor of each adapted Q_ii, multiple of the nominal.
+    pub floor: Option<f64>,
+    /// Ceiling of each adapted Q_ii, multiple of the nominal.
+    pub ceiling: Option<f64>,
+}
+
+/// Variational-Bayes tuning as written (`[filter.vb]`).
+#[derive(Debug, Clone, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct VbSpec {
+    /// τ ≥ 0, weight of the nominal predicted covariance.
+    pub tau: Option<f64>,
+    /// ρ ∈ (0, 1], forgetting factor of R.
+    pub rho: Option<f64>,
+    /// Fixed-point iterations ≥ 1.
+    pub iterations: Option<usize>,
+}
+
+/// The `[filter]` table, the same in a scenario file and in a process configuration.
+#[derive(Debug, Clone, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct FilterSpec {
+    /// A filter name of `--filter` (conventional, joseph, sage-husa, vb, ud, sqrt).
+    pub kind: Option<String>,
+    /// `seed` (Φ by series, diagonal Q_k) or `van-loan` (Φ, Q_k exact), over the actual
+    /// interval between filter epochs.
+    pub discretisation: Option<String>,
+    /// NIS threshold above which a measurement is rejected (2 degrees of freedom); 0 disables
+    /// the gate. Give this or `gate_probability`, not both.
+    pub gate: Option<Qty<Dimensionless>>,
+    /// Fraction of consistent measurements the χ² gate accepts (default 0.9999).
+    pub gate_probability: Option<f64>,
+    /// After this many consecutive χ² rejections of one aid its next measurement is used
+    /// whatever its NIS (default 10; 0 turns the guard off).
+    pub gate_max_rejections: Option<u32>,
+    /// 13 (the seed's model) or 16 (plus accelerometer biases).
+    pub states: Option<u32>,
+    /// `estimate` (plain EKF), `fej` (first-estimates Jacobian) or `oc`
+    /// (observability-constrained, default; docs/simulation.md).
+    pub jacobians: Option<String>,
+    /// Longest interval the covariance is propagated over in one step; longer stretches
+    /// without a measurement are cut into steps of at most this (default 10 s).
+    pub max_step: Option<Qty<Time>>,
+    /// Tuning of the Sage–Husa filter (only with `kind = "sage-husa"`).
+    pub sage_husa: Option<SageHusaSpec>,
+    /// Tuning of the VB filter (only with `kind = "vb"`).
+    pub vb: Option<VbSpec>,
+}
+
+/// The gate of one aid: χ² threshold (None: no gate) and lock-out guard.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct GateOptions {
+    /// Acceptance probability of the χ² test; None disables the test.
+    pub probability: Option<f64>,
+    /// Consecutive χ² rejections after which the next measurement is forced in.
+    pub max_rejections: Option<u32>,
+}
+
+/// The `[filter]` table, validated.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct FilterOptions {
+    /// Covariance form.
+    pub kind: FilterKind,
+    /// Adaptive tuning (used by `sage-husa` and `vb`).
+    pub tuning: Tuning,
+    /// Discretisation of the actual interval.
+    pub discretisation: Discretisation,
+    /// Where the Jacobians are evaluated.
+    pub jacobians: Jacobians,
+    /// 13 or 16 error states.
+    pub states: usize,
+    /// Gate of every aid.
+    pub gate: GateOptions,
+    /// Longest covariance step, s.
+    pub max_step: f64,
+}
+
+impl Default for FilterOptions {
+    fn default() -> Self {
+        FilterSpec::default().resolve().expect("the default filter table is valid")
+    }
+}
+
+/// The χ²(2) probability of the default gate (one good ping in 10 000 rejected).
+pub const DEFAULT_GATE_PROBABILITY: f64 = 0.9999;
+/// The default lock-out guard.
+pub const DEFAULT_MAX_REJECTIONS: u32 = 10;
+
+/// A filter name of `--filter` / `filter.kind`.
+pub fn parse_filter_kind(name: &str) -> Result<FilterKind> {
+    <FilterKind as clap::ValueEnum>::from_str(name, true).map_err(|_| {
+        let known: Vec<String> = <FilterKind as clap::ValueEnum>::value_variants()
+            .iter()
+            .filter_map(|v| clap::ValueEnum::to_possible_value(v).map(|p| p.get_name().to_string()))
+            .collect();
+        anyhow::anyhow!("unknown filter `{name}`; known: {}", known.join(", "))
+    })
+}
+
+impl FilterSpec {
+    /// Validate every key, naming it on error.
+    pub fn resolve(&self) -> Result<FilterOptions> {
+        let kind = parse_filter_kind(self.kind.as_deref().unwrap_or("joseph")).context("in `filter.kind`")?;
+        let discretisation = match self.discretisation.as_deref().unwrap_or("van-loan") {
+            "seed" => Discretisation::Seed,
+            "van-loan" => Discretisation::VanLoan,
+            other => bail!("`filter.discretisation` must be `seed` or `van-loan`, got `{other}`"),
+        };
+        let probability = match (self.gate.map(|q| q.si), self.gate_probability) {
+            (Some(_), Some(_)) => bail!("give `filter.gate` (a NIS threshold) or `filter.gate_probability`, not both"),
+            (None, None) => Some(DEFAULT_GATE_PROBABILITY),
+            (Some(g), None) if g == 0.0 => None,
+            // χ²(2): P(NIS ≤ g) = 1 − e^{−g/2}.
+            (Some(g), None) if g > 0.0 && g.is_finite() => Some(-(-0.5 * g).exp_m1()),
+            (Some(g), None) => bail!("`filter.gate` must be a positive NIS threshold (or 0 to disable), got {g}"),
+            (None, Some(p)) if p > 0.0 && p < 1.0 => Some(p),
+            (None, Some(p)) => bail!("`filter.gate_probability` must be strictly between 0 and 1, got {p}"),
+        };
+        let max_rejections = match self.gate_max_rejections.unwrap_or(DEFAULT_MAX_REJECTIONS) {
+            0 => None,
+            n => Some(n),
+        };
+        let states = match self.states.unwrap_or(13) {
+            13 => 13,
+            16 => 16,
+            n => bail!("`filter.states` must be 13 (the seed's model) or 16 (with accelerometer biases), got {n}"),
+        };
+        let jacobians = Jacobians::parse(self.jacobians.as_deref().unwrap_or("oc")).context("in `filter.jacobians`")?;
+        let max_step = self.max_step.map(|q| q.si).unwrap_or(10.0);
+        if !(max_step > 0.0 && max_step.is_finite()) {
+            bail!("`filter.max_step` must be a positive time, got {max_step} s");
+        }
+        let mut tuning = Tuning::default();
+        if let Some(s) = &self.sage_husa {
+            if kind != FilterKind::SageHusa {
+                bail!("`[filter.sage_husa]` applies only to `filter.kind = \"sage-husa\"` (kind is `{}`)", kind.name());
+            }
+            let d = SageHusaTuning::default();
+            tuning.sage_husa = SageHusaTuning {
+                fading: s.fading.unwrap_or(d.fading),
+                floor: s.floor.unwrap_or(d.floor),
+                ceiling: s.ceiling.unwrap_or(d.ceiling),
+                states: d.states,
+            };
+        }
+        if let Some(v) = &self.vb {
+            if kind != FilterKind::Vb {
+                bail!("`[filter.vb]` applies only to `filter.kind = \"vb\"` (kind is `{}`)", kind.name());
+            }
+            let d = VbTuning::default();
+            tuning.vb = VbTuning { tau: v.tau.unwrap_or(d.tau), rho: v.rho.unwrap_or(d.rho), iterations: v.iterations.unwrap_or(d.iterations) };
+        }
+        tuning.validate().map_err(|e| anyhow::anyhow!("in `[filter]` tuning: {e}"))?;
+        Ok(FilterOptions { kind, tuning, discretisation, jacobians, states, gate: GateOptions { probability, max_rejections }, max_step })
+    }
+}
+
+/// Everything a [`crate::engine::Navigator`] is built from, in SI.
+#[derive(Debug, Clone)]
+pub struct NavConfig {
+    /// Earth model of the mechanization and the error model.
+    pub earth: EarthChoice,
+    /// The filter.
+    pub filter: FilterOptions,
+    /// The IMU's error model as the filter assumes it.
+    pub imu: ImuModel,
+    /// The DVL's error model as the filter assumes it (noise, offset, drift angle, scale,
+    /// lever arm); `interval` is the nominal ping interval (the seed discretisation's Q_k
+    /// refers to it; the actual intervals are used).
+    pub dvl: DvlModel,
+    /// The depth sensor and the vertical damping loop.
+    pub depth: DepthModel,
+    /// Initial 1σ errors.
+    pub initial: Initial,
+    /// Longest interval between two IMU samples the mechanization bridges (s); a longer gap
+    /// is an error.
+    pub max_imu_gap: f64,
+    /// How far a measurement may lie before the mechanized state and still be applied (to the
+    /// state at its arrival, the lag reported), s.
+    pub max_lag: f64,
+    /// Diagnostic: run the INS without aiding (DVL and fixes are recorded as unused).
+    pub free_inertial: bool,
+    /// Latitude at which the initial position σ (m) is turned into radians of latitude and
+    /// longitude (default: the start's).
+    pub p0_latitude: Option<f64>,
+}
+
+impl NavConfig {
+    /// A configuration with the given sensor models and the default filter.
+    pub fn new(earth: EarthChoice, imu: ImuModel, dvl: DvlModel, depth: DepthModel, initial: Initial) -> NavConfig {
+        NavConfig { earth, filter: FilterOptions::default(), imu, dvl, depth, initial, max_imu_gap: 1.0, max_lag: 0.1, free_inertial: false, p0_latitude: None }
+    }
+
+    /// Check what the types do not.
+    pub fn validate(&self) -> Result<()> {
+        self.initial.validate()?;
+        self.imu.validate("imu")?;
+        if !(self.max_imu_gap > 0.0 && self.max_imu_gap.is_finite()) {
+            bail!("the maximum IMU gap must be a positive time, got {} s", self.max_imu_gap);
+        }
+        if !(self.max_lag >= 0.0 && self.max_lag.is_finite()) {
+            bail!("the maximum measurement lag must be a non-negative time, got {} s", self.max_lag);
+        }
+        if !(self.dvl.interval > 0.0 && self.dvl.interval.is_finite()) {
+            bail!("`dvl.interval` must be positive");
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,329 @@
+//! The error-state filter's model: P₀, Q (continuous and discrete) and correlation times
+//! derived from the sensor models, the extended model's accelerometer-bias states, where the
+//! Jacobians are evaluated (plain EKF, FEJ, observability-constrained), the discretisation of
+//! the actual filter interval, and the closed-loop feedback of an estimate into the
+//! mechanization.
+
+use crate::discretize::{markov_q, transition_series, van_loan};
+use crate::earth::EarthModel;
+use crate::error_model::{idx, CorrelationTimes, StateMatrix, StateVector};
+use crate::imu::ImuModel;
+use crate::nav::NavState;
+use crate::seed::Discretisation;
+use crate::strapdown::Strapdown;
+use super::config::Initial;
+use anyhow::Result;
+use nalgebra::{SMatrix, SVector, Vector2, Vector3};
+
+/// χ²(2) at 1 − 1e-4: a consistent filter rejects one good ping in 10 000.
+pub const DEFAULT_GATE: f64 = 18.420_680_743_952_367;
+
+/// The sensor corrections the loop has fed back.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Corrections {
+    pub gyro: Vector3<f64>,
+    /// Accelerometer bias (extended 16-state model only).
+    pub accel: Vector3<f64>,
+    pub dvl_offset: f64,
+    pub drift_angle: f64,
+    pub scale: f64,
+}
+
+/// Where the filter's Jacobians are evaluated (scenario key `filter.jacobians`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Jacobians {
+    /// Plain EKF: A at the corrected state of t_{k−1}, H at the predicted state of t_k.
+    #[default]
+    Estimate,
+    /// First-estimates Jacobian (Huang, Mourikis & Roumeliotis 2010): Φ_k additionally
+    /// carries the feedback jump of t_{k−1} (see [`fej_transition`]), so that Φ_k maps the
+    /// heading-rotation direction at the *predicted* state of t_{k−1} (where H_{k−1} was
+    /// evaluated) to the one at the predicted state of t_k (where H_k is evaluated).
+    Fej,
+    /// Observability-constrained (Huang et al. 2010; Hesch et al. 2014): the δV and δp rows of
+    /// Φ_k's φ_U column are set so that Φ_k maps the heading-rotation direction at the predicted
+    /// state of t_{k−1} exactly onto the one at the predicted state of t_k ([`oc_transition`]).
+    Oc,
+}
+
+impl Jacobians {
+    pub fn parse(s: &str) -> Result<Jacobians> {
+        match s {
+            "estimate" => Ok(Jacobians::Estimate),
+            "fej" => Ok(Jacobians::Fej),
+            "oc" => Ok(Jacobians::Oc),
+            other => anyhow::bail!("jacobians must be `estimate`, `fej` or `oc`, got `{other}`"),
+        }
+    }
+}
+
+/// The direction of the 13-state error space that rotates the whole navigation solution by a
+/// small angle about the vertical (φ_U = 1): velocity δV = v × ẑ = (v_N, −v_E) and position
+/// δp = (p − p₀) × ẑ about the reference point p₀ (here given as lat/lon differences). H
+/// annihilates it exactly at the velocity where H is evaluated ((φ × v) cancels δV), and without
+/// Earth rate it would be an exact symmetry of the nonlinear system on a sphere, so it is
+/// observable only through gyrocompassing (ω_ie). Returned as a 13-vector.
+pub fn heading_direction(earth: &dyn EarthModel, nav: &NavState, lat0: f64, lon0: f64) -> StateVector {
+    let rm = earth.meridian_radius(nav.lat) + nav.h;
+    let rnc = (earth.transverse_radius(nav.lat) + nav.h) * nav.lat.cos();
+    let (pe, pn) = ((nav.lon - lon0) * rnc, (nav.lat - lat0) * rm);
+    let mut n = StateVector::zeros();
+    n[idx::PHI_U] = 1.0;
+    n[idx::VE] = nav.vel.y;
+    n[idx::VN] = -nav.vel.x;
+    n[idx::LAT] = -pe / rm;
+    n[idx::LON] = pn / rnc;
+    n
+}
+
+/// FEJ transition: add to Φ_k's φ_U column the feedback jump J = x̂⁺_{k−1} − x̂⁻_{k−1} of
+/// velocity and position, rotated like [`heading_direction`]:
+///   Φ[δV_E, φ_U] += J_vN, Φ[δV_N, φ_U] −= J_vE, Φ[δL, φ_U] −= J_pE/R_M, Φ[δλ, φ_U] += J_pN/(R_N cos L).
+/// The plain Φ_k (frozen at x̂⁺_{k−1}) maps the direction at x̂⁺_{k−1} to the one at x̂⁻_k; the
+/// direction H_{k−1} left unobserved is the one at x̂⁻_{k−1}, which differs by J. Without the
+/// term, each update's velocity correction (with a 1°/h gyro the heading error is degrees and
+/// the corrections keep turning the estimated velocity) tilts the unobserved direction a little,
+/// and the filter gains heading information that the measurements do not contain. This is the
+/// discrete analogue of Huang et al.'s Φ evaluated at the propagated estimates
+/// (Φ = [I, J(p̂_{k+1|k} − p̂_{k|k−1})]); the change is of the order of one update's correction
+/// (mm/s), so the transition stays first-order correct.
+pub fn fej_transition<const N: usize>(
+    phi: &mut SMatrix<f64, N, N>,
+    earth: &dyn EarthModel,
+    nav: &NavState,
+    jump_vel: &Vector2<f64>,
+    jump_lat: f64,
+    jump_lon: f64,
+) {
+    let rm = earth.meridian_radius(nav.lat) + nav.h;
+    let rnc = (earth.transverse_radius(nav.lat) + nav.h) * nav.lat.cos();
+    phi[(idx::VE, idx::PHI_U)] += jump_vel.y;
+    phi[(idx::VN, idx::PHI_U)] -= jump_vel.x;
+    phi[(idx::LAT, idx::PHI_U)] -= jump_lon * rnc / rm;
+    phi[(idx::LON, idx::PHI_U)] += jump_lat * rm / rnc;
+}
+
+/// Observability-constrained transition: with N_{k−1}, N_k the heading-rotation directions
+/// ([`heading_direction`]) at the predicted states where H_{k−1} and H_k are evaluated (so
+/// H_{k−1}N_{k−1} = 0 = H_k N_k), change only the δV_E, δV_N, δL, δλ entries of Φ_k's φ_U
+/// column (N[φ_U] = 1) so that those rows of Φ_k N_{k−1} equal N_k — the minimal change of
+/// Hesch et al. (2014, eq. 33) for a one-column constraint. The attitude and sensor rows are
+/// left alone: there the Earth rate (gyrocompassing) really does make heading observable,
+/// which is the information the linear analysis has and the filter must keep.
+pub fn oc_transition<const N: usize>(
+    phi: &mut SMatrix<f64, N, N>,
+    earth: &dyn EarthModel,
+    prev: &NavState,
+    next: &NavState,
+    lat0: f64,
+    lon0: f64,
+) {
+    let n0 = heading_direction(earth, prev, lat0, lon0);
+    let n1 = heading_direction(earth, next, lat0, lon0);
+    let u = phi.fixed_view::<13, 13>(0, 0) * n0;
+    for r in [idx::LAT, idx::LON, idx::VE, idx::VN] {
+        phi[(r, idx::PHI_U)] += n1[r] - u[r];
+    }
+}
+
+/// Correlation times and noise of the filter's model, derived from the sensor models.
+#[derive(Debug, Clone, Copy)]
+pub struct FilterModel {
+    pub tau: CorrelationTimes,
+    pub p0: StateVector,
+    /// Continuous noise density (for Van Loan) and the seed-style discrete Q_k diagonal.
+    pub qc: StateVector,
+    pub qk: StateVector,
+    pub r: f64,
+    /// The nominal filter step (the DVL interval), s.
+    pub step: f64,
+    white_accel: f64,
+    white_gyro: f64,
+    markov_eps: f64,
+    offset_sigma: f64,
+    drift_sigma: f64,
+}
+
+impl FilterModel {
+    /// The 13-state model matched to the scenario's sensors. The gyro drift state is one
+    /// Markov process per axis with σ² = σ_bias² + σ_markov² and the Markov correlation time
+    /// (a constant bias alone: τ = 10⁹ s, a random constant); accelerometer biases and scale
+    /// factors are not states of the seed's model and are left unmodelled.
+    pub fn from_models(
+        imu: &crate::imu::ImuModel,
+        d: &crate::dvl::DvlModel,
+        i: &Initial,
+        earth: &dyn EarthModel,
+        lat0: f64,
+    ) -> FilterModel {
+        let g = &imu.gyro;
+        let t = d.interval;
+        let eps_sigma = (g.bias * g.bias + g.markov_sigma * g.markov_sigma).sqrt();
+        let eps_tau = if g.markov_sigma > 0.0 { g.markov_time } else { 1e9 };
+        let tau = CorrelationTimes { gyro: [eps_tau; 3], dvl_offset: d.offset_time, drift_angle: d.drift_time };
+        let rm = earth.meridian_radius(lat0);
+        let rn = earth.transverse_radius(lat0) * lat0.cos();
+        let mut p0 = StateVector::zeros();
+        p0[idx::LAT] = (i.position / rm).powi(2);
+        p0[idx::LON] = (i.position / rn).powi(2);
+        p0[idx::VE] = i.velocity.powi(2);
+        p0[idx::VN] = i.velocity.powi(2);
+        p0[idx::PHI_E] = i.tilt.powi(2);
+        p0[idx::PHI_N] = i.tilt.powi(2);
+        p0[idx::PHI_U] = i.heading.powi(2);
+        for k in 0..3 {
+            p0[idx::EPS_X + k] = eps_sigma.powi(2);
+        }
+        p0[idx::DVL_OFFSET] = d.offset_sigma.powi(2);
+        p0[idx::DRIFT_ANGLE] = d.drift_sigma.powi(2);
+        p0[idx::SCALE] = d.scale_sigma.powi(2);
+        let mut qc = StateVector::zeros();
+        let mut qk = StateVector::zeros();
+        let va = imu.accel.white.powi(2);
+        let ga = imu.gyro.white.powi(2);
+        for (s, v) in [(idx::VE, va), (idx::VN, va), (idx::PHI_E, ga), (idx::PHI_N, ga), (idx::PHI_U, ga)] {
+            qc[s] = v;
+            qk[s] = v * t;
+        }
+        let markov_eps = if g.markov_sigma > 0.0 { eps_sigma } else { 0.0 };
+        for k in 0..3 {
+            qc[idx::EPS_X + k] = 2.0 * markov_eps.powi(2) / eps_tau;
+            qk[idx::EPS_X + k] = markov_q(markov_eps, eps_tau, t);
+        }
+        qc[idx::DVL_OFFSET] = 2.0 * d.offset_sigma.powi(2) / d.offset_time;
+        qk[idx::DVL_OFFSET] = markov_q(d.offset_sigma, d.offset_time, t);
+        qc[idx::DRIFT_ANGLE] = 2.0 * d.drift_sigma.powi(2) / d.drift_time;
+        qk[idx::DRIFT_ANGLE] = markov_q(d.drift_sigma, d.drift_time, t);
+        FilterModel { tau, p0, qc, qk, r: d.noise_sigma.powi(2), step: t, white_accel: va, white_gyro: ga, markov_eps, offset_sigma: d.offset_sigma, drift_sigma: d.drift_sigma }
+    }
+
+    /// The seed-style diagonal Q_k over a filter step of `step` s (white noise integrated, the
+    /// exact discrete variance of each Markov state); `qk` is this at the nominal `step`.
+    pub fn qk_for(&self, step: f64) -> StateVector {
+        if step == self.step {
+            return self.qk;
+        }
+        let mut qk = StateVector::zeros();
+        for (s, v) in [(idx::VE, self.white_accel), (idx::VN, self.white_accel), (idx::PHI_E, self.white_gyro), (idx::PHI_N, self.white_gyro), (idx::PHI_U, self.white_gyro)] {
+            qk[s] = v * step;
+        }
+        for k in 0..3 {
+            qk[idx::EPS_X + k] = markov_q(self.markov_eps, self.tau.gyro[k], step);
+        }
+        qk[idx::DVL_OFFSET] = markov_q(self.offset_sigma, self.tau.dvl_offset, step);
+        qk[idx::DRIFT_ANGLE] = markov_q(self.drift_sigma, self.tau.drift_angle, step);
+        qk
+    }
+
+    pub fn discretise(&self, a: &StateMatrix, how: Discretisation) -> (StateMatrix, StateMatrix) {
+        match how {
+            Discretisation::Seed => (transition_series(a, self.step).phi, StateMatrix::from_diagonal(&self.qk)),
+            Discretisation::VanLoan => van_loan(a, &StateMatrix::from_diagonal(&self.qc), self.step),
+        }
+    }
+}
+
+/// Φ = e^{AT} and Q_k = ∫₀ᵀ e^{As} Q_c e^{Aᵀs} ds for diagonal Q_c, by their power series
+/// (the same quantities as Van Loan's block exponential, crate::discretize::van_loan, without
+/// its dynamic 2N×2N matrix): Q_k = Σ_{n≥1} Tⁿ/n! M_n with M₁ = Q_c, M_{n+1} = A M_n + M_n Aᵀ,
+/// which follows from differentiating the integral n times at T = 0. Summed until a term adds
+/// nothing to Q_k in f64 (‖AT‖ ≪ 1 for filter steps of seconds).
+pub fn exact_discretisation<const N: usize>(
+    a: &SMatrix<f64, N, N>,
+    qc: &SVector<f64, N>,
+    t: f64,
+) -> (SMatrix<f64, N, N>, SMatrix<f64, N, N>) {
+    let phi = transition_series(a, t).phi;
+    let mut m = SMatrix::<f64, N, N>::from_diagonal(qc);
+    let mut coef = t;
+    let mut q = m * coef;
+    for n in 2..=60 {
+        m = a * m + m * a.transpose();
+        coef *= t / n as f64;
+        let before = q;
+        q += m * coef;
+        if q == before {
+            break;
+        }
+    }
+    (phi, 0.5 * (q + q.transpose()))
+}
+
+/// The extended model's accelerometer-bias states ∇ (body axes, output − true), states 13–15:
+/// δV̇ gains C_b^n ∇ (E, N rows), ∇ is one Markov process per axis with σ² = σ_bias² + σ_markov²
+/// and the Markov correlation time (a bias alone: a random constant, τ = 10⁹ s) — the same
+/// construction as the gyro-drift states.
+#[derive(Debug, Clone, Copy)]
+pub struct AccelStates {
+    /// Correlation time, s (10⁹ s: a random constant).
+    pub tau: f64,
+    /// Initial variance, (m/s²)².
+    pub p0: f64,
+    /// Continuous driving noise density.
+    pub qc: f64,
+    /// Q_k over the nominal step.
+    pub qk: f64,
+    /// σ of the Markov part (0 for a constant bias).
+    pub markov_sigma: f64,
+    /// The nominal step of `qk`, s.
+    pub step: f64,
+}
+
+impl AccelStates {
+    /// The states of the IMU model's accelerometer triad, Q_k for a filter step `step`.
+    pub fn new(imu: &ImuModel, step: f64) -> AccelStates {
+        let a = &imu.accel;
+        let sigma = (a.bias * a.bias + a.markov_sigma * a.markov_sigma).sqrt();
+        let tau = if a.markov_sigma > 0.0 { a.markov_time } else { 1e9 };
+        let m = if a.markov_sigma > 0.0 { sigma } else { 0.0 };
+        AccelStates { tau, p0: sigma * sigma, qc: 2.0 * m * m / tau, qk: markov_q(m, tau, step), markov_sigma: m, step }
+    }
+
+    /// Q_k of a bias state over a step of `step` s.
+    pub fn qk_for(&self, step: f64) -> f64 {
+        if step == self.step {
+            self.qk
+        } else {
+            markov_q(self.markov_sigma, self.tau, step)
+        }
+    }
+
+    /// A (13 states) embedded in N: the 13-state block, and for N = 16 the bias columns.
+    pub fn embed_a<const N: usize>(&self, a13: &StateMatrix, c_bn: &nalgebra::Matrix3<f64>) -> SMatrix<f64, N, N> {
+        let mut a = SMatrix::<f64, N, N>::zeros();
+        a.fixed_view_mut::<13, 13>(0, 0).copy_from(a13);
+        if N == 16 {
+            for j in 0..3 {
+                a[(idx::VE, 13 + j)] = c_bn[(0, j)];
+                a[(idx::VN, 13 + j)] = c_bn[(1, j)];
+                a[(13 + j, 13 + j)] = -1.0 / self.tau;
+            }
+        }
+        a
+    }
+
+    pub fn embed_diag<const N: usize>(&self, d13: &StateVector, v: f64) -> SVector<f64, N> {
+        let mut d = SVector::<f64, N>::zeros();
+        d.fixed_rows_mut::<13>(0).copy_from(d13);
+        for i in 13..N {
+            d[i] = v;
+        }
+        d
+    }
+}
+
+/// Feed the estimate `x` back into the mechanization and the sensor corrections.
+pub fn feedback<E: EarthModel>(sd: &mut Strapdown<E>, corr: &mut Corrections, x: &StateVector) {
+    sd.correct(
+        x[idx::LAT],
+        x[idx::LON],
+        &Vector3::new(x[idx::VE], x[idx::VN], 0.0),
+        &Vector3::new(x[idx::PHI_E], x[idx::PHI_N], x[idx::PHI_U]),
+    );
+    corr.gyro += Vector3::new(x[idx::EPS_X], x[idx::EPS_Y], x[idx::EPS_Z]);
+    corr.dvl_offset += x[idx::DVL_OFFSET];
+    corr.drift_angle += x[idx::DRIFT_ANGLE];
+    corr.scale += x[idx::SCALE];
+}
+

@@ -1,0 +1,1259 @@
+//! The streaming navigation engine.
+//!
+//! A [`Navigator`] is built from a validated [`NavConfig`] and a [`Start`], and is fed events
+//! in time order: IMU samples ([`ImuEvent`], each with its own interval), DVL bottom-track
+//! velocities ([`DvlEvent`]), depth readings ([`DepthEvent`]), position fixes ([`FixEvent`])
+//! and ticks (a filter epoch without a measurement). It does no IO, prints nothing, starts no
+//! thread and keeps a bounded amount of memory whatever the mission length.
+//!
+//! ## Time
+//! The mechanization (crate::strapdown) takes IMU samples in pairs (two-sample coning and
+//! sculling); a sample's interval is the time since the previous sample. If that differs from
+//! the sample's own `dt` (jitter, a short gap of at most `max_imu_gap`), the sample's mean
+//! rates are held over the actual interval (its increments scaled by interval/dt); a longer
+//! gap is an error. An aiding event at time t_m is applied at its own time: when t_m falls
+//! inside an IMU sample's interval, the sample's increments are split in proportion to time
+//! (rates constant over the sample), the first part is mechanized, the measurement applied, and
+//! the rest mechanized after it; a measurement later than the last IMU sample waits (a bounded
+//! queue) for the sample that reaches it. A measurement up to `max_lag` older than the
+//! mechanized state is applied to the current state. Every update record reports the lag
+//! t_state − t_m (zero, to rounding, except in that last case).
+//!
+//! ## Filter epochs
+//! The error covariance is propagated at each aiding event or tick over the actual interval
+//! since the previous one (and, in a stretch without any, every `filter.max_step`), with Φ from
+//! A(t) frozen at the state after the previous epoch's updates and the mean specific force over
+//! the interval, Q_k by the configured discretisation of that interval, FEJ/OC modifications of
+//! Φ (crate::engine::model). Every aid goes through its own χ² gate ([`crate::filters::Gate`],
+//! with its lock-out guard) and, when used, the estimate is fed back into the mechanization and
+//! the sensor corrections and the filter state reset to zero; between epochs the corrections of
+//! Markov sensor errors decay as the filter's prediction of them does.
+//!
+//! ## Depth
+//! The 13-state model has no vertical states: depth readings drive the second-order vertical
+//! damping loop of crate::strapdown (time constant `depth_sensor.loop_time_constant`) over the
+//! interval since the previous reading (capped at ten nominal intervals).
+
+use super::aiding::{dvl_innovation, fix_innovation};
+use super::config::{EarthChoice, GateOptions, NavConfig};
+use super::model::{exact_discretisation, feedback, fej_transition, oc_transition, AccelStates, Corrections, FilterModel, Jacobians};
+use crate::discretize::transition_series;
+use crate::dvl::DepthModel;
+use crate::earth::{EarthModel, SphericalEarth, Wgs84};
+use crate::error_model::{idx, system_matrix, StateVector};
+use crate::filters::{make_filter_tuned, Gate, GateOutcome, KalmanFilter, RejectReason};
+use crate::nav::{euler_from_dcm, specific_force_n, NavState};
+use crate::seed::Discretisation;
+use crate::strapdown::Strapdown;
+use nalgebra::{DMatrix, Matrix2, Matrix3, SMatrix, SVector, Vector2, Vector3};
+use std::collections::VecDeque;
+
+/// Times closer than this are the same instant, s.
+const TIME_TOL: f64 = 1e-9;
+/// Aiding events waiting for the IMU to reach their time.
+const QUEUE_CAP: usize = 256;
+/// Update records kept until the caller takes them (older ones are dropped and counted).
+const RECORDS_CAP: usize = 4096;
+
+/// Why an event was refused. The navigator's state is unchanged after an error.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum NavError {
+    /// The event is earlier than one already processed.
+    #[error("{what} at t = {t} s is earlier than the navigator's time {now} s: events must come in time order")]
+    TimeOrder {
+        /// The kind of event.
+        what: &'static str,
+        /// Its time, s.
+        t: f64,
+        /// The time it had to follow, s.
+        now: f64,
+    },
+    /// No IMU data for longer than the configured maximum.
+    #[error("IMU gap of {gap} s before the sample at t = {t} s exceeds the maximum {max} s: the strapdown cannot bridge it")]
+    Gap {
+        /// Time of the sample after the gap, s.
+        t: f64,
+        /// Length of the gap, s.
+        gap: f64,
+        /// The configured maximum, s.
+        max: f64,
+    },
+    /// A value is NaN or infinite.
+    #[error("{what} at t = {t} s: `{field}` is not finite")]
+    NonFinite {
+        /// The kind of event.
+        what: &'static str,
+        /// Its time, s (NaN if the time itself is not finite).
+        t: f64,
+        /// The offending field.
+        field: &'static str,
+    },
+    /// A value that must be positive is not.
+    #[error("{what} at t = {t} s: `{field}` must be positive, got {value}")]
+    NotPositive {
+        /// The kind of event.
+        what: &'static str,
+        /// Its time, s.
+        t: f64,
+        /// The offending field.
+        field: &'static str,
+        /// Its value.
+        value: f64,
+    },
+    /// A covariance is not symmetric positive definite.
+    #[error("{what} at t = {t} s: the covariance is not symmetric positive definite")]
+    Covariance {
+        /// The kind of event.
+        what: &'static str,
+        /// Its time, s.
+        t: f64,
+    },
+    /// Too many measurements are waiting for the IMU to reach their time.
+    #[error("{what} at t = {t} s: {QUEUE_CAP} measurements already wait for IMU data to reach their time (the IMU stream is behind)")]
+    QueueFull {
+        /// The kind of event.
+        what: &'static str,
+        /// Its time, s.
+        t: f64,
+    },
+    /// The stationary alignment could not be made.
+    #[error("alignment: {0}")]
+    Alignment(String),
+    /// The configuration is invalid.
+    #[error("configuration: {0}")]
+    Config(String),
+}
+
+/// One IMU sample: the increments over the interval ending at `t`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ImuEvent {
+    /// End of the sample's interval, s.
+    pub t: f64,
+    /// The sample's own interval, s.
+    pub dt: f64,
+    /// Angle increment Δθ, body frame (right, forward, up), rad.
+    pub dtheta: Vector3<f64>,
+    /// Velocity increment Δv (specific force integrated), body frame, m/s.
+    pub dv: Vector3<f64>,
+}
+
+impl ImuEvent {
+    /// A sample from mean angular rate (rad/s) and specific force (m/s²) over `dt`.
+    pub fn from_rates(t: f64, dt: f64, rate: &Vector3<f64>, force: &Vector3<f64>) -> ImuEvent {
+        ImuEvent { t, dt, dtheta: rate * dt, dv: force * dt }
+    }
+}
+
+/// A DVL bottom-track velocity.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DvlEvent {
+    /// Time of the measurement, s.
+    pub t: f64,
+    /// Velocity over the bottom in the body frame (right, forward, up), m/s; None: no bottom
+    /// lock (the filter coasts; the epoch's covariance is propagated).
+    pub velocity: Option<Vector3<f64>>,
+    /// Its covariance in the body frame, (m/s)²; None: the configured `dvl.noise_sigma`.
+    pub covariance: Option<Matrix3<f64>>,
+}
+
+/// A depth reading.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DepthEvent {
+    /// Time, s.
+    pub t: f64,
+    /// Depth, positive down, m.
+    pub depth: f64,
+    /// Its 1σ, m.
+    pub sigma: f64,
+}
+
+/// A position fix of an antenna or transponder (USBL, surfacing GPS).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FixEvent {
+    /// Time the fix describes, s.
+    pub t: f64,
+    /// Latitude, rad.
+    pub lat: f64,
+    /// Longitude, rad.
+    pub lon: f64,
+    /// Covariance of (north, east), m².
+    pub covariance: Matrix2<f64>,
+    /// The antenna's position in the body frame (right, forward, up), m.
+    pub lever_arm: Vector3<f64>,
+}
+
+/// An event for [`Navigator::push`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Event {
+    /// An IMU sample.
+    Imu(ImuEvent),
+    /// A DVL ping.
+    Dvl(DvlEvent),
+    /// A depth reading.
+    Depth(DepthEvent),
+    /// A position fix.
+    Fix(FixEvent),
+    /// A filter epoch without a measurement at this time, s.
+    Tick(f64),
+}
+
+/// How the navigation starts.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Start {
+    /// The full state is known at time `t`.
+    Given {
+        /// Start time, s: the first IMU sample's interval begins here.
+        t: f64,
+        /// Position, velocity, attitude.
+        nav: NavState,
+    },
+    /// Coarse alignment (levelling and gyrocompassing, crate::engine::alignment) over the
+    /// IMU samples of the first `window` seconds, the vehicle at rest at the given position;
+    /// navigation starts at the end of the window.
+    Align {
+        /// Latitude, rad.
+        lat: f64,
+        /// Longitude, rad.
+        lon: f64,
+        /// Depth, positive down, m.
+        depth: f64,
+        /// Length of the stationary window, s.
+        window: f64,
+    },
+}
+
+/// Which aid an update record is of.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Aid {
+    /// DVL bottom track.
+    Dvl,
+    /// Depth sensor.
+    Depth,
+    /// Position fix.
+    Fix,
+    /// A tick (no measurement).
+    Tick,
+}
+
+/// What happened to one aiding event.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum UpdateStatus {
+    /// Used by the filter (or, for depth, by the damping loop).
+    Updated,
+    /// Used although its NIS exceeded the gate, after the lock-out guard's maximum run of
+    /// rejections.
+    Forced,
+    /// Not used, with the gate's reason.
+    Rejected(RejectReason),
+    /// The DVL had no bottom lock; the covariance was propagated.
+    NoBottomLock,
+    /// The filter's update failed (numerically); not used.
+    Failed,
+    /// Not used: a free-inertial (diagnostic) run, or during the alignment window.
+    Unused,
+    /// A tick: the covariance was propagated.
+    Propagated,
+}
+
+impl UpdateStatus {
+    /// Short name for outputs.
+    pub fn name(self) -> &'static str {
+        match self {
+            UpdateStatus::Updated => "updated",
+            UpdateStatus::Forced => "forced",
+            UpdateStatus::Rejected(RejectReason::Chi2) => "rejected",
+            UpdateStatus::Rejected(RejectReason::NonFinite) => "rejected-non-finite",
+            UpdateStatus::Rejected(RejectReason::Singular) => "rejected-singular",
+            UpdateStatus::Rejected(RejectReason::FilterError) | UpdateStatus::Failed => "failed",
+            UpdateStatus::NoBottomLock => "no-bottom-lock",
+            UpdateStatus::Unused => "unused",
+            UpdateStatus::Propagated => "propagated",
+        }
+    }
+}
+
+/// The outcome of one aiding event.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct UpdateRecord {
+    /// The aid.
+    pub aid: Aid,
+    /// The measurement's time, s.
+    pub t: f64,
+    /// The time of the state it was applied to, s.
+    pub t_state: f64,
+    /// t_state − t, s (0 to rounding when applied at its own time).
+    pub lag: f64,
+    /// What happened.
+    pub status: UpdateStatus,
+    /// Normalised innovation squared (NaN where none was formed).
+    pub nis: f64,
+    /// The innovation: DVL (east, north) m/s; fix (north, east) m; depth (computed − measured
+    /// depth, NaN) m; NaN where none was formed.
+    pub innovation: [f64; 2],
+}
+
+/// Counts of aiding events by aid and outcome.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
+pub struct AidCounts {
+    /// IMU samples mechanized.
+    pub imu_samples: u64,
+    /// IMU samples whose interval differed from their own `dt` (rates held over it).
+    pub imu_resampled: u64,
+    /// IMU samples consumed by the alignment.
+    pub imu_alignment: u64,
+    /// DVL pings used.
+    pub dvl_updated: u64,
+    /// DVL pings forced in by the lock-out guard.
+    pub dvl_forced: u64,
+    /// DVL pings rejected by the χ² gate.
+    pub dvl_rejected: u64,
+    /// DVL pings rejected for another reason (non-finite, singular, failed update).
+    pub dvl_failed: u64,
+    /// DVL pings without bottom lock.
+    pub dvl_no_lock: u64,
+    /// DVL pings not used (free-inertial run, alignment).
+    pub dvl_unused: u64,
+    /// Depth readings used.
+    pub depth_updated: u64,
+    /// Depth readings not used (alignment).
+    pub depth_unused: u64,
+    /// Fixes used.
+    pub fix_updated: u64,
+    /// Fixes forced in.
+    pub fix_forced: u64,
+    /// Fixes rejected by the gate.
+    pub fix_rejected: u64,
+    /// Fixes rejected for another reason.
+    pub fix_failed: u64,
+    /// Fixes not used.
+    pub fix_unused: u64,
+    /// Ticks.
+    pub ticks: u64,
+    /// Update records dropped because the caller did not take them.
+    pub records_dropped: u64,
+}
+
+/// Estimated sensor errors (output − true).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct SensorErrors {
+    /// Gyro drift, body axes, rad/s.
+    pub gyro_drift: [f64; 3],
+    /// Accelerometer bias, body axes, m/s² (16-state filter only).
+    pub accel_bias: Option<[f64; 3]>,
+    /// DVL velocity offset, m/s.
+    pub dvl_offset: f64,
+    /// DVL drift angle, rad.
+    pub drift_angle: f64,
+    /// DVL scale factor error.
+    pub scale_factor: f64,
+}
+
+/// The navigation solution at the mechanization's time.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Solution {
+    /// Time, s.
+    pub t: f64,
+    /// Position, velocity (ENU) and attitude C_b^n.
+    pub nav: NavState,
+    /// Heading (clockwise from north), pitch, roll, rad.
+    pub heading: f64,
+    /// Pitch, rad.
+    pub pitch: f64,
+    /// Roll, rad.
+    pub roll: f64,
+    /// 1σ north and east position error, m.
+    pub sigma_north: f64,
+    /// 1σ east position error, m.
+    pub sigma_east: f64,
+    /// 1σ east and north velocity error, m/s.
+    pub sigma_velocity: [f64; 2],
+    /// 1σ tilt about east and north, rad.
+    pub sigma_tilt: [f64; 2],
+    /// 1σ heading error, rad.
+    pub sigma_heading: f64,
+    /// The error-state covariance, in the order of [`Solution::state_names`].
+    pub covariance: DMatrix<f64>,
+    /// Names (with units) of the error states.
+    pub state_names: Vec<&'static str>,
+    /// Estimated sensor errors.
+    pub sensors: SensorErrors,
+}
+
+/// Names of the 16-state model's extra states.
+const ACCEL_NAMES: [&str; 3] = ["accel_bias_x_mps2", "accel_bias_y_mps2", "accel_bias_z_mps2"];
+
+/// A diagnostic linearisation supplied from outside (the simulation's truth): A at `nav` with
+/// specific force `force`, H at velocity `vel_h`, and no FEJ/OC modification.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Linearisation {
+    /// State A is evaluated at.
+    pub nav: NavState,
+    /// Specific force (navigation frame) A is evaluated with.
+    pub force: Vector3<f64>,
+    /// Velocity H is evaluated at.
+    pub vel_h: Vector3<f64>,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Seg {
+    dth: Vector3<f64>,
+    dv: Vector3<f64>,
+    /// Length of the interval, s.
+    t: f64,
+    /// Its end, s.
+    end: f64,
+}
+
+impl Seg {
+    /// Split at fraction `a` of the interval (rates constant over it).
+    fn split(&self, a: f64) -> (Seg, Seg) {
+        let first = Seg { dth: self.dth * a, dv: self.dv * a, t: self.t * a, end: self.end - self.t * (1.0 - a) };
+        let rest = Seg { dth: self.dth - first.dth, dv: self.dv - first.dv, t: self.t - first.t, end: self.end };
+        (first, rest)
+    }
+}
+
+#[derive(Debug, Clone, Copy)]
+enum Pending {
+    Dvl(DvlEvent),
+    Depth(DepthEvent),
+    Fix(FixEvent),
+    Tick(f64),
+}
+
+impl Pending {
+    fn t(&self) -> f64 {
+        match self {
+            Pending::Dvl(e) => e.t,
+            Pending::Depth(e) => e.t,
+            Pending::Fix(e) => e.t,
+            Pending::Tick(t) => *t,
+        }
+    }
+    fn what(&self) -> &'static str {
+        match self {
+            Pending::Dvl(_) => "DVL ping",
+            Pending::Depth(_) => "depth reading",
+            Pending::Fix(_) => "position fix",
+            Pending::Tick(_) => "tick",
+        }
+    }
+}
+
+fn make_gate(g: &GateOptions) -> Result<Option<Gate>, NavError> {
+    match g.probability {
+        None => Ok(None),
+        Some(p) => {
+            let gate = Gate::new(p, 2).map_err(|e| NavError::Config(e.to_string()))?;
+            Ok(Some(match g.max_rejections {
+                Some(n) => gate.with_max_consecutive(n),
+                None => gate,
+            }))
+        }
+    }
+}
+
+/// The engine for one Earth model and state size.
+struct Core<E: EarthModel + Copy, const N: usize> {
+    earth: E,
+    discretisation: Discretisation,
+    jacobians: Jacobians,
+    max_step: f64,
+    depth_model: DepthModel,
+    max_imu_gap: f64,
+    max_lag: f64,
+    free_inertial: bool,
+    fm: FilterModel,
+    ext: AccelStates,
+    qc_n: SVector<f64, N>,
+    sd: Strapdown<E>,
+    filter: Box<dyn KalmanFilter<f64, N, 2>>,
+    gate_dvl: Option<Gate>,
+    gate_fix: Option<Gate>,
+    corr: Corrections,
+    lever: Vector3<f64>,
+    k1: f64,
+    k2: f64,
+    /// Time of the mechanized state.
+    t_mech: f64,
+    /// A received sample waiting for its pair (not yet mechanized).
+    half: Option<Seg>,
+    /// End of the last IMU sample received.
+    t_imu: f64,
+    last_rate: Vector3<f64>,
+    /// Time of the covariance.
+    t_filter: f64,
+    /// The step of the epoch propagated last, until the state moves on (then its
+    /// linearisation point is taken and the Markov corrections decay).
+    open_step: Option<f64>,
+    lin_nav: NavState,
+    lin_f: Vector3<f64>,
+    /// The predicted state at the last propagation (where the last H was evaluated).
+    nav_lin: NavState,
+    jump_vel: Vector2<f64>,
+    jump_lat: f64,
+    jump_lon: f64,
+    origin: (f64, f64),
+    last_depth_t: Option<f64>,
+    last_aid_t: f64,
+    queue: VecDeque<Pending>,
+    records: VecDeque<UpdateRecord>,
+    counts: AidCounts,
+    oracle: Option<Linearisation>,
+}
+
+impl<E: EarthModel + Copy, const N: usize> Core<E, N> {
+    fn new(earth: E, cfg: &NavConfig, t0: f64, nav0: &NavState, first_rate: Vector3<f64>) -> Result<Self, NavError> {
+        let fm = FilterModel::from_models(&cfg.imu, &cfg.dvl, &cfg.initial, &earth, cfg.p0_latitude.unwrap_or(nav0.lat));
+        let ext = AccelStates::new(&cfg.imu, cfg.dvl.interval);
+        let p0 = SMatrix::from_diagonal(&ext.embed_diag::<N>(&fm.p0, ext.p0));
+        let f = &cfg.filter;
+        let filter = make_filter_tuned::<f64, N, 2>(f.kind, SVector::zeros(), p0, &f.tuning);
+        let tc = cfg.depth.loop_time_constant;
+        let sd = Strapdown::new(earth, nav0, 0.0);
+        // The state as the mechanization holds it (its attitude through the quaternion).
+        let nav_sd = sd.nav_state();
+        Ok(Core {
+            earth,
+            discretisation: f.discretisation,
+            jacobians: f.jacobians,
+            max_step: f.max_step,
+            depth_model: cfg.depth,
+            max_imu_gap: cfg.max_imu_gap,
+            max_lag: cfg.max_lag,
+            free_inertial: cfg.free_inertial,
+            qc_n: ext.embed_diag(&fm.qc, ext.qc),
+            fm,
+            ext,
+            sd,
+            filter,
+            gate_dvl: make_gate(&f.gate)?,
+            gate_fix: make_gate(&f.gate)?,
+            corr: Corrections::default(),
+            lever: Vector3::from(cfg.dvl.lever_arm),
+            k1: 2.0 / tc,
+            k2: 1.0 / (tc * tc),
+            t_mech: t0,
+            half: None,
+            t_imu: t0,
+            last_rate: first_rate,
+            t_filter: t0,
+            open_step: None,
+            lin_nav: nav_sd,
+            lin_f: Vector3::new(0.0, 0.0, earth.gravity(nav0.lat, nav0.h)),
+            nav_lin: nav_sd,
+            jump_vel: Vector2::zeros(),
+            jump_lat: 0.0,
+            jump_lon: 0.0,
+            origin: (nav0.lat, nav0.lon),
+            last_depth_t: None,
+            last_aid_t: t0,
+            queue: VecDeque::new(),
+            records: VecDeque::new(),
+            counts: AidCounts::default(),
+            oracle: None,
+        })
+    }
+
+    // ---- IMU ----
+
+    fn imu(&mut self, e: &ImuEvent) -> Result<(), NavError> {
+        if e.t <= self.t_imu + TIME_TOL * 1e-3 {
+            return Err(NavError::TimeOrder { what: "IMU sample", t: e.t, now: self.t_imu });
+        }
+        let span = e.t - self.t_imu;
+        if span > self.max_imu_gap {
+            return Err(NavError::Gap { t: e.t, gap: span, max: self.max_imu_gap });
+        }
+        let mut seg = if (span - e.dt).abs() <= 1e-6 * e.dt {
+            Seg { dth: e.dtheta, dv: e.dv, t: e.dt, end: e.t }
+        } else {
+            self.counts.imu_resampled += 1;
+            let s = span / e.dt;
+            Seg { dth: e.dtheta * s, dv: e.dv * s, t: span, end: e.t }
+        };
+        self.counts.imu_samples += 1;
+        self.t_imu = e.t;
+        let mut consumed = false;
+        while let Some(tm) = self.queue.front().map(Pending::t) {
+            if tm > seg.end + TIME_TOL {
+                break;
+            }
+            let start = seg.end - seg.t;
+            let a = ((tm - start) / seg.t).clamp(0.0, 1.0);
+            if tm >= seg.end - TIME_TOL {
+                self.feed(seg);
+                consumed = true;
+            } else if tm > start + TIME_TOL {
+                let (first, rest) = seg.split(a);
+                self.feed(first);
+                seg = rest;
+            }
+            self.flush_half();
+            let p = self.queue.pop_front().expect("front exists");
+            self.apply(p);
+            if consumed {
+                break;
+            }
+        }
+        if !consumed {
+            self.feed(seg);
+        }
+        // A long stretch without aiding: propagate the covariance on the way.
+        if self.half.is_none() && self.t_mech - self.t_filter > self.max_step + TIME_TOL && self.queue.is_empty() {
+            let t = self.t_mech;
+            self.propagate_to(t);
+        }
+        Ok(())
+    }
+
+    /// Take a sample: pair it with a waiting one, or keep it waiting.
+    fn feed(&mut self, s: Seg) {
+        match self.half.take() {
+            Some(h) => self.mechanize(&h, Some(&s)),
+            None => self.half = Some(s),
+        }
+    }
+
+    /// Mechanize a waiting sample alone (a measurement follows it).
+    fn flush_half(&mut self) {
+        if let Some(h) = self.half.take() {
+            self.mechanize(&h, None);
+        }
+    }
+
+    fn mechanize(&mut self, a: &Seg, b: Option<&Seg>) {
+        self.close_epoch();
+        let c = &self.corr;
+        let dth1 = a.dth - c.gyro * a.t;
+        let dv1 = a.dv - c.accel * a.t;
+        match b {
+            Some(b) => {
+                let dth2 = b.dth - c.gyro * b.t;
+                let dv2 = b.dv - c.accel * b.t;
+                self.sd.update_interval(&dth1, &dv1, &dth2, &dv2, a.t + b.t);
+                // ω_ib^b at the end of the pair, extrapolated from the two sample means (each
+                // the rate at its sample's midpoint), for the lever-arm term.
+                self.last_rate = if a.t == b.t { (1.5 * dth2 - 0.5 * dth1) / a.t } else { dth2 / b.t + (dth2 / b.t - dth1 / a.t) * (0.5 * b.t / (0.5 * (a.t + b.t))) };
+                self.t_mech = b.end;
+            }
+            None => {
+                self.sd.update_interval(&dth1, &dv1, &Vector3::zeros(), &Vector3::zeros(), a.t);
+                self.last_rate = dth1 / a.t;
+                self.t_mech = a.end;
+            }
+        }
+    }
+
+    /// The state moves on from the last epoch: take its linearisation point and let the
+    /// Markov corrections decay over its step.
+    fn close_epoch(&mut self) {
+        if let Some(step) = self.open_step.take() {
+            let decay = |tau: f64| (-step / tau).exp();
+            self.corr.gyro *= decay(self.fm.tau.gyro[0]);
+            self.corr.dvl_offset *= decay(self.fm.tau.dvl_offset);
+            self.corr.drift_angle *= decay(self.fm.tau.drift_angle);
+            self.corr.accel *= decay(self.ext.tau);
+            self.lin_f = self.sd.take_specific_force().unwrap_or(self.lin_f);
+            self.lin_nav = self.sd.nav_state();
+        }
+    }
+
+    // ---- filter epochs ----
+
+    /// Propagate the covariance to `t` (the state is there).
+    fn propagate_to(&mut self, t: f64) {
+        let step = t - self.t_filter;
+        if step <= TIME_TOL {
+            return;
+        }
+        self.close_epoch();
+        let (lin_nav, lin_f, oracle) = match self.oracle {
+            Some(o) => (o.nav, o.force, true),
+            None => (self.lin_nav, self.lin_f, false),
+        };
+        let a = system_matrix(&self.earth, &lin_nav, &lin_f, &self.fm.tau);
+        let a_n = self.ext.embed_a::<N>(&a, &lin_nav.c_bn);
+        let (mut phi, q) = match self.discretisation {
+            Discretisation::Seed => {
+                let qk = self.ext.embed_diag::<N>(&self.fm.qk_for(step), self.ext.qk_for(step));
+                (transition_series(&a_n, step).phi, SMatrix::from_diagonal(&qk))
+            }
+            Discretisation::VanLoan => exact_discretisation(&a_n, &self.qc_n, step),
+        };
+        if self.jacobians == Jacobians::Fej && !oracle {
+            fej_transition(&mut phi, &self.earth, &lin_nav, &self.jump_vel, self.jump_lat, self.jump_lon);
+        }
+        self.jump_vel = Vector2::zeros();
+        (self.jump_lat, self.jump_lon) = (0.0, 0.0);
+        let nav_pred = self.sd.nav_state();
+        if self.jacobians == Jacobians::Oc && !oracle {
+            oc_transition(&mut phi, &self.earth, &self.nav_lin, &nav_pred, self.origin.0, self.origin.1);
+        }
+        self.filter.predict(&phi, &q);
+        self.nav_lin = nav_pred;
+        self.t_filter = t;
+        self.open_step = Some(step);
+    }
+
+    // ---- aiding ----
+
+    /// Validate an aiding event, then apply it now or queue it for the IMU to reach it.
+    fn aid(&mut self, p: Pending) -> Result<(), NavError> {
+        let t = p.t();
+        if !t.is_finite() {
+            return Err(NavError::NonFinite { what: p.what(), t, field: "t" });
+        }
+        if t < self.last_aid_t - TIME_TOL {
+            return Err(NavError::TimeOrder { what: p.what(), t, now: self.last_aid_t });
+        }
+        if t < self.t_mech - TIME_TOL && self.t_mech - t > self.max_lag {
+            return Err(NavError::TimeOrder { what: p.what(), t, now: self.t_mech });
+        }
+        if t > self.t_imu + TIME_TOL || !self.queue.is_empty() {
+            if self.queue.len() >= QUEUE_CAP {
+                return Err(NavError::QueueFull { what: p.what(), t });
+            }
+            self.last_aid_t = t;
+            self.queue.push_back(p);
+            return Ok(());
+        }
+        self.last_aid_t = t;
+        // Inside the waiting sample's interval: mechanize its part up to t.
+        if let Some(h) = self.half {
+            let start = h.end - h.t;
+            if t < h.end - TIME_TOL && t > start + TIME_TOL {
+                let (first, rest) = h.split((t - start) / h.t);
+                self.half = None;
+                self.mechanize(&first, None);
+                self.half = Some(rest);
+            } else if t >= h.end - TIME_TOL {
+                self.flush_half();
+            }
+        }
+        self.apply(p);
+        Ok(())
+    }
+
+    fn push_record(&mut self, r: UpdateRecord) {
+        if self.records.len() >= RECORDS_CAP {
+            self.records.pop_front();
+            self.counts.records_dropped += 1;
+        }
+        self.records.push_back(r);
+    }
+
+    /// Apply an aiding event to the current state (at or just after its time).
+    fn apply(&mut self, p: Pending) {
+        let tm = p.t();
+        let t_state = self.t_mech;
+        // The covariance goes to the measurement's own time when the state is there.
+        let t_prop = if (tm - t_state).abs() <= TIME_TOL { tm } else { t_state };
+        let lag = t_state - tm;
+        let nan2 = [f64::NAN; 2];
+        let rec = |aid, status, nis, innovation| UpdateRecord { aid, t: tm, t_state, lag, status, nis, innovation };
+        match p {
+            Pending::Tick(_) => {
+                self.propagate_to(t_prop);
+                self.counts.ticks += 1;
+                let r = rec(Aid::Tick, UpdateStatus::Propagated, f64::NAN, nan2);
+                self.push_record(r);
+            }
+            Pending::Depth(e) => {
+                let nominal = self.depth_model.interval;
+                let interval = self.last_depth_t.map(|t0| tm - t0).unwrap_or(nominal).clamp(0.0, 10.0 * nominal);
+                let resid = -self.sd.h - e.depth;
+                self.sd.damp_vertical(-e.depth, self.k1, self.k2, interval);
+                self.last_depth_t = Some(tm);
+                self.counts.depth_updated += 1;
+                let r = rec(Aid::Depth, UpdateStatus::Updated, f64::NAN, [resid, f64::NAN]);
+                self.push_record(r);
+            }
+            Pending::Dvl(e) => {
+                self.propagate_to(t_prop);
+                let r = match e.velocity {
+                    None => {
+                        self.counts.dvl_no_lock += 1;
+                        rec(Aid::Dvl, UpdateStatus::NoBottomLock, f64::NAN, nan2)
+                    }
+                    Some(_) if self.free_inertial => {
+                        self.counts.dvl_unused += 1;
+                        rec(Aid::Dvl, UpdateStatus::Unused, f64::NAN, nan2)
+                    }
+                    Some(v) => {
+                        let nav = self.sd.nav_state();
+                        let (z, mut h13) = dvl_innovation(&self.earth, &nav, &v, &self.corr, &self.last_rate, &self.lever);
+                        if let Some(o) = self.oracle {
+                            h13 = crate::error_model::measurement_matrix(&o.vel_h);
+                        }
+                        let r = match e.covariance {
+                            Some(c) => {
+                                let cn = nav.c_bn * c * nav.c_bn.transpose();
+                                Matrix2::new(cn[(0, 0)], cn[(0, 1)], cn[(1, 0)], cn[(1, 1)])
+                            }
+                            None => Matrix2::identity() * self.fm.r,
+                        };
+                        let (status, nis) = self.update(Aid::Dvl, &z, &h13, &r);
+                        match status {
+                            UpdateStatus::Updated => self.counts.dvl_updated += 1,
+                            UpdateStatus::Forced => self.counts.dvl_forced += 1,
+                            UpdateStatus::Rejected(RejectReason::Chi2) => self.counts.dvl_rejected += 1,
+                            _ => self.counts.dvl_failed += 1,
+                        }
+                        rec(Aid::Dvl, status, nis, [z.x, z.y])
+                    }
+                };
+                self.push_record(r);
+            }
+            Pending::Fix(e) => {
+                self.propagate_to(t_prop);
+                let r = if self.free_inertial {
+                    self.counts.fix_unused += 1;
+                    rec(Aid::Fix, UpdateStatus::Unused, f64::NAN, nan2)
+                } else {
+                    let nav = self.sd.nav_state();
+                    let (z, h13, r, m) = fix_innovation(&self.earth, &nav, e.lat, e.lon, &e.covariance, &e.lever_arm);
+                    let (status, nis) = self.update(Aid::Fix, &z, &h13, &r);
+                    match status {
+                        UpdateStatus::Updated => self.counts.fix_updated += 1,
+                        UpdateStatus::Forced => self.counts.fix_forced += 1,
+                        UpdateStatus::Rejected(RejectReason::Chi2) => self.counts.fix_rejected += 1,
+                        _ => self.counts.fix_failed += 1,
+                    }
+                    rec(Aid::Fix, status, nis, [z.x * m.x, z.y * m.y])
+                };
+                self.push_record(r);
+            }
+        }
+    }
+
+    /// Gate, update, feed back and reset.
+    fn update(&mut self, aid: Aid, z: &Vector2<f64>, h13: &SMatrix<f64, 2, 13>, r: &Matrix2<f64>) -> (UpdateStatus, f64) {
+        let mut h = SMatrix::<f64, 2, N>::zeros();
+        h.fixed_view_mut::<2, 13>(0, 0).copy_from(h13);
+        // The NIS reported is the measurement's against the filter's prediction (adaptive
+        // filters form their own S in the update).
+        let p = self.filter.covariance();
+        let s = h * p * h.transpose() + r;
+        let nis_prior = s.try_inverse().map(|si| (z.transpose() * si * z)[0]).unwrap_or(f64::INFINITY);
+        let gate = if aid == Aid::Fix { self.gate_fix.as_mut() } else { self.gate_dvl.as_mut() };
+        let (status, _) = match gate {
+            Some(g) => match g.update(self.filter.as_mut(), z, &h, r) {
+                GateOutcome::Accepted(inn) => (UpdateStatus::Updated, inn.nis),
+                GateOutcome::Forced(inn) => (UpdateStatus::Forced, inn.nis),
+                GateOutcome::Rejected { reason: RejectReason::FilterError, nis } => (UpdateStatus::Failed, nis),
+                GateOutcome::Rejected { reason, nis } => (UpdateStatus::Rejected(reason), nis),
+            },
+            None => match self.filter.update(z, &h, r) {
+                Ok(inn) => (UpdateStatus::Updated, inn.nis),
+                Err(_) => (UpdateStatus::Failed, f64::NAN),
+            },
+        };
+        if matches!(status, UpdateStatus::Updated | UpdateStatus::Forced) {
+            let xn = self.filter.state();
+            let x: StateVector = xn.fixed_rows::<13>(0).into_owned();
+            feedback(&mut self.sd, &mut self.corr, &x);
+            self.jump_vel = -Vector2::new(x[idx::VE], x[idx::VN]);
+            (self.jump_lat, self.jump_lon) = (-x[idx::LAT], -x[idx::LON]);
+            if N == 16 {
+                self.corr.accel += Vector3::new(xn[13], xn[14], xn[15]);
+            }
+            self.filter.set_state(&SVector::zeros());
+        }
+        (status, nis_prior)
+    }
+
+    // ---- outputs ----
+
+    fn covariance_now(&self) -> SMatrix<f64, N, N> {
+        let p = self.filter.covariance();
+        let step = self.t_mech - self.t_filter;
+        if step <= TIME_TOL {
+            return p;
+        }
+        // Preview the propagation to the state's time (no FEJ/OC, nothing committed).
+        let a = system_matrix(&self.earth, &self.lin_nav, &self.lin_f, &self.fm.tau);
+        let a_n = self.ext.embed_a::<N>(&a, &self.lin_nav.c_bn);
+        let (phi, q) = exact_discretisation(&a_n, &self.qc_n, step);
+        phi * p * phi.transpose() + q
+    }
+
+    fn solution(&self) -> Solution {
+        let nav = self.sd.nav_state();
+        let p = self.covariance_now();
+        let rm = self.earth.meridian_radius(nav.lat) + nav.h;
+        let rn = (self.earth.transverse_radius(nav.lat) + nav.h) * nav.lat.cos();
+        let sd = |i: usize| p[(i, i)].max(0.0).sqrt();
+        let (heading, pitch, roll) = euler_from_dcm(&nav.c_bn);
+        let c = &self.corr;
+        let mut names: Vec<&'static str> = crate::error_model::idx::NAMES.to_vec();
+        if N == 16 {
+            names.extend(ACCEL_NAMES);
+        }
+        Solution {
+            t: self.t_mech,
+            nav,
+            heading,
+            pitch,
+            roll,
+            sigma_north: sd(idx::LAT) * rm,
+            sigma_east: sd(idx::LON) * rn,
+            sigma_velocity: [sd(idx::VE), sd(idx::VN)],
+            sigma_tilt: [sd(idx::PHI_E), sd(idx::PHI_N)],
+            sigma_heading: sd(idx::PHI_U),
+            covariance: DMatrix::from_fn(N, N, |i, j| p[(i, j)]),
+            state_names: names,
+            sensors: SensorErrors {
+                gyro_drift: [c.gyro.x, c.gyro.y, c.gyro.z],
+                accel_bias: (N == 16).then_some([c.accel.x, c.accel.y, c.accel.z]),
+                dvl_offset: c.dvl_offset,
+                drift_angle: c.drift_angle,
+                scale_factor: c.scale,
+            },
+        }
+    }
+
+    fn position_covariance(&self) -> Matrix2<f64> {
+        let p = self.filter.covariance();
+        Matrix2::new(p[(0, 0)], p[(0, 1)], p[(1, 0)], p[(1, 1)])
+    }
+
+    fn heading_variance(&self) -> f64 {
+        self.filter.covariance()[(idx::PHI_U, idx::PHI_U)]
+    }
+}
+
+/// State of an alignment in progress.
+#[derive(Debug, Clone)]
+struct Aligning {
+    lat: f64,
+    lon: f64,
+    depth: f64,
+    window: f64,
+    t_begin: Option<f64>,
+    t_last: f64,
+    sum_f: Vector3<f64>,
+    sum_w: Vector3<f64>,
+    time: f64,
+    samples: u64,
+    counts: AidCounts,
+}
+
+enum Inner {
+    Aligning(Box<Aligning>),
+    S13(Box<Core<SphericalEarth, 13>>),
+    S16(Box<Core<SphericalEarth, 16>>),
+    W13(Box<Core<Wgs84, 13>>),
+    W16(Box<Core<Wgs84, 16>>),
+}
+
+macro_rules! with_core {
+    ($inner:expr, $c:ident => $body:expr, $aligning:ident => $alt:expr) => {
+        match $inner {
+            Inner::S13($c) => $body,
+            Inner::S16($c) => $body,
+            Inner::W13($c) => $body,
+            Inner::W16($c) => $body,
+            Inner::Aligning($aligning) => $alt,
+        }
+    };
+}
+
+/// The streaming SINS/DVL navigator (module docs).
+pub struct Navigator {
+    cfg: NavConfig,
+    inner: Inner,
+}
+
+impl std::fmt::Debug for Navigator {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Navigator").field("time", &self.time()).field("aligned", &self.is_aligned()).finish()
+    }
+}
+
+fn check_vec(what: &'static str, t: f64, field: &'static str, v: &[f64]) -> Result<(), NavError> {
+    if v.iter().all(|x| x.is_finite()) {
+        Ok(())
+    } else {
+        Err(NavError::NonFinite { what, t, field })
+    }
+}
+
+impl Navigator {
+    /// A navigator from a configuration and a start.
+    pub fn new(cfg: &NavConfig, start: Start) -> Result<Navigator, NavError> {
+        cfg.validate().map_err(|e| NavError::Config(format!("{e:#}")))?;
+        let inner = match start {
+            Start::Given { t, nav } => {
+                let ok = [t, nav.lat, nav.lon, nav.h].iter().all(|v| v.is_finite()) && nav.vel.iter().chain(nav.c_bn.iter()).all(|v| v.is_finite());
+                if !ok {
+                    return Err(NavError::NonFinite { what: "start", t, field: "nav" });
+                }
+                if nav.lat.abs() > std::f64::consts::FRAC_PI_2 {
+                    return Err(NavError::Config(format!("start latitude {} rad is beyond a pole", nav.lat)));
+                }
+                Self::core(cfg, t, &nav, Vector3::zeros(), AidCounts::default())?
+            }
+            Start::Align { lat, lon, depth, window } => {
+                if !(window > 0.0 && window.is_finite()) {
+                    return Err(NavError::Alignment(format!("the alignment window must be a positive time, got {window} s")));
+                }
+                if !(lat.abs() <= std::f64::consts::FRAC_PI_2 && lon.is_finite() && depth.is_finite()) {
+                    return Err(NavError::Alignment("the alignment position is not a valid latitude/longitude/depth".into()));
+                }
+                Inner::Aligning(Box::new(Aligning {
+                    lat,
+                    lon,
+                    depth,
+                    window,
+                    t_begin: None,
+                    t_last: f64::NEG_INFINITY,
+                    sum_f: Vector3::zeros(),
+                    sum_w: Vector3::zeros(),
+                    time: 0.0,
+                    samples: 0,
+                    counts: AidCounts::default(),
+                }))
+            }
+        };
+        Ok(Navigator { cfg: cfg.clone(), inner })
+    }
+
+    fn core(cfg: &NavConfig, t: f64, nav: &NavState, rate: Vector3<f64>, counts: AidCounts) -> Result<Inner, NavError> {
+        let inner = match (cfg.earth, cfg.filter.states) {
+            (EarthChoice::Seed, 13) => Inner::S13(Box::new(Core::new(SphericalEarth::SEED, cfg, t, nav, rate)?)),
+            (EarthChoice::Seed, 16) => Inner::S16(Box::new(Core::new(SphericalEarth::SEED, cfg, t, nav, rate)?)),
+            (EarthChoice::Wgs84, 13) => Inner::W13(Box::new(Core::new(Wgs84, cfg, t, nav, rate)?)),
+            (EarthChoice::Wgs84, 16) => Inner::W16(Box::new(Core::new(Wgs84, cfg, t, nav, rate)?)),
+            (_, n) => return Err(NavError::Config(format!("`filter.states` must be 13 or 16, got {n}"))),
+        };
+        let mut inner = inner;
+        with_core!(&mut inner, c => c.counts = counts, _a => {});
+        Ok(inner)
+    }
+
+    /// True once the navigation has started (after the alignment window, if any).
+    pub fn is_aligned(&self) -> bool {
+        !matches!(self.inner, Inner::Aligning(_))
+    }
+
+    /// The time of the mechanized state, s (during alignment: of the last IMU sample).
+    pub fn time(&self) -> f64 {
+        with_core!(&self.inner, c => c.t_mech, a => a.t_last)
+    }
+
+    /// Feed one event.
+    pub fn push(&mut self, ev: &Event) -> Result<(), NavError> {
+        match ev {
+            Event::Imu(e) => self.imu(e),
+            Event::Dvl(e) => self.dvl(e),
+            Event::Depth(e) => self.depth(e),
+            Event::Fix(e) => self.fix(e),
+            Event::Tick(t) => self.tick(*t),
+        }
+    }
+
+    /// An IMU sample.
+    pub fn imu(&mut self, e: &ImuEvent) -> Result<(), NavError> {
+        if !e.t.is_finite() {
+            return Err(NavError::NonFinite { what: "IMU sample", t: e.t, field: "t" });
+        }
+        if !(e.dt.is_finite()) {
+            return Err(NavError::NonFinite { what: "IMU sample", t: e.t, field: "dt" });
+        }
+        if e.dt <= 0.0 {
+            return Err(NavError::NotPositive { what: "IMU sample", t: e.t, field: "dt", value: e.dt });
+        }
+        check_vec("IMU sample", e.t, "dtheta", e.dtheta.as_slice())?;
+        check_vec("IMU sample", e.t, "dv", e.dv.as_slice())?;
+        if let Inner::Aligning(a) = &mut self.inner {
+            if e.t <= a.t_last {
+                return Err(NavError::TimeOrder { what: "IMU sample", t: e.t, now: a.t_last });
+            }
+            if a.t_last.is_finite() && e.t - a.t_last > self.cfg.max_imu_gap {
+                return Err(NavError::Gap { t: e.t, gap: e.t - a.t_last, max: self.cfg.max_imu_gap });
+            }
+            let begin = *a.t_begin.get_or_insert(e.t - e.dt);
+            // Samples that end within the window (to half a sample) are the alignment's.
+            if e.t <= begin + a.window + 0.5 * e.dt {
+                a.sum_f += e.dv;
+                a.sum_w += e.dtheta;
+                a.time += e.dt;
+                a.samples += 1;
+                a.t_last = e.t;
+                a.counts.imu_alignment += 1;
+                return Ok(());
+            }
+            // The window is over: align, start at its end, then take this sample.
+            let start = self.finish_alignment()?;
+            self.inner = start;
+        }
+        with_core!(&mut self.inner, c => c.imu(e), _a => unreachable!("aligned above"))
+    }
+
+    fn finish_alignment(&self) -> Result<Inner, NavError> {
+        let Inner::Aligning(a) = &self.inner else { unreachable!() };
+        if a.samples < 2 {
+            return Err(NavError::Alignment(format!("the window of {} s holds {} IMU samples; at least 2 are needed", a.window, a.samples)));
+        }
+        let f = a.sum_f / a.time;
+        let w = a.sum_w / a.time;
+        let earth = self.cfg.earth.model();
+        let g = earth.gravity(a.lat, -a.depth);
+        if (f.norm() - g).abs() > 0.05 * g || w.norm() > 10.0 * earth.rate().max(Wgs84::OMEGA) {
+            return Err(NavError::Alignment(format!(
+                "the first {} s are not stationary (mean |f| {:.3} m/s² vs g {g:.3}, mean |ω| {:.2e} rad/s): give the attitude instead",
+                a.window,
+                f.norm(),
+                w.norm()
+            )));
+        }
+        let c_bn = crate::commands::logs::alignment::triad(&f, &w, a.lat).ok_or_else(|| NavError::Alignment("specific force and rate are parallel".into()))?;
+        let nav = NavState { lat: a.lat, lon: a.lon, h: -a.depth, vel: Vector3::zeros(), c_bn };
+        Self::core(&self.cfg, a.t_last, &nav, w, a.counts)
+    }
+
+    fn aiding_during_alignment(&mut self, aid: Aid) -> bool {
+        if let Inner::Aligning(a) = &mut self.inner {
+            match aid {
+                Aid::Dvl => a.counts.dvl_unused += 1,
+                Aid::Depth => a.counts.depth_unused += 1,
+                Aid::Fix => a.counts.fix_unused += 1,
+                Aid::Tick => a.counts.ticks += 1,
+            }
+            true
+        } else {
+            false
+        }
+    }
+
+    /// A DVL ping.
+    pub fn dvl(&mut self, e: &DvlEvent) -> Result<(), NavError> {
+        if let Some(v) = &e.velocity {
+            check_vec("DVL ping", e.t, "velocity", v.as_slice())?;
+        }
+        if let Some(c) = &e.covariance {
+            check_vec("DVL ping", e.t, "covariance", c.as_slice())?;
+            let sym = (c - c.transpose()).abs().max() <= 1e-9 * c.abs().max();
+            if !sym || c.cholesky().is_none() {
+                return Err(NavError::Covariance { what: "DVL ping", t: e.t });
+            }
+        }
+        if self.aiding_during_alignment(Aid::Dvl) {
+            return Ok(());
+        }
+        with_core!(&mut self.inner, c => c.aid(Pending::Dvl(*e)), _a => unreachable!())
+    }
+
+    /// A depth reading.
+    pub fn depth(&mut self, e: &DepthEvent) -> Result<(), NavError> {
+        check_vec("depth reading", e.t, "depth", &[e.depth])?;
+        check_vec("depth reading", e.t, "sigma", &[e.sigma])?;
+        if e.sigma < 0.0 {
+            return Err(NavError::NotPositive { what: "depth reading", t: e.t, field: "sigma", value: e.sigma });
+        }
+        if self.aiding_during_alignment(Aid::Depth) {
+            return Ok(());
+        }
+        with_core!(&mut self.inner, c => c.aid(Pending::Depth(*e)), _a => unreachable!())
+    }
+
+    /// A position fix.
+    pub fn fix(&mut self, e: &FixEvent) -> Result<(), NavError> {
+        check_vec("position fix", e.t, "lat/lon", &[e.lat, e.lon])?;
+        check_vec("position fix", e.t, "covariance", e.covariance.as_slice())?;
+        check_vec("position fix", e.t, "lever_arm", e.lever_arm.as_slice())?;
+        let c = &e.covariance;
+        if (c[(0, 1)] - c[(1, 0)]).abs() > 1e-9 * c.abs().max() || c.cholesky().is_none() {
+            return Err(NavError::Covariance { what: "position fix", t: e.t });
+        }
+        if e.lat.abs() > std::f64::consts::FRAC_PI_2 {
+            return Err(NavError::Config(format!("position fix at t = {} s: latitude {} rad is beyond a pole", e.t, e.lat)));
+        }
+        if self.aiding_during_alignment(Aid::Fix) {
+            return Ok(());
+        }
+        with_core!(&mut self.inner, c => c.aid(Pending::Fix(*e)), _a => unreachable!())
+    }
+
+    /// A filter epoch without a measurement at time `t` (outages, dropouts).
+    pub fn tick(&mut self, t: f64) -> Result<(), NavError> {
+        if self.aiding_during_alignment(Aid::Tick) {
+            return Ok(());
+        }
+        with_core!(&mut self.inner, c => c.aid(Pending::Tick(t)), _a => unreachable!())
+    }
+
+    /// Take the update records produced since the last call (oldest first).
+    pub fn take_records(&mut self) -> impl Iterator<Item = UpdateRecord> + '_ {
+        let empty: &mut VecDeque<UpdateRecord> = match &mut self.inner {
+            Inner::Aligning(_) => return None.into_iter().flatten(),
+            Inner::S13(c) => &mut c.records,
+            Inner::S16(c) => &mut c.records,
+            Inner::W13(c) => &mut c.records,
+            Inner::W16(c) => &mut c.records,
+        };
+        Some(empty.drain(..)).into_iter().flatten()
+    }
+
+    /// The most recent update record, if any is waiting.
+    pub fn last_record(&self) -> Option<&UpdateRecord> {
+        with_core!(&self.inner, c => c.records.back(), _a => None)
+    }
+
+    /// Counts of events by aid and outcome.
+    pub fn counts(&self) -> AidCounts {
+        with_core!(&self.inner, c => c.counts, a => a.counts)
+    }
+
+    /// Measurements waiting for the IMU to reach their time.
+    pub fn pending(&self) -> usize {
+        with_core!(&self.inner, c => c.queue.len(), _a => 0)
+    }
+
+    /// The solution at the mechanization's time (None during alignment).
+    pub fn solution(&self) -> Option<Solution> {
+        with_core!(&self.inner, c => Some(c.solution()), _a => None)
+    }
+
+    /// The navigation state alone (None during alignment).
+    pub fn nav_state(&self) -> Option<NavState> {
+        with_core!(&self.inner, c => Some(c.sd.nav_state()), _a => None)
+    }
+
+    /// The filter's covariance of (δL, δλ) at the last filter epoch, rad².
+    pub fn position_covariance(&self) -> Option<Matrix2<f64>> {
+        with_core!(&self.inner, c => Some(c.position_covariance()), _a => None)
+    }
+
+    /// The filter's variance of the heading error at the last filter epoch, rad².
+    pub fn heading_variance(&self) -> Option<f64> {
+        with_core!(&self.inner, c => Some(c.heading_variance()), _a => None)
+    }
+
+    /// The true-minus-nothing sensor corrections fed back so far (gyro drift, accelerometer
+    /// bias, DVL errors).
+    pub fn corrections(&self) -> Option<Corrections> {
+        with_core!(&self.inner, c => Some(c.corr), _a => None)
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &NavConfig {
+        &self.cfg
+    }
+
+    /// Diagnostic (simulation only): linearise the next epoch's A and H at a supplied state
+    /// (the truth) instead of the estimate, as the linear covariance analysis does.
+    #[doc(hidden)]
+    pub fn set_linearisation(&mut self, l: Option<Linearisation>) {
+        with_core!(&mut self.inner, c => c.oracle = l, _a => {})
+    }
+
+    /// Diagnostic: the specific force in the navigation frame the truth implies at `nav`.
+    #[doc(hidden)]
+    pub fn truth_force(&self, nav: &NavState) -> Vector3<f64> {
+        specific_force_n(self.cfg.earth.model().as_ref(), nav, &Vector3::zeros())
+    }
+}
