@@ -6,11 +6,12 @@
 //! - `predict_full_q`: Van Loan's full Q_k (the factored filters factor Q each step);
 //! - `update`: one 2-component DVL update (diagonal R).
 
-use auvnav::error_model::{M, N};
+use auvnav::ins::error_model::{M, N};
 use auvnav::filters::{make_filter, FilterKind, KalmanFilter};
-use auvnav::params::builtin;
-use auvnav::real::{cast, Real};
-use auvnav::seed::{Discretisation, NoiseScale, SeedModel};
+use auvnav::paper::params::builtin;
+use auvnav::math::real::{cast, Real};
+use auvnav::math::discretize::Discretisation;
+use auvnav::paper::seed::{NoiseScale, SeedModel};
 use clap::ValueEnum;
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
 use nalgebra::{SMatrix, SVector};

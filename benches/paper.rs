@@ -6,8 +6,9 @@
 
 use auvnav::analysis::linear_mc::{run, LinearCase};
 use auvnav::filters::{make_filter, FilterKind};
-use auvnav::params::builtin;
-use auvnav::seed::{Discretisation, NoiseScale, SeedModel};
+use auvnav::paper::params::builtin;
+use auvnav::math::discretize::Discretisation;
+use auvnav::paper::seed::{NoiseScale, SeedModel};
 use criterion::{criterion_group, criterion_main, Criterion};
 
 fn case(runs: usize) -> LinearCase {

@@ -8,9 +8,9 @@ fn bench(c: &mut Criterion) {
     let bytes = std::fs::read(&path).expect("../shared/data/pd0/RDI_withBT.000");
     let mut g = c.benchmark_group("pd0");
     g.throughput(Throughput::Bytes(bytes.len() as u64));
-    g.bench_function("decode RDI_withBT.000", |b| b.iter(|| auvnav::pd0::decode(std::hint::black_box(&bytes))));
-    let p = auvnav::pd0::decode(&bytes);
-    let cfg = auvnav::dead_reckoning::DrConfig {
+    g.bench_function("decode RDI_withBT.000", |b| b.iter(|| auvnav::formats::pd0::decode(std::hint::black_box(&bytes))));
+    let p = auvnav::formats::pd0::decode(&bytes);
+    let cfg = auvnav::nav::dead_reckoning::DrConfig {
         bt_sigma: 0.03,
         heading_sigma: 0.017,
         accel_psd: 0.01,

@@ -3,11 +3,11 @@
 //! generated once outside the timing, as the Monte Carlo shares it between runs).
 //! Run: `cargo bench --bench simulation`.
 
-use auvnav::closed_loop::{self, RunOptions};
+use auvnav::sim::closed_loop::{self, RunOptions};
 use auvnav::earth::SphericalEarth;
 use auvnav::filters::FilterKind;
-use auvnav::scenario::Scenario;
-use auvnav::strapdown::Strapdown;
+use auvnav::sim::scenario::Scenario;
+use auvnav::ins::strapdown::Strapdown;
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion, Throughput};
 use std::hint::black_box;
 

@@ -3,10 +3,10 @@
 //! (default examples/logs/scenario.toml, examples/logs, seed 1). Writes imu.csv (FRD axes,
 //! deg/s, m/s²: to exercise the conversions), dvl.csv (rfu, m/s, with Janus beam velocities),
 //! depth.csv and truth.csv (1 Hz: time, latitude, longitude, depth, heading, pitch, roll).
-use auvnav::closed_loop::truth;
-use auvnav::dvl::{DepthSim, DvlSim, Ping};
-use auvnav::imu::ImuSim;
-use auvnav::scenario::Scenario;
+use auvnav::sim::closed_loop::truth;
+use auvnav::sim::sensors::{DepthSim, DvlSim, Ping};
+use auvnav::sim::imu::ImuSim;
+use auvnav::sim::scenario::Scenario;
 use nalgebra::Vector3;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;

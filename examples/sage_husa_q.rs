@@ -4,8 +4,9 @@
 //! Run: `cargo run --release --example sage_husa_q` (quoted in docs/filters.md).
 
 use auvnav::filters::{KalmanFilter, SageHusa, SageHusaTuning, Vb, VbTuning};
-use auvnav::params::builtin;
-use auvnav::seed::{Discretisation, NoiseScale, SeedModel};
+use auvnav::paper::params::builtin;
+use auvnav::math::discretize::Discretisation;
+use auvnav::paper::seed::{NoiseScale, SeedModel};
 use nalgebra::{SMatrix, SVector};
 use rand::SeedableRng;
 use rand_distr::{Distribution, StandardNormal};

@@ -6,9 +6,10 @@ use auvnav::analysis::consistency::{Monitor, MonitorConfig};
 use auvnav::analysis::huang2018::{self, Entry, NoiseModel};
 use auvnav::analysis::linear_mc::{self, LinearCase, LinearResult};
 use auvnav::filters::{make_filter, FilterKind, KalmanFilter};
-use auvnav::params::builtin;
-use auvnav::real::Real;
-use auvnav::seed::{Discretisation, NoiseScale, SeedModel};
+use auvnav::paper::params::builtin;
+use auvnav::math::real::Real;
+use auvnav::math::discretize::Discretisation;
+use auvnav::paper::seed::{NoiseScale, SeedModel};
 use nalgebra::{SMatrix, SVector};
 
 fn seed_case(truth: NoiseScale, runs: usize) -> LinearCase {

@@ -1,10 +1,12 @@
 //! The first-estimates-Jacobian closed loop (`filter.jacobians = "fej"`) on the seed's straight
 //! run with its printed 1°/h gyro, against the linear covariance analysis of `auvnav paper`.
 
-use auvnav::closed_loop::{self, Jacobians, RunOptions};
+use auvnav::ins::error_model::Jacobians;
+use auvnav::sim::closed_loop::{self, RunOptions};
 use auvnav::filters::FilterKind;
-use auvnav::scenario::Scenario;
-use auvnav::seed::{Discretisation, NoiseScale, SeedModel};
+use auvnav::sim::scenario::Scenario;
+use auvnav::math::discretize::Discretisation;
+use auvnav::paper::seed::{NoiseScale, SeedModel};
 use nalgebra::{SMatrix, SVector};
 
 fn scenario(path: &str) -> Scenario {
@@ -15,7 +17,7 @@ fn scenario(path: &str) -> Scenario {
 /// discretisation, conventional filter).
 fn linear_sigma(params: &str) -> Vec<f64> {
     use auvnav::filters::make_filter;
-    let m = SeedModel::new(auvnav::params::builtin(params).unwrap());
+    let m = SeedModel::new(auvnav::paper::params::builtin(params).unwrap());
     let one = NoiseScale::ONE;
     let mut f = make_filter::<f64, 13, 2>(FilterKind::Conventional, SVector::zeros(), SMatrix::from_diagonal(&m.p0_diag(&one)));
     (1..=m.epochs)

@@ -3,10 +3,11 @@
 //! accepted measurement is exactly the filter's own update.
 
 use auvnav::analysis::linear_mc::{self, LinearCase};
-use auvnav::error_model::{M, N};
+use auvnav::ins::error_model::{M, N};
 use auvnav::filters::{make_filter, FilterKind, Gate, GateOutcome, RejectReason};
-use auvnav::params::builtin;
-use auvnav::seed::{Discretisation, NoiseScale, SeedModel};
+use auvnav::paper::params::builtin;
+use auvnav::math::discretize::Discretisation;
+use auvnav::paper::seed::{NoiseScale, SeedModel};
 use nalgebra::{SMatrix, SVector};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;

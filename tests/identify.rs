@@ -4,10 +4,11 @@
 
 use auvnav::analysis::identify::{fisher_direct, Model};
 use auvnav::commands::identify::{identify_seed, seed_sources};
-use auvnav::error_model::idx;
+use auvnav::ins::error_model::idx;
 use auvnav::filters::{make_filter, FilterKind};
-use auvnav::params::builtin;
-use auvnav::seed::{Discretisation, NoiseScale, SeedModel};
+use auvnav::paper::params::builtin;
+use auvnav::math::discretize::Discretisation;
+use auvnav::paper::seed::{NoiseScale, SeedModel};
 use nalgebra::{SMatrix, SVector};
 
 fn short_model(epochs: usize, name: &str) -> SeedModel {

@@ -5,11 +5,12 @@
 use auvnav::analysis::diagnostics::PdDiagnostics;
 use auvnav::analysis::linear_mc::{self, LinearCase, LinearResult};
 use auvnav::commands::paper::ill_conditioned;
-use auvnav::error_model::{M, N};
+use auvnav::ins::error_model::{M, N};
 use auvnav::filters::{make_filter, FilterKind};
-use auvnav::params::builtin;
-use auvnav::real::{cast, widen, Real};
-use auvnav::seed::{Discretisation, NoiseScale, SeedModel};
+use auvnav::paper::params::builtin;
+use auvnav::math::real::{cast, widen, Real};
+use auvnav::math::discretize::Discretisation;
+use auvnav::paper::seed::{NoiseScale, SeedModel};
 use nalgebra::{Matrix3, SMatrix, SVector, Vector2};
 
 fn covariance_run<T: Real>(model: &SeedModel, kind: FilterKind) -> LinearResult {

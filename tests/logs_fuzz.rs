@@ -5,10 +5,10 @@
 //! (scripts/fuzz.sh does).
 
 use auvnav::commands::waterlinked::{drive, WlNavigator};
-use auvnav::dead_reckoning::DrConfig;
+use auvnav::nav::dead_reckoning::DrConfig;
 use auvnav::filters::FilterKind;
-use auvnav::logs::{parse_depth, parse_dvl, parse_imu};
-use auvnav::waterlinked::parse_line;
+use auvnav::formats::logs::{parse_depth, parse_dvl, parse_imu};
+use auvnav::formats::waterlinked::parse_line;
 use proptest::prelude::*;
 use std::sync::OnceLock;
 

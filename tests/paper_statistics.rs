@@ -5,8 +5,9 @@
 
 use auvnav::analysis::linear_mc::{run, run_with, LinearCase, LinearResult};
 use auvnav::filters::{make_filter, FilterKind};
-use auvnav::params::builtin;
-use auvnav::seed::{Discretisation, NoiseScale, SeedModel};
+use auvnav::paper::params::builtin;
+use auvnav::math::discretize::Discretisation;
+use auvnav::paper::seed::{NoiseScale, SeedModel};
 
 fn case(params: &str, truth: NoiseScale, runs: usize) -> LinearCase {
     LinearCase {

@@ -5,9 +5,9 @@
 //! 0 when at least one ensemble is valid and 2 (with the file named) when none is.
 
 use auvnav::commands::process::dead_reckon;
-use auvnav::dead_reckoning::DrConfig;
+use auvnav::nav::dead_reckoning::DrConfig;
 use auvnav::filters::FilterKind;
-use auvnav::pd0::{self, Pd0};
+use auvnav::formats::pd0::{self, Pd0};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 

@@ -2,7 +2,7 @@
 //! with random edits, splices and cuts. The reader must not panic and must account for every
 //! byte. `PROPTEST_CASES=100000 cargo test --release --test pd0_fuzz` runs it longer.
 
-use auvnav::pd0;
+use auvnav::formats::pd0;
 use proptest::prelude::*;
 use std::sync::OnceLock;
 

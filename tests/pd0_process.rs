@@ -1,7 +1,7 @@
 //! `auvnav process --pd0` and `auvnav pd0` end to end on real recordings, checked against
 //! oracles computed here independently of the code under test.
 
-use auvnav::pd0;
+use auvnav::formats::pd0;
 use std::path::PathBuf;
 use std::process::Command;
 

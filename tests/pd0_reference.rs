@@ -2,7 +2,7 @@
 //! real recordings in ../shared/data/pd0, see that folder's README) and the README's
 //! checksum-valid ensemble counts.
 
-use auvnav::pd0::{self, Pd0};
+use auvnav::formats::pd0::{self, Pd0};
 use std::path::PathBuf;
 
 fn data(name: &str) -> PathBuf {

@@ -4,10 +4,11 @@
 //! The oracle is a second, independent algorithm (the covariance-form Joseph update, which
 //! shares no code with the factored updates).
 
-use auvnav::error_model::{M, N};
+use auvnav::ins::error_model::{M, N};
 use auvnav::filters::{make_filter, FilterKind, KalmanFilter};
-use auvnav::params::builtin;
-use auvnav::seed::{Discretisation, NoiseScale, SeedModel};
+use auvnav::paper::params::builtin;
+use auvnav::math::discretize::Discretisation;
+use auvnav::paper::seed::{NoiseScale, SeedModel};
 use nalgebra::{DMatrix, SMatrix, SVector};
 use proptest::prelude::*;
 use rand::{Rng, SeedableRng};
@@ -211,7 +212,7 @@ proptest! {
 /// f32: on random well-conditioned systems the factored filters in single precision follow
 /// the f64 Joseph filter to single-precision accuracy (the oracle is the f64 run).
 fn check_random_f32<const K: usize, const L: usize>(seed: u64, full_r: bool, q_rank: usize) -> Result<(), TestCaseError> {
-    use auvnav::real::{cast, widen};
+    use auvnav::math::real::{cast, widen};
     let sys = random_system::<K, L>(seed, full_r, q_rank);
     let x0 = SVector::<f64, K>::from_fn(|i, _| i as f64 * 0.1);
     let mut j = make_filter::<f64, K, L>(FilterKind::Joseph, x0, sys.p0);

@@ -2,11 +2,12 @@
 //! loop) against independent oracles: the truth itself, closed-form INS error solutions, the
 //! linear covariance analysis of `auvnav paper`, χ² statistics, and invariances.
 
-use auvnav::closed_loop::{self, RunOptions, Status};
+use auvnav::sim::closed_loop::{self, RunOptions, Status};
 use auvnav::filters::FilterKind;
-use auvnav::nav::NavState;
-use auvnav::scenario::{Initial, Scenario};
-use auvnav::seed::{Discretisation, NoiseScale, SeedModel};
+use auvnav::ins::NavState;
+use auvnav::sim::scenario::{Initial, Scenario};
+use auvnav::math::discretize::Discretisation;
+use auvnav::paper::seed::{NoiseScale, SeedModel};
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 
 fn scenario(path: &str) -> Scenario {
@@ -15,7 +16,7 @@ fn scenario(path: &str) -> Scenario {
 
 /// Remove every sensor error and initial error from a scenario (filter model included).
 fn perfect(mut sc: Scenario) -> Scenario {
-    sc.imu = auvnav::imu::ImuModel::PERFECT;
+    sc.imu = auvnav::ins::imu_model::ImuModel::PERFECT;
     sc.initial = Initial { position: 0.0, velocity: 0.0, tilt: 0.0, heading: 0.0 };
     sc.depth.noise_sigma = 0.0;
     sc.depth.bias_sigma = 0.0;
@@ -71,7 +72,7 @@ fn error_free_sensors_reproduce_the_straight_run_and_the_lawnmower() {
 }
 
 /// A stationary INS at the equator with an initial tilt φ_E0 and heading error ψ₀, error-free
-/// sensors. The linear error equations (crate::error_model, L = 0, v = 0) split into
+/// sensors. The linear error equations (crate::ins::error_model, L = 0, v = 0) split into
 /// δL̇ = δV_N/R, δV̇_N = g φ_E, φ̇_E = −Ω φ_U − δV_N/R, φ̇_U = Ω (φ_E + δL), whose exact solution
 /// is (Ω = ω_ie, ω_s = √(g/R), k = ω_s²/(ω_s² − Ω²)):
 ///   φ_E + δL = φ_E0 cos Ωt − ψ₀ sin Ωt,  φ_U = φ_E0 sin Ωt + ψ₀ cos Ωt   (azimuth coupling),
@@ -163,11 +164,11 @@ fn stationary_tilt_error_oscillates_at_the_schuler_period_with_the_closed_form_c
     }
 }
 
-/// The linear covariance analysis of `auvnav paper` (crate::seed::SeedModel, seed
+/// The linear covariance analysis of `auvnav paper` (crate::paper::seed::SeedModel, seed
 /// discretisation, conventional filter): its σ_H per epoch.
 fn linear_sigma(params: &str) -> Vec<f64> {
     use auvnav::filters::make_filter;
-    let m = SeedModel::new(auvnav::params::builtin(params).unwrap());
+    let m = SeedModel::new(auvnav::paper::params::builtin(params).unwrap());
     let one = NoiseScale::ONE;
     let mut f = make_filter::<f64, 13, 2>(FilterKind::Conventional, SVector::zeros(), SMatrix::from_diagonal(&m.p0_diag(&one)));
     (1..=m.epochs)
@@ -254,7 +255,7 @@ fn injected_errors_are_estimated_with_the_right_sign() {
     for sign in [1.0, -1.0] {
         let bias = Vector3::new(sign * 1e-5, 0.0, 0.0);
         let opt = RunOptions {
-            truth_imu: Some(auvnav::imu::ImuModel::PERFECT),
+            truth_imu: Some(auvnav::ins::imu_model::ImuModel::PERFECT),
             truth_dvl: Some(quiet_dvl.clone()),
             inject: closed_loop::Injection { phi: None, gyro_bias: Some(bias), accel_bias: None },
             keep_rows: true,
@@ -280,7 +281,7 @@ fn injected_errors_are_estimated_with_the_right_sign() {
     for sign in [1.0, -1.0] {
         let phi = Vector3::new(0.0, 0.0, sign * 3.0 * sc.initial.heading);
         let opt = RunOptions {
-            truth_imu: Some(auvnav::imu::ImuModel::PERFECT),
+            truth_imu: Some(auvnav::ins::imu_model::ImuModel::PERFECT),
             truth_dvl: Some(quiet_dvl.clone()),
             inject: closed_loop::Injection { phi: Some(phi), gyro_bias: Some(Vector3::zeros()), accel_bias: None },
             keep_rows: true,
@@ -415,7 +416,7 @@ fn altitude_lock_loss_and_outliers_are_handled_and_counted() {
 /// φ ≈ 1e-4…1e-3 rad.
 #[test]
 fn stationary_ins_follows_the_linear_error_model_at_25_degrees() {
-    use auvnav::error_model::{system_matrix, CorrelationTimes, StateMatrix, StateVector};
+    use auvnav::ins::error_model::{system_matrix, CorrelationTimes, StateMatrix, StateVector};
     let text = std::fs::read_to_string("scenarios/seed-straight.toml").unwrap().replace("speed = \"8 kn\"", "speed = \"0 kn\"");
     let mut sc = perfect(Scenario::from_str(&text, "stationary-25").unwrap()).with_imu_rate(20.0).unwrap();
     sc.epochs = 1200; // 12 000 s: 2.4 Schuler periods, 0.2 rad of Foucault rotation.
@@ -475,7 +476,7 @@ fn lever_arm_is_compensated_in_turns() {
     dvl.noise_sigma = 1e-6;
     let mut sc0 = sc.clone();
     sc0.initial = Initial { position: 0.0, velocity: 0.0, tilt: 0.0, heading: 0.0 };
-    let opt = RunOptions { truth_imu: Some(auvnav::imu::ImuModel::PERFECT), truth_dvl: Some(dvl), ..Default::default() };
+    let opt = RunOptions { truth_imu: Some(auvnav::ins::imu_model::ImuModel::PERFECT), truth_dvl: Some(dvl), ..Default::default() };
     let r = closed_loop::run_once(&sc0, &truth, FilterKind::Joseph, 1, 0, &opt).unwrap();
     let max = r.epochs.iter().map(|e| e.err_n.hypot(e.err_e)).fold(0.0, f64::max);
     let max_nis = r.epochs.iter().map(|e| e.nis).filter(|v| v.is_finite()).fold(0.0, f64::max);
@@ -502,7 +503,7 @@ fn extended_model_estimates_an_accelerometer_bias_with_the_right_sign() {
             // 3σ of the navigation grade's 10 µg bias.
             let bias = Vector3::new(sign * 3e-4, -sign * 2e-4, 0.0);
             let opt = RunOptions {
-                truth_imu: Some(auvnav::imu::ImuModel::PERFECT),
+                truth_imu: Some(auvnav::ins::imu_model::ImuModel::PERFECT),
                 truth_dvl: Some(quiet_dvl.clone()),
                 inject: closed_loop::Injection { phi: None, gyro_bias: Some(Vector3::zeros()), accel_bias: Some(bias) },
                 ..Default::default()

@@ -2,7 +2,7 @@
 //! log, must give an error naming the file or rows all counted as used or rejected.
 #![no_main]
 
-use auvnav::logs::{parse_depth, parse_dvl, parse_imu};
+use auvnav::formats::logs::{parse_depth, parse_dvl, parse_imu};
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {

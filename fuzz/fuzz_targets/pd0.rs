@@ -3,12 +3,12 @@
 #![no_main]
 
 use auvnav::commands::process::dead_reckon;
-use auvnav::dead_reckoning::DrConfig;
+use auvnav::nav::dead_reckoning::DrConfig;
 use auvnav::filters::FilterKind;
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
-    let p = auvnav::pd0::decode(data);
+    let p = auvnav::formats::pd0::decode(data);
     let inside: usize = p.ensembles.iter().map(|e| e.size).sum();
     assert_eq!(inside + p.stats.bytes_skipped, data.len());
     let cfg = DrConfig { bt_sigma: 0.03, heading_sigma: 0.017, accel_psd: 0.01, pos0_sigma: 0.0, vel0_sigma: 5.0, filter: FilterKind::Joseph };

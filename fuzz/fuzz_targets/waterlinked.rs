@@ -3,7 +3,7 @@
 #![no_main]
 
 use auvnav::commands::waterlinked::{drive, WlNavigator};
-use auvnav::dead_reckoning::DrConfig;
+use auvnav::nav::dead_reckoning::DrConfig;
 use auvnav::filters::FilterKind;
 use libfuzzer_sys::fuzz_target;
 

@@ -9,7 +9,7 @@
 //! - whether a Cholesky factorisation in the filter's own precision succeeds;
 //! - the number of negative diagonal entries.
 
-use crate::real::Real;
+use crate::math::real::Real;
 use nalgebra::SMatrix;
 
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]

@@ -20,7 +20,7 @@
 //! independent).
 
 use crate::filters::{Joseph, KalmanFilter};
-use crate::real::{cast, widen, Real};
+use crate::math::real::{cast, widen, Real};
 use nalgebra::{Matrix2, SMatrix, SVector};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;

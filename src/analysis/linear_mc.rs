@@ -20,11 +20,12 @@
 //! number of threads.
 
 use super::diagnostics::{PdDiagnostics, PdSummary};
-use crate::error_model::{idx, MeasMatrix, StateMatrix, StateVector, M, N};
+use crate::ins::error_model::{idx, MeasMatrix, StateMatrix, StateVector, M, N};
 use crate::filters::{FilterError, Gate, GateCounts, GateOutcome, KalmanFilter, RejectReason};
-use crate::real::{cast, widen, Real};
-use crate::discretize::{transition_series, van_loan};
-use crate::seed::{Discretisation, NoiseScale, SeedModel};
+use crate::math::real::{cast, widen, Real};
+use crate::math::discretize::{transition_series, van_loan};
+use crate::math::discretize::Discretisation;
+use crate::paper::seed::{NoiseScale, SeedModel};
 use nalgebra::{Matrix2, SMatrix, SVector, SymmetricEigen};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;

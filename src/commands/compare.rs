@@ -16,12 +16,13 @@ use crate::analysis::huang2018::{self, Entry, NoiseModel};
 use crate::analysis::linear_mc::{self, LinearCase};
 use crate::commands::options::{MonitorArgs, TuningArgs};
 use crate::commands::paper::{Precision, CHECKPOINTS};
-use crate::error_model::{M, N};
+use crate::ins::error_model::{M, N};
 use crate::filters::{make_filter_tuned, FilterKind, KalmanFilter, Tuning};
-use crate::plot::{line_plot, Curve, PALETTE};
-use crate::real::{cast, Real};
+use crate::report::plot::{line_plot, Curve, PALETTE};
+use crate::math::real::{cast, Real};
 use crate::report::{num, output_dir, write_csv, write_json};
-use crate::seed::{Discretisation, NoiseScale, SeedModel};
+use crate::math::discretize::Discretisation;
+use crate::paper::seed::{NoiseScale, SeedModel};
 use anyhow::{bail, Result};
 use clap::{Args, ValueEnum};
 use nalgebra::{SMatrix, SVector};
@@ -177,8 +178,8 @@ pub fn run(a: &CompareArgs) -> Result<()> {
 /// `--scenario FILE`: every filter on the full nonlinear simulation of one scenario, with the
 /// same random numbers (run r uses the same sensor-noise streams for every filter).
 fn run_scenario(a: &CompareArgs, path: &Path, mon: &MonitorConfig) -> Result<()> {
-    use crate::closed_loop;
-    use crate::scenario::Scenario;
+    use crate::sim::closed_loop;
+    use crate::sim::scenario::Scenario;
     let sc = Scenario::from_file(path)?;
     let dir = output_dir(a.out.as_deref(), &format!("compare-{}", sc.name))?;
     let truth = closed_loop::truth(&sc);
@@ -236,7 +237,7 @@ fn run_scenario(a: &CompareArgs, path: &Path, mon: &MonitorConfig) -> Result<()>
 }
 
 fn seed_rows<T: Real>(a: &CompareArgs, c: CompareCase, tuning: &Tuning, mon: &MonitorConfig) -> Result<Vec<Row>> {
-    let params = crate::params::resolve(&a.params)?;
+    let params = crate::paper::params::resolve(&a.params)?;
     let model = SeedModel::new(params.clone());
     let truth = if c == CompareCase::Mismatched { NoiseScale::mismatched(a.mismatch_factor) } else { NoiseScale::ONE };
     let case = LinearCase { model, truth, discretisation: a.discretisation, runs: a.runs, seed: a.seed };
@@ -248,9 +249,9 @@ fn seed_rows<T: Real>(a: &CompareArgs, c: CompareCase, tuning: &Tuning, mon: &Mo
     let mut true_params = params;
     if c == CompareCase::Mismatched {
         let k = a.mismatch_factor;
-        true_params.gyro.drift_sigma = crate::units::Qty::new(k * true_params.gyro.drift_sigma.si);
-        true_params.dvl.offset_sigma = crate::units::Qty::new(k * true_params.dvl.offset_sigma.si);
-        true_params.dvl.drift_angle_sigma = crate::units::Qty::new(k * true_params.dvl.drift_angle_sigma.si);
+        true_params.gyro.drift_sigma = crate::math::units::Qty::new(k * true_params.gyro.drift_sigma.si);
+        true_params.dvl.offset_sigma = crate::math::units::Qty::new(k * true_params.dvl.offset_sigma.si);
+        true_params.dvl.drift_angle_sigma = crate::math::units::Qty::new(k * true_params.dvl.drift_angle_sigma.si);
     }
     let oracle_case = LinearCase { model: SeedModel::new(true_params), truth: NoiseScale::ONE, ..case.clone() };
     let mut entries: Vec<(String, FilterKind, &LinearCase)> =

@@ -4,10 +4,11 @@
 
 use crate::analysis::identify::{analyse, Identifiability, Model, Source};
 use crate::commands::paper::NoiseCase;
-use crate::discretize::van_loan;
-use crate::error_model::{idx, StateMatrix, StateVector, M, N};
+use crate::math::discretize::van_loan;
+use crate::ins::error_model::{idx, StateMatrix, StateVector, M, N};
 use crate::report::{num, output_dir, write_csv, write_json};
-use crate::seed::{Discretisation, NoiseScale, SeedModel};
+use crate::math::discretize::Discretisation;
+use crate::paper::seed::{NoiseScale, SeedModel};
 use anyhow::{bail, Result};
 use clap::Args;
 use nalgebra::SMatrix;
@@ -109,7 +110,7 @@ pub fn run(a: &IdentifyArgs) -> Result<()> {
     if !(a.mismatch_factor.is_finite() && a.mismatch_factor > 0.0) {
         bail!("--mismatch-factor must be a positive number, got {}", a.mismatch_factor);
     }
-    let params = crate::params::resolve(&a.params)?;
+    let params = crate::paper::params::resolve(&a.params)?;
     let model = SeedModel::new(params);
     let (truth, noise_name) = match a.noise {
         NoiseCase::Matched => (NoiseScale::ONE, "matched"),

@@ -1,6 +1,6 @@
 //! `auvnav process CONFIG.toml [--out DIR]`: recorded IMU + DVL (+ depth) CSV logs
-//! (crate::logs, docs/formats.md) through the closed-loop SINS/DVL filter of
-//! crate::closed_loop — the same mechanization, 13-state model, innovation, gate and feedback
+//! (crate::formats::logs, docs/formats.md) through the closed-loop SINS/DVL filter of
+//! crate::sim::closed_loop — the same mechanization, 13-state model, innovation, gate and feedback
 //! as `auvnav simulate`, driven by measured samples instead of simulated ones.
 //!
 //! Per DVL row k (filter epoch, interval T_k = t_k − t_{k−1}, not necessarily constant):
@@ -14,22 +14,25 @@
 //! up to `imu.max_gap` — a longer gap stops the run (the strapdown cannot bridge it).
 //!
 //! Initial attitude: given in `[start]`, or a coarse alignment over the first
-//! `start.alignment` seconds, the vehicle stationary (module [`alignment`]).
+//! `start.alignment` seconds, the vehicle stationary (module [`crate::ins::alignment`]).
 
-use crate::closed_loop::{dvl_innovation, feedback, Corrections, FilterModel, DEFAULT_GATE};
-use crate::commands::process::{LocalFrame, ProcessArgs};
-use crate::discretize::van_loan;
-use crate::dvl::{DepthModel, DepthSpec, DvlSpec};
+use crate::filters::gate::DEFAULT_GATE;
+use crate::sim::closed_loop::{dvl_innovation, feedback, Corrections, FilterModel};
+use crate::commands::process::ProcessArgs;
+use crate::earth::local::LocalFrame;
+use crate::math::discretize::van_loan;
+use crate::aiding::depth::{DepthModel, DepthSpec};
+use crate::aiding::dvl::DvlSpec;
 use crate::earth::{EarthModel, SphericalEarth, Wgs84};
-use crate::error_model::{idx, system_matrix, StateMatrix, StateVector};
+use crate::ins::error_model::{idx, system_matrix, StateMatrix, StateVector};
 use crate::filters::make_filter;
-use crate::imu::ImuModel;
-use crate::logs::{read_depth, read_dvl, read_imu, DepthRow, ImuRow, LogStats};
-use crate::nav::{dcm_from_euler, euler_from_dcm, NavState};
+use crate::ins::imu_model::ImuModel;
+use crate::formats::logs::{read_depth, read_dvl, read_imu, DepthRow, ImuRow, LogStats};
+use crate::ins::{dcm_from_euler, euler_from_dcm, NavState};
 use crate::report::{num, output_dir, write_csv, write_json};
-use crate::scenario::{parse_filter_kind, EarthChoice, FilterSpec, ImuSpec, Initial, InitialSpec};
-use crate::strapdown::Strapdown;
-use crate::units::{Angle, Length, Qty, Time};
+use crate::sim::scenario::{parse_filter_kind, EarthChoice, FilterSpec, ImuSpec, Initial, InitialSpec};
+use crate::ins::strapdown::Strapdown;
+use crate::math::units::{Angle, Length, Qty, Time};
 use anyhow::{bail, Context, Result};
 use nalgebra::{Matrix2, Vector2, Vector3};
 use serde::Deserialize;
@@ -90,34 +93,6 @@ pub struct LogsConfig {
     pub filter: FilterSpec,
 }
 
-pub mod alignment {
-    //! Coarse alignment of a stationary IMU (Titterton & Weston 2004, §10.2; Britting 1971):
-    //! at rest f^b = C_n^b g^n with g^n = (0, 0, g) in ENU (specific force points up), and
-    //! ω_ib^b = C_n^b ω_ie^n with ω_ie^n = (0, Ω cos L, Ω sin L). The two non-parallel
-    //! vectors fix C_b^n (TRIAD): with u = f/|f|, e = ω × f /|ω × f| (East, since
-    //! ω_ie^n × up = Ω cos L · East) and n = u × e, C_b^n = [e n u]^n [e n u]^bᵀ.
-    //!
-    //! Accuracy limits (small-angle): tilt errors ≈ b_a/g (an accelerometer bias b_a of
-    //! 100 µg gives 0.1 mrad, 0.006°); heading error ≈ ε_E/(Ω cos L) + b_a tan L/g (a gyro
-    //! bias ε of 0.01 °/h gives 0.04° at 30°; a 1 °/h MEMS gyro gives 4.4°, and near the poles
-    //! the heading is unobservable). Motion during the window (waves, a vehicle settling)
-    //! adds to both: the window must be truly stationary.
-    use nalgebra::{Matrix3, Vector3};
-
-    /// C_b^n from mean specific force and angular rate at rest (ENU, rfu body frame).
-    pub fn triad(f_b: &Vector3<f64>, w_b: &Vector3<f64>, lat: f64) -> Option<Matrix3<f64>> {
-        let frame = |f: &Vector3<f64>, w: &Vector3<f64>| -> Option<Matrix3<f64>> {
-            let u = f.try_normalize(1e-12)?;
-            let e = w.cross(f).try_normalize(1e-18)?;
-            let n = u.cross(&e);
-            Some(Matrix3::from_columns(&[e, n, u]))
-        };
-        let mb = frame(f_b, w_b)?;
-        let mn = frame(&Vector3::new(0.0, 0.0, 1.0), &Vector3::new(0.0, lat.cos(), lat.sin()))?;
-        Some(mn * mb.transpose())
-    }
-}
-
 /// One row of track.csv.
 struct TrackRow {
     t: f64,
@@ -154,7 +129,7 @@ pub fn run(a: &ProcessArgs, config: &Path) -> Result<()> {
 
 fn imu_model(s: &ImuSpec) -> Result<ImuModel> {
     let mut imu = match &s.grade {
-        Some(g) => crate::imu::grade(g).context("in `imu.grade`")?,
+        Some(g) => crate::ins::imu_model::grade(g).context("in `imu.grade`")?,
         None => {
             if s.gyro.is_none() || s.accel.is_none() {
                 bail!("`imu` needs a `grade` or both `[imu.gyro]` and `[imu.accel]` tables");
@@ -281,7 +256,7 @@ fn run_in<E: EarthModel + Copy>(
                     wm.norm()
                 );
             }
-            let c = alignment::triad(&fm, &wm, lat0).context("coarse alignment failed (parallel vectors)")?;
+            let c = crate::ins::alignment::triad(&fm, &wm, lat0).context("coarse alignment failed (parallel vectors)")?;
             (c, n, "coarse alignment (leveling + gyrocompassing)")
         }
         (None, (Some(h), Some(p), Some(r))) => (dcm_from_euler(h.si, p.si, r.si), 0, "given in [start]"),
@@ -498,10 +473,10 @@ fn run_in<E: EarthModel + Copy>(
         }]}),
     )?;
     let xy: Vec<(f64, f64)> = en.iter().map(|p| (p.x, p.y)).collect();
-    crate::plot::track_plot(
+    crate::report::plot::track_plot(
         &dir.join("track.svg"),
         &format!("{} — SINS/DVL", config.file_name().map(|s| s.to_string_lossy()).unwrap_or_default()),
-        &[("SINS/DVL closed loop", &xy, crate::plot::PALETTE[0])],
+        &[("SINS/DVL closed loop", &xy, crate::report::plot::PALETTE[0])],
     )?;
 
     let logs: Vec<&LogStats> = [Some(&imu_st), Some(&dvl_st), depth_st.as_ref()].into_iter().flatten().collect();
@@ -571,36 +546,4 @@ fn run_in<E: EarthModel + Copy>(
     }
     eprintln!("outputs in {}", dir.display());
     Ok(())
-}
-
-#[cfg(test)]
-mod tests {
-    use super::alignment::triad;
-    use crate::earth::{EarthModel, Wgs84};
-    const OMEGA_IE: f64 = Wgs84::OMEGA;
-    use crate::nav::{dcm_from_euler, earth_rate_n, euler_from_dcm};
-    use nalgebra::Vector3;
-
-    #[test]
-    fn triad_recovers_a_known_attitude_and_its_heading_error_matches_the_bias_formula() {
-        // Oracle 1: noiseless stationary readings made from a known attitude (f^b = C_n^b g^n,
-        // ω^b = C_n^b ω_ie^n) give that attitude back.
-        let lat = 35f64.to_radians();
-        for (h, p, r) in [(0.3, 0.02, -0.05), (4.0, -0.1, 0.2), (2.0, 0.0, 0.0)] {
-            let c = dcm_from_euler(h, p, r);
-            let f = c.transpose() * Vector3::new(0.0, 0.0, Wgs84.gravity(lat, 0.0));
-            let w = c.transpose() * earth_rate_n(&Wgs84, lat);
-            let est = triad(&f, &w, lat).unwrap();
-            assert!((est - c).abs().max() < 1e-12, "{est} vs {c}");
-        }
-        // Oracle 2: the gyrocompassing error of an East gyro bias ε is ε/(Ω cos L) (small
-        // angle; sign: an East rate error turns the computed North towards it).
-        let c = dcm_from_euler(1.0, 0.0, 0.0);
-        let eps = 0.01f64.to_radians() / 3600.0;
-        let f = c.transpose() * Vector3::new(0.0, 0.0, 9.8);
-        let w = c.transpose() * (earth_rate_n(&Wgs84, lat) + Vector3::new(eps, 0.0, 0.0));
-        let (h, _, _) = euler_from_dcm(&triad(&f, &w, lat).unwrap());
-        let expect = eps / (OMEGA_IE * lat.cos());
-        assert!(((h - 1.0).abs() - expect).abs() < 0.02 * expect, "{} vs {expect}", (h - 1.0).abs());
-    }
 }

@@ -4,10 +4,11 @@ use crate::analysis::linear_mc::{self, LinearCase, LinearResult};
 use crate::analysis::consistency::Monitor;
 use crate::commands::options::{MonitorArgs, TuningArgs};
 use crate::filters::{make_filter_tuned, FilterKind, Gate, Tuning};
-use crate::plot::{line_plot, Curve, PALETTE};
-use crate::real::Real;
+use crate::report::plot::{line_plot, Curve, PALETTE};
+use crate::math::real::Real;
 use crate::report::{num, output_dir, write_csv, write_json};
-use crate::seed::{Discretisation, NoiseScale, SeedModel};
+use crate::math::discretize::Discretisation;
+use crate::paper::seed::{NoiseScale, SeedModel};
 use anyhow::{bail, Result};
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -40,8 +41,8 @@ pub enum Case {
 pub const ILL_CONDITIONED_VELOCITY_SIGMA: f64 = 100.0;
 
 /// The ill-conditioned variant of a parameter set: only the initial velocity σ changes.
-pub fn ill_conditioned(mut p: crate::params::ParamSet) -> crate::params::ParamSet {
-    p.initial.velocity = crate::units::Qty::new(ILL_CONDITIONED_VELOCITY_SIGMA);
+pub fn ill_conditioned(mut p: crate::paper::params::ParamSet) -> crate::paper::params::ParamSet {
+    p.initial.velocity = crate::math::units::Qty::new(ILL_CONDITIONED_VELOCITY_SIGMA);
     p.description = format!("{} — ill-conditioned: initial velocity σ {ILL_CONDITIONED_VELOCITY_SIGMA} m/s", p.description);
     p
 }
@@ -114,14 +115,14 @@ pub fn run(a: &PaperArgs) -> Result<()> {
     let gate = match a.gate_probability {
         None => None,
         Some(p) => {
-            let g = Gate::new(p, crate::error_model::M).map_err(|e| anyhow::anyhow!("--gate-probability: {e}"))?;
+            let g = Gate::new(p, crate::ins::error_model::M).map_err(|e| anyhow::anyhow!("--gate-probability: {e}"))?;
             Some(match a.gate_max_rejections {
                 Some(n) => g.with_max_consecutive(n),
                 None => g,
             })
         }
     };
-    let mut params = crate::params::resolve(&a.params)?;
+    let mut params = crate::paper::params::resolve(&a.params)?;
     if a.case == Case::IllConditioned {
         params = ill_conditioned(params);
     }
@@ -177,7 +178,7 @@ pub fn run(a: &PaperArgs) -> Result<()> {
     let mut finals = res.final_errors_m.clone();
     finals.sort_by(f64::total_cmp);
     let pct = |p: f64| finals.get(((finals.len() - 1) as f64 * p).round() as usize).cloned().unwrap_or(f64::NAN);
-    let monitor = Monitor::new(monitor_cfg, crate::error_model::M, res.rows.len());
+    let monitor = Monitor::new(monitor_cfg, crate::ins::error_model::M, res.rows.len());
     let times: Vec<f64> = res.rows.iter().map(|r| r.t).collect();
     let mon = monitor.summarise(&res.nis_runs, &times);
     let title = format!(

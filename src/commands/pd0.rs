@@ -1,6 +1,6 @@
 //! `auvnav pd0 FILE`: the decoded ensembles as CSV on stdout, the file's accounting on stderr.
 
-use crate::pd0::{self, DecodeStats, Pd0};
+use crate::formats::pd0::{self, DecodeStats, Pd0};
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use std::io::Write;

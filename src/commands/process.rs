@@ -1,16 +1,16 @@
 //! `auvnav process --pd0 FILE`: dead reckoning from a DVL with its own compass (heading and
-//! bottom-track velocity of each PD0 ensemble through [`crate::dead_reckoning`]), with the
+//! bottom-track velocity of each PD0 ensemble through [`crate::nav::dead_reckoning`]), with the
 //! file's WinRiver II GPS used only as the reference it is compared with.
 //!
 //! Outputs in DIR: `summary.json`, `track.csv`, `gps_error.csv`, `track.geojson`, `track.svg`.
 
 use crate::commands::pd0::read_file;
-use crate::dead_reckoning::{DeadReckoning, DrConfig, DrEpoch};
-use crate::earth::{EarthModel, Wgs84};
+use crate::nav::dead_reckoning::{DeadReckoning, DrConfig, DrEpoch};
+use crate::earth::local::LocalFrame;
 use crate::filters::FilterKind;
-use crate::pd0::{iso_from_epoch, transform::bottom_velocity_earth, Pd0};
+use crate::formats::pd0::{iso_from_epoch, transform::bottom_velocity_earth, Pd0};
 use crate::report::{num, output_dir, write_csv, write_json};
-use crate::units::{parse_quantity, Dim};
+use crate::math::units::{parse_quantity, Dim};
 use anyhow::{bail, Result};
 use clap::Args;
 use nalgebra::Vector2;
@@ -143,32 +143,6 @@ pub fn reference_fixes(p: &Pd0) -> Vec<RefFix> {
     }
     out.sort_by(|a, b| a.t.total_cmp(&b.t));
     out
-}
-
-/// Local level frame around an origin: metres East/North ↔ latitude/longitude on WGS-84
-/// (radii of curvature at the origin; good to < 1e-4 relative over tens of kilometres).
-#[derive(Debug, Clone, Copy)]
-pub struct LocalFrame {
-    pub lat0: f64,
-    pub lon0: f64,
-    rm: f64,
-    rn_cos: f64,
-}
-
-impl LocalFrame {
-    pub fn new(lat0_deg: f64, lon0_deg: f64) -> Self {
-        let l = lat0_deg.to_radians();
-        LocalFrame { lat0: lat0_deg, lon0: lon0_deg, rm: Wgs84.meridian_radius(l), rn_cos: Wgs84.transverse_radius(l) * l.cos() }
-    }
-    pub fn to_local(&self, lat_deg: f64, lon_deg: f64) -> Vector2<f64> {
-        let dlon = (lon_deg - self.lon0 + 540.0).rem_euclid(360.0) - 180.0;
-        Vector2::new(dlon.to_radians() * self.rn_cos, (lat_deg - self.lat0).to_radians() * self.rm)
-    }
-    pub fn to_geo(&self, p: &Vector2<f64>) -> (f64, f64) {
-        let lat = self.lat0 + (p.y / self.rm).to_degrees();
-        let lon = (self.lon0 + (p.x / self.rn_cos).to_degrees() + 540.0).rem_euclid(360.0) - 180.0;
-        (lat, lon)
-    }
 }
 
 /// Linear interpolation of the track's position at time t (None outside it).
@@ -421,10 +395,10 @@ pub fn run_pd0(a: &ProcessArgs, file: &Path) -> Result<()> {
 
     let est_xy: Vec<(f64, f64)> = track.iter().map(|e| (e.pos.x, e.pos.y)).collect();
     let gps_xy: Vec<(f64, f64)> = gps_pts.iter().map(|g| (g.x, g.y)).collect();
-    crate::plot::track_plot(
+    crate::report::plot::track_plot(
         &dir.join("track.svg"),
         &format!("{} — dead reckoning vs GPS", file.file_name().map(|s| s.to_string_lossy()).unwrap_or_default()),
-        &[("dead reckoning (DVL + compass)", &est_xy, crate::plot::PALETTE[0]), ("GPS (reference)", &gps_xy, crate::plot::PALETTE[1])],
+        &[("dead reckoning (DVL + compass)", &est_xy, crate::report::plot::PALETTE[0]), ("GPS (reference)", &gps_xy, crate::report::plot::PALETTE[1])],
     )?;
 
     let f0 = &p.ensembles[0].fixed;
@@ -524,19 +498,5 @@ mod tests {
             .collect();
         let (rot, scale) = similarity_fit(&est, &gps).unwrap();
         assert!((rot - 12.0).abs() < 1e-9 && (scale - 1.03).abs() < 1e-12, "{rot} {scale}");
-    }
-
-    #[test]
-    fn local_frame_round_trips_and_matches_the_radii() {
-        let f = LocalFrame::new(44.92, -66.99);
-        let p = Vector2::new(1234.5, -678.9);
-        let (lat, lon) = f.to_geo(&p);
-        assert!((f.to_local(lat, lon) - p).norm() < 1e-9);
-        // 1' of latitude at 45° is 1852.2 m on WGS-84 (meridian radius 6 367 381 m).
-        let d = f.to_local(44.92 + 1.0 / 60.0, -66.99);
-        assert!((d.y - 6_367_381.8 * (1.0f64 / 60.0).to_radians()).abs() < 2.0, "{}", d.y);
-        // Across the antimeridian the longitude difference stays small.
-        let g = LocalFrame::new(0.0, 179.9999);
-        assert!((g.to_local(0.0, -179.9999).x - 22.26).abs() < 0.1);
     }
 }

@@ -1,10 +1,10 @@
 //! `auvnav simulate SCENARIO.toml`: the full nonlinear SINS/DVL simulation and its Monte Carlo.
 
-use crate::closed_loop::{self, McResult, Status};
+use crate::sim::closed_loop::{self, McResult, Status};
 use crate::filters::FilterKind;
-use crate::plot::{line_plot, Curve, PALETTE};
+use crate::report::plot::{line_plot, Curve, PALETTE};
 use crate::report::{num, output_dir, write_csv, write_json};
-use crate::scenario::{parse_filter_kind, Scenario};
+use crate::sim::scenario::{parse_filter_kind, Scenario};
 use anyhow::{bail, Result};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
@@ -88,7 +88,7 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
     let monitor_cfg = a.monitor.config()?;
     let mut sc = Scenario::from_file(&a.scenario)?;
     if let Some(j) = &a.jacobians {
-        sc.jacobians = closed_loop::Jacobians::parse(j)?;
+        sc.jacobians = crate::ins::error_model::Jacobians::parse(j)?;
     }
     let kind: FilterKind = match &a.filter {
         Some(f) => parse_filter_kind(f)?,

@@ -1,6 +1,6 @@
 //! `auvnav process --waterlinked HOST:PORT` (live, from a DVL's TCP port) and
 //! `auvnav process --waterlinked-file FILE.jsonl` (a recording of that stream): dead reckoning
-//! from a Water Linked DVL (crate::waterlinked) through crate::dead_reckoning.
+//! from a Water Linked DVL (crate::formats::waterlinked) through crate::nav::dead_reckoning.
 //!
 //! Each valid velocity report's DVL-frame velocity is resolved to East/North through the
 //! attitude in the report itself if the firmware sends one, else through the roll, pitch and
@@ -10,11 +10,12 @@
 //! DVL closing or dropping the connection, `--duration` elapsed or `--idle-timeout` without
 //! data).
 
-use crate::commands::process::{LocalFrame, ProcessArgs};
-use crate::dead_reckoning::{DeadReckoning, DrConfig, DrEpoch};
+use crate::commands::process::ProcessArgs;
+use crate::earth::local::LocalFrame;
+use crate::nav::dead_reckoning::{DeadReckoning, DrConfig, DrEpoch};
 use crate::report::{num, output_dir, write_json};
-use crate::units::{parse_quantity, Dim};
-use crate::waterlinked::{frd_to_en, parse_line, Report};
+use crate::math::units::{parse_quantity, Dim};
+use crate::formats::waterlinked::{frd_to_en, parse_line, Report};
 use anyhow::{bail, Context, Result};
 use nalgebra::Vector2;
 use serde_json::json;
@@ -323,7 +324,7 @@ pub fn run(a: &ProcessArgs, live: Option<&str>, file: Option<&Path>) -> Result<(
         (Some(h), _) => {
             let addrs: Vec<_> = h
                 .to_socket_addrs()
-                .with_context(|| format!("--waterlinked {h}: not a HOST:PORT address (the DVL's port is {})", crate::waterlinked::DEFAULT_PORT))?
+                .with_context(|| format!("--waterlinked {h}: not a HOST:PORT address (the DVL's port is {})", crate::formats::waterlinked::DEFAULT_PORT))?
                 .collect();
             let mut last_err = None;
             let mut stream = None;
@@ -365,7 +366,7 @@ pub fn run(a: &ProcessArgs, live: Option<&str>, file: Option<&Path>) -> Result<(
         let t0 = *t_first.get_or_insert(e.t);
         let (lat, lon) = frame.to_geo(&e.pos);
         w.write_record(&[
-            crate::pd0::iso_from_epoch(e.t),
+            crate::formats::pd0::iso_from_epoch(e.t),
             format!("{:.3}", e.t - t0),
             format!("{:.3}", e.pos.x),
             format!("{:.3}", e.pos.y),
@@ -401,7 +402,7 @@ pub fn run(a: &ProcessArgs, live: Option<&str>, file: Option<&Path>) -> Result<(
         }]}),
     )?;
     let xy: Vec<(f64, f64)> = track.iter().map(|e| (e.pos.x, e.pos.y)).collect();
-    crate::plot::track_plot(&dir.join("track.svg"), &format!("{source} — dead reckoning"), &[("dead reckoning (DVL)", &xy, crate::plot::PALETTE[0])])?;
+    crate::report::plot::track_plot(&dir.join("track.svg"), &format!("{source} — dead reckoning"), &[("dead reckoning (DVL)", &xy, crate::report::plot::PALETTE[0])])?;
     let rejected_total: usize = nav.rejected.values().sum();
     let summary = json!({
         "source": source,
@@ -420,8 +421,8 @@ pub fn run(a: &ProcessArgs, live: Option<&str>, file: Option<&Path>) -> Result<(
         "gps_fixes": 0,
         "distance_m": num(dist),
         "duration_s": match (t_a, t_b) { (Some(a), Some(b)) => num(b - a), _ => json!(0.0) },
-        "start_time": t_a.map(crate::pd0::iso_from_epoch),
-        "end_time": t_b.map(crate::pd0::iso_from_epoch),
+        "start_time": t_a.map(crate::formats::pd0::iso_from_epoch),
+        "end_time": t_b.map(crate::formats::pd0::iso_from_epoch),
         "origin": {"lat_deg": lat0, "lon_deg": lon0, "source": if a.start_lat.is_some() || a.start_lon.is_some() { "--start-lat/--start-lon" } else { "none (0°N 0°E)" }},
         "final_position_local_m": track.last().map(|e| json!({"east": e.pos.x, "north": e.pos.y})),
         "dvl_own_dead_reckoning_m": nav.dvl_position.map(|(x, y, z)| json!({"x": x, "y": y, "z": z})),

@@ -5,6 +5,8 @@
 //! prime-vertical radii and Somigliana normal gravity with the free-air correction, so
 //! simulations can be run on the real Earth beside the paper's idealisation.
 
+pub mod local;
+
 use serde::Deserialize;
 
 /// What the navigation equations need to know about the Earth.

@@ -20,7 +20,7 @@
 //! Wilson–Hilferty approximation (Numerical Recipes, 3rd ed., §6.2 and §6.14).
 
 use super::{Innovation, KalmanFilter};
-use crate::real::{widen, Real};
+use crate::math::real::{widen, Real};
 use nalgebra::{SMatrix, SVector};
 
 /// Why a measurement was not used.
@@ -354,6 +354,9 @@ pub fn chi2_quantile(p: f64, k: usize) -> f64 {
     }
     x
 }
+
+/// χ²(2) at 1 − 1e-4: a consistent filter rejects one good ping in 10 000.
+pub const DEFAULT_GATE: f64 = 18.420_680_743_952_367;
 
 #[cfg(test)]
 mod tests {

@@ -15,7 +15,7 @@ pub mod standard;
 pub mod ud;
 pub mod vb;
 
-use crate::real::Real;
+use crate::math::real::Real;
 use nalgebra::{SMatrix, SVector};
 pub use gate::{chi2_quantile, Gate, GateCounts, GateOutcome, RejectReason};
 pub use sage_husa::{SageHusa, SageHusaTuning};

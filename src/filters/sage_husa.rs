@@ -29,7 +29,7 @@
 //! P⁺_ii − (ΦPΦᵀ)_ii ≈ Q̂_ii: the estimate returns what it assumed and never learns.
 
 use super::{normalised_innovation, FilterError, Innovation, KalmanFilter};
-use crate::real::Real;
+use crate::math::real::Real;
 use nalgebra::{SMatrix, SVector};
 
 /// Tuning of the Sage–Husa filter.

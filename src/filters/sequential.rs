@@ -13,7 +13,7 @@
 //! shared-gain path reproduces the filter's own estimates.
 
 use super::FilterError;
-use crate::real::Real;
+use crate::math::real::Real;
 use nalgebra::{SMatrix, SVector};
 
 /// A measurement made ready for sequential scalar processing.

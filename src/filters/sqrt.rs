@@ -22,7 +22,7 @@
 
 use super::sequential::{effective_gain, g_rows, psd_factor, whiten};
 use super::{FilterError, Innovation, KalmanFilter};
-use crate::real::Real;
+use crate::math::real::Real;
 use nalgebra::{SMatrix, SVector};
 
 /// Square-root filter (Carlson measurement update, Householder time update).

@@ -9,7 +9,7 @@
 //!   to errors in K.
 
 use super::{normalised_innovation, FilterError, Innovation, KalmanFilter};
-use crate::real::Real;
+use crate::math::real::Real;
 use nalgebra::{SMatrix, SVector};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -32,7 +32,7 @@
 //! belief (which the adaptation pulls towards m — see docs/filters.md on the monitor).
 
 use super::{normalised_innovation, FilterError, Innovation, KalmanFilter};
-use crate::real::Real;
+use crate::math::real::Real;
 use nalgebra::{SMatrix, SVector};
 
 /// Tuning of the VB filter.

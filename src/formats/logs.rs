@@ -19,7 +19,7 @@
 //! [`KEEP_MESSAGES`]); a bad file (missing, empty, no or wrong header, no data) is an error.
 //! This module knows nothing of what the samples are used for.
 
-use crate::units::{parse_quantity, Dim};
+use crate::math::units::{parse_quantity, Dim};
 use anyhow::{bail, Context, Result};
 use nalgebra::Vector3;
 use std::collections::BTreeMap;

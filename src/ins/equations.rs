@@ -116,6 +116,13 @@ pub fn specific_force_n(earth: &dyn EarthModel, s: &NavState, v_dot: &Vector3<f6
     v_dot + (2.0 * w_ie + w_en).cross(&s.vel) - g_n
 }
 
+/// One IMU sample: the increments over its interval.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ImuSample {
+    pub dtheta: Vector3<f64>,
+    pub dv: Vector3<f64>,
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -10,12 +10,12 @@
 //!   angle, and δK scales the ground speed by (1 + δK).
 //! - The measurement is Z = V_SINS − V_DVL in (East, North).
 //!
-//! The error equations (A) are the first-order expansion of [`crate::nav::rates`]; the
+//! The error equations (A) are the first-order expansion of [`crate::ins::rates`]; the
 //! measurement matrix (H) is the Jacobian of [`dvl_measurement`]. Both are checked against
 //! finite differences of those nonlinear functions in the tests.
 
 use crate::earth::EarthModel;
-use crate::nav::{rot_exp, skew, NavState};
+use crate::ins::{rot_exp, skew, NavState};
 use nalgebra::{SMatrix, SVector, Vector2, Vector3};
 
 /// Number of error states.
@@ -186,11 +186,40 @@ pub fn position_error_ne(earth: &dyn EarthModel, lat: f64, h: f64, d_lat: f64, d
     ((earth.meridian_radius(lat) + h) * d_lat, (earth.transverse_radius(lat) + h) * lat.cos() * d_lon)
 }
 
+/// Where the filter's Jacobians are evaluated (scenario key `filter.jacobians`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Jacobians {
+    /// Plain EKF: A at the corrected state of t_{k−1}, H at the predicted state of t_k.
+    #[default]
+    Estimate,
+    /// First-estimates Jacobian (Huang, Mourikis & Roumeliotis 2010): Φ_k additionally
+    /// carries the feedback jump of t_{k−1} (see [`crate::sim::closed_loop::fej_transition`]), so that Φ_k maps the
+    /// heading-rotation direction at the *predicted* state of t_{k−1} (where H_{k−1} was
+    /// evaluated) to the one at the predicted state of t_k (where H_k is evaluated).
+    Fej,
+    /// Observability-constrained (Huang et al. 2010; Hesch et al. 2014): the δV and δp rows of
+    /// Φ_k's φ_U column are set so that Φ_k maps the heading-rotation direction at the predicted
+    /// state of t_{k−1} exactly onto the one at the predicted state of t_k ([`crate::sim::closed_loop::oc_transition`]).
+    Oc,
+}
+
+impl Jacobians {
+    pub fn parse(s: &str) -> anyhow::Result<Jacobians> {
+        match s {
+            "estimate" => Ok(Jacobians::Estimate),
+            "fej" => Ok(Jacobians::Fej),
+            "oc" => Ok(Jacobians::Oc),
+            other => anyhow::bail!("jacobians must be `estimate`, `fej` or `oc`, got `{other}`"),
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::earth::SphericalEarth;
-    use crate::nav::{dcm_from_euler, rates, specific_force_n};
+    use crate::ins::{dcm_from_euler, rates, specific_force_n};
 
     fn fd_h(vel: &Vector3<f64>) -> MeasMatrix {
         let mut h = MeasMatrix::zeros();

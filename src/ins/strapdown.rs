@@ -15,7 +15,7 @@
 //! generic over the Earth model so the hot loop is monomorphised; nothing allocates.
 
 use crate::earth::EarthModel;
-use crate::nav::NavState;
+use crate::ins::NavState;
 use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
 
 /// The mechanization's state.
@@ -175,7 +175,7 @@ mod tests {
     fn quaternion_of_rotation_vector_matches_rodrigues() {
         for v in [Vector3::new(1e-4, -2e-4, 3e-5), Vector3::new(0.3, -0.2, 0.5), Vector3::new(2e-3, 0.0, -1e-3)] {
             let q = quat_from_rotvec(&v);
-            let r = crate::nav::rot_exp(&v);
+            let r = crate::ins::rot_exp(&v);
             assert!((q.to_rotation_matrix().into_inner() - r).norm() < 1e-15, "{v:?}");
             assert!((q.norm() - 1.0).abs() < 1e-15);
         }

@@ -8,7 +8,7 @@
 //!   exponential of [[−A, Q_c], [0, Aᵀ]]·T (Van Loan 1978), with the exponential computed by
 //!   nalgebra's Padé scaling-and-squaring: an independent second method.
 
-use crate::real::Real;
+use crate::math::real::Real;
 use nalgebra::SMatrix;
 
 /// Result of the series: Φ and the number of terms summed beyond the identity.
@@ -65,6 +65,17 @@ pub fn van_loan<const N: usize>(
 /// Φ = e^{−T/τ} and σ² = e^{−2T/τ} σ² + q.
 pub fn markov_q(sigma: f64, tau: f64, t: f64) -> f64 {
     sigma * sigma * (1.0 - (-2.0 * t / tau).exp())
+}
+
+/// How the process noise is discretised.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
+#[serde(rename_all = "kebab-case")]
+pub enum Discretisation {
+    /// Φ by the series of seed eq. 13 and the seed's diagonal Q_k.
+    Seed,
+    /// Φ and Q_k both from Van Loan's exact matrix exponential.
+    VanLoan,
 }
 
 #[cfg(test)]

@@ -4,14 +4,14 @@
 //! user file holding one set with the same tables and keys at its top level.
 
 use crate::earth::SphericalEarth;
-use crate::units::{Acceleration, Angle, AngularRate, Dimensionless, Length, Qty, Time, Velocity};
+use crate::math::units::{Acceleration, Angle, AngularRate, Dimensionless, Length, Qty, Time, Velocity};
 use anyhow::{bail, Context, Result};
 use serde::Deserialize;
 use std::collections::BTreeMap;
 use std::path::Path;
 
 /// The built-in parameter file.
-pub const SEED_TOML: &str = include_str!("../params/seed.toml");
+pub const SEED_TOML: &str = include_str!("../../params/seed.toml");
 
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]

@@ -9,24 +9,14 @@
 //! The continuous density equivalent to Q_k, used by the Van Loan discretisation, is
 //! Q_c = diag[0, 0, (t_a σ_a)²/T, (t_a σ_a)²/T, 0, 0, 0, 2σ_ε²/τ_ε, …, 2σ_d²/τ_d, 2σ_Δ²/τ_Δ, 0].
 
-use crate::discretize::{markov_q, transition_series, van_loan};
+use crate::math::discretize::{markov_q, transition_series, van_loan, Discretisation};
 use crate::earth::{EarthModel, SphericalEarth};
-use crate::error_model::{
+use crate::ins::error_model::{
     idx, measurement_matrix, system_matrix, CorrelationTimes, MeasMatrix, StateMatrix, StateVector, M,
 };
-use crate::nav::{dcm_from_euler, specific_force_n, NavState};
-use crate::params::ParamSet;
+use crate::ins::{dcm_from_euler, specific_force_n, NavState};
+use crate::paper::params::ParamSet;
 use nalgebra::{SMatrix, Vector3};
-
-/// How the process noise is discretised.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum Discretisation {
-    /// Φ by the series of seed eq. 13 and the seed's diagonal Q_k.
-    Seed,
-    /// Φ and Q_k both from Van Loan's exact matrix exponential.
-    VanLoan,
-}
 
 /// Multipliers of the noise σ of each source: 1 for the filter's own model, >1 for a truth
 /// whose noise is larger than modelled. A Markov source's scale multiplies both its driving
@@ -184,12 +174,12 @@ impl SeedModel {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::params::builtin;
+    use crate::paper::params::builtin;
 
     #[test]
     fn trajectory_moves_at_the_given_speed() {
         let mut p = builtin("printed").unwrap();
-        p.scenario.heading = crate::units::Qty::new(0.7);
+        p.scenario.heading = crate::math::units::Qty::new(0.7);
         let m = SeedModel::new(p);
         let (a, b) = (m.nav_at(1000.0), m.nav_at(1001.0));
         let dn = (b.lat - a.lat) * m.earth.radius;
@@ -217,8 +207,8 @@ mod tests {
 #[cfg(test)]
 mod model_checks {
     use super::*;
-    use crate::params::builtin;
-    use crate::units::Qty;
+    use crate::paper::params::builtin;
+    use crate::math::units::Qty;
 
     /// Φ by the seed's series equals an independent matrix exponential (nalgebra's Padé
     /// scaling-and-squaring) of the seed's own A(t)·T, and the series is not first order.

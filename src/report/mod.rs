@@ -1,5 +1,8 @@
 //! Writing results: output folders, JSON summaries, CSV tables.
 
+#[cfg(feature = "cli")]
+pub mod plot;
+
 use anyhow::{Context, Result};
 use std::path::{Path, PathBuf};
 

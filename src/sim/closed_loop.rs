@@ -1,14 +1,14 @@
 //! The closed-loop SINS/DVL navigation of one simulated run, and its Monte Carlo.
 //!
 //! Per filter epoch k (one DVL ping interval T):
-//! 1. time update with Φ_k = Σ (A T)ⁿ/n! (seed eq. 13) of the 13-state A (crate::error_model)
+//! 1. time update with Φ_k = Σ (A T)ⁿ/n! (seed eq. 13) of the 13-state A (crate::ins::error_model)
 //!    frozen at the mechanization's state at t_{k−1}, with the mean specific force of the
 //!    previous interval, and Q_k from the IMU and DVL models (seed-style diagonal or Van Loan);
 //!    with `Jacobians::Fej` / `Jacobians::Oc` Φ_k's φ_U column is modified so that the
 //!    heading-rotation direction stays unobserved ([`fej_transition`], [`oc_transition`]; the
 //!    plain EKF gains spurious heading information with a 1°/h gyro, docs/simulation.md);
 //! 2. the IMU samples of (t_{k−1}, t_k], corrected by the estimated gyro drift, through the
-//!    strapdown mechanization (crate::strapdown), with the depth sensor damping the vertical;
+//!    strapdown mechanization (crate::ins::strapdown), with the depth sensor damping the vertical;
 //! 3. the DVL ping at t_k: its body-frame velocity is turned into the seed's ground speed V and
 //!    drift angle Δ, corrected by the estimated DVL errors (V_c = (V − δV̂_d)/(1 + δK̂),
 //!    Δ_c = Δ − δΔ̂), rebuilt as a body vector, compensated for the lever arm and resolved
@@ -25,18 +25,20 @@
 //! (initial errors, IMU, DVL, depth); runs are grouped in fixed chunks whose per-epoch sums are
 //! merged in chunk order, so results are bit-identical for any number of threads.
 
-use crate::discretize::{markov_q, transition_series, van_loan};
+use crate::math::discretize::{markov_q, transition_series, van_loan};
 
-use crate::dvl::{DepthSim, DvlSim, Ping};
+use crate::sim::sensors::{DepthSim, DvlSim, Ping};
 use crate::earth::{EarthModel, SphericalEarth, Wgs84};
-use crate::error_model::{idx, measurement_matrix, system_matrix, CorrelationTimes, MeasVector, StateMatrix, StateVector};
+use crate::ins::error_model::{idx, measurement_matrix, system_matrix, CorrelationTimes, MeasVector, StateMatrix, StateVector};
 use crate::filters::{make_filter, FilterKind};
-use crate::imu::ImuSim;
-use crate::nav::{earth_rate_n, euler_from_dcm, rot_exp, NavState};
-use crate::scenario::{EarthChoice, Scenario};
-use crate::seed::Discretisation;
-use crate::strapdown::Strapdown;
-use crate::trajectory::{ImuSample, Truth};
+use crate::ins::error_model::Jacobians;
+use crate::sim::imu::ImuSim;
+use crate::ins::{earth_rate_n, euler_from_dcm, rot_exp, NavState};
+use crate::sim::scenario::{EarthChoice, Scenario};
+use crate::math::discretize::Discretisation;
+use crate::ins::strapdown::Strapdown;
+use crate::ins::ImuSample;
+use crate::sim::trajectory::Truth;
 use anyhow::Result;
 use nalgebra::{Matrix2, SMatrix, SVector, Vector2, Vector3};
 use rand::SeedableRng;
@@ -44,8 +46,6 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 use rayon::prelude::*;
 
-/// χ²(2) at 1 − 1e-4: a consistent filter rejects one good ping in 10 000.
-pub const DEFAULT_GATE: f64 = 18.420_680_743_952_367;
 /// Runs per chunk of the deterministic reduction.
 const CHUNK: usize = 4;
 
@@ -144,35 +144,6 @@ pub struct Corrections {
     pub scale: f64,
 }
 
-/// Where the filter's Jacobians are evaluated (scenario key `filter.jacobians`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum Jacobians {
-    /// Plain EKF: A at the corrected state of t_{k−1}, H at the predicted state of t_k.
-    #[default]
-    Estimate,
-    /// First-estimates Jacobian (Huang, Mourikis & Roumeliotis 2010): Φ_k additionally
-    /// carries the feedback jump of t_{k−1} (see [`fej_transition`]), so that Φ_k maps the
-    /// heading-rotation direction at the *predicted* state of t_{k−1} (where H_{k−1} was
-    /// evaluated) to the one at the predicted state of t_k (where H_k is evaluated).
-    Fej,
-    /// Observability-constrained (Huang et al. 2010; Hesch et al. 2014): the δV and δp rows of
-    /// Φ_k's φ_U column are set so that Φ_k maps the heading-rotation direction at the predicted
-    /// state of t_{k−1} exactly onto the one at the predicted state of t_k ([`oc_transition`]).
-    Oc,
-}
-
-impl Jacobians {
-    pub fn parse(s: &str) -> Result<Jacobians> {
-        match s {
-            "estimate" => Ok(Jacobians::Estimate),
-            "fej" => Ok(Jacobians::Fej),
-            "oc" => Ok(Jacobians::Oc),
-            other => anyhow::bail!("jacobians must be `estimate`, `fej` or `oc`, got `{other}`"),
-        }
-    }
-}
-
 /// The direction of the 13-state error space that rotates the whole navigation solution by a
 /// small angle about the vertical (φ_U = 1): velocity δV = v × ẑ = (v_N, −v_E) and position
 /// δp = (p − p₀) × ẑ about the reference point p₀ (here given as lat/lon differences). H
@@ -264,8 +235,8 @@ pub struct RunOptions {
     pub oracle_linearization: bool,
     /// Simulate the sensors with these models instead of the scenario's (the filter keeps
     /// the scenario's): for tests with known errors.
-    pub truth_imu: Option<crate::imu::ImuModel>,
-    pub truth_dvl: Option<crate::dvl::DvlModel>,
+    pub truth_imu: Option<crate::ins::imu_model::ImuModel>,
+    pub truth_dvl: Option<crate::aiding::dvl::DvlModel>,
 }
 
 #[derive(Debug, Clone)]
@@ -307,9 +278,9 @@ impl FilterModel {
     /// The same from the sensor models and initial uncertainty alone (for recorded data,
     /// which has no scenario).
     pub fn from_models(
-        imu: &crate::imu::ImuModel,
-        d: &crate::dvl::DvlModel,
-        i: &crate::scenario::Initial,
+        imu: &crate::ins::imu_model::ImuModel,
+        d: &crate::aiding::dvl::DvlModel,
+        i: &crate::sim::scenario::Initial,
         earth: &dyn EarthModel,
         lat0: f64,
     ) -> FilterModel {
@@ -366,7 +337,7 @@ impl FilterModel {
 pub fn truth(sc: &Scenario) -> Truth {
     let earth = sc.earth.model();
     let t = &sc.trajectory;
-    crate::trajectory::generate(
+    crate::sim::trajectory::generate(
         earth.as_ref(),
         &sc.profile,
         t.latitude.si,
@@ -478,7 +449,7 @@ fn run_in<E: EarthModel + Copy, const N: usize>(
         if !opt.free_inertial {
             let a = if opt.oracle_linearization {
                 let rp = &truth.records[(k - 1) * sc.epoch_samples / truth.record_every];
-                let f = crate::nav::specific_force_n(&earth, &rp.nav, &Vector3::zeros());
+                let f = crate::ins::specific_force_n(&earth, &rp.nav, &Vector3::zeros());
                 system_matrix(&earth, &rp.nav, &f, &fm.tau)
             } else {
                 system_matrix(&earth, &nav_prev, &f_prev, &fm.tau)
@@ -651,7 +622,7 @@ fn run_in<E: EarthModel + Copy, const N: usize>(
 }
 
 /// Φ = e^{AT} and Q_k = ∫₀ᵀ e^{As} Q_c e^{Aᵀs} ds for diagonal Q_c, by their power series
-/// (the same quantities as Van Loan's block exponential, crate::discretize::van_loan, without
+/// (the same quantities as Van Loan's block exponential, crate::math::discretize::van_loan, without
 /// its dynamic 2N×2N matrix): Q_k = Σ_{n≥1} Tⁿ/n! M_n with M₁ = Q_c, M_{n+1} = A M_n + M_n Aᵀ,
 /// which follows from differentiating the integral n times at T = 0. Summed until a term adds
 /// nothing to Q_k in f64 (‖AT‖ ≪ 1 for filter steps of seconds).
@@ -944,7 +915,7 @@ mod tests {
     use super::*;
 
     fn nav_at(lat: f64, lon: f64, ve: f64, vn: f64, psi: f64) -> NavState {
-        NavState { lat, lon, h: -50.0, vel: Vector3::new(ve, vn, 0.02), c_bn: crate::nav::dcm_from_euler(psi, 0.01, -0.02) }
+        NavState { lat, lon, h: -50.0, vel: Vector3::new(ve, vn, 0.02), c_bn: crate::ins::dcm_from_euler(psi, 0.01, -0.02) }
     }
 
     fn transition(earth: &SphericalEarth, nav: &NavState) -> StateMatrix {
@@ -1029,7 +1000,7 @@ mod tests {
             lon: 2.1,
             h: -100.0,
             vel: Vector3::new(1.0, 4.0, 0.01),
-            c_bn: crate::nav::dcm_from_euler(0.3, 0.01, -0.02),
+            c_bn: crate::ins::dcm_from_euler(0.3, 0.01, -0.02),
         };
         let tau = CorrelationTimes { gyro: [3600.0; 3], dvl_offset: 300.0, drift_angle: 300.0 };
         let f = Vector3::new(0.01, -0.02, 9.8);

@@ -1,15 +1,16 @@
 //! Scenario files for `auvnav simulate` (`scenarios/*.toml`): the trajectory, the sensors and
 //! their errors, the initial uncertainty and the filter. Every table denies unknown keys, every
-//! physical value carries its unit (crate::units::Qty), and [`Scenario::from_file`] validates
+//! physical value carries its unit (crate::math::units::Qty), and [`Scenario::from_file`] validates
 //! what a parse cannot, naming the key and the file.
 
-use crate::dvl::{DepthModel, DepthSpec, DvlModel, DvlSpec};
+use crate::aiding::depth::{DepthModel, DepthSpec};
+use crate::aiding::dvl::{DvlModel, DvlSpec};
 use crate::earth::{EarthModel, SphericalEarth, Wgs84};
 use crate::filters::FilterKind;
-use crate::imu::{AccelErrors, GyroErrors, ImuModel};
-use crate::seed::Discretisation;
-use crate::trajectory::{Profile, TrajectorySpec};
-use crate::units::{Angle, Dimensionless, Frequency, Length, Qty, Velocity};
+use crate::ins::imu_model::{AccelErrors, GyroErrors, ImuModel};
+use crate::math::discretize::Discretisation;
+use crate::sim::trajectory::{Profile, TrajectorySpec};
+use crate::math::units::{Angle, Dimensionless, Frequency, Length, Qty, Velocity};
 use anyhow::{bail, Context, Result};
 use serde::Deserialize;
 use std::path::Path;
@@ -125,7 +126,7 @@ pub struct Scenario {
     /// Error states: 13 (seed) or 16 (with accelerometer biases).
     pub states: usize,
     /// Where the filter's Jacobians are evaluated.
-    pub jacobians: crate::closed_loop::Jacobians,
+    pub jacobians: crate::ins::error_model::Jacobians,
     /// Filter epochs (one per DVL ping interval) and IMU samples per epoch.
     pub epochs: usize,
     pub epoch_samples: usize,
@@ -174,7 +175,7 @@ impl ScenarioFile {
         }
         let dt = 1.0 / rate;
         let mut imu = match &self.imu.grade {
-            Some(g) => crate::imu::grade(g).context("in `imu.grade`")?,
+            Some(g) => crate::ins::imu_model::grade(g).context("in `imu.grade`")?,
             None => {
                 if self.imu.gyro.is_none() || self.imu.accel.is_none() {
                     bail!("`imu` needs a `grade` or both `[imu.gyro]` and `[imu.accel]` tables");
@@ -217,7 +218,7 @@ impl ScenarioFile {
             other => bail!("`filter.discretisation` must be `seed` or `van-loan`, got `{other}`"),
         };
         let gate = match self.filter.gate.map(|q| q.si) {
-            None => Some(crate::closed_loop::DEFAULT_GATE),
+            None => Some(crate::filters::gate::DEFAULT_GATE),
             Some(g) if g == 0.0 => None,
             Some(g) if g > 0.0 => Some(g),
             Some(g) => bail!("`filter.gate` must be positive (or 0 to disable), got {g}"),
@@ -227,7 +228,7 @@ impl ScenarioFile {
             16 => 16,
             n => bail!("`filter.states` must be 13 (the seed's model) or 16 (with accelerometer biases), got {n}"),
         };
-        let jacobians = crate::closed_loop::Jacobians::parse(self.filter.jacobians.as_deref().unwrap_or("oc"))
+        let jacobians = crate::ins::error_model::Jacobians::parse(self.filter.jacobians.as_deref().unwrap_or("oc"))
             .context("in `filter.jacobians`")?;
         let epoch_samples = samples_in("dvl.interval", dvl.interval, dt)?;
         let depth_samples = samples_in("depth_sensor.interval", depth.interval, dt)?;

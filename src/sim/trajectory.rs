@@ -7,7 +7,7 @@
 //!   ψ(t) = ψ₀ + ∫r,  v^n = [s sinψ, s cosψ, w],  v̇^n = [ṡ sinψ + s r cosψ, ṡ cosψ − s r sinψ, ẇ],
 //!   pitch θ = atan2(w, s) (the body's forward axis along the velocity: no angle of attack),
 //!   roll γ = atan(s r / g) in a coordinated turn (no lateral specific force), else 0.
-//! With C_b^n = R_z(−ψ) R_x(θ) R_y(γ) (crate::nav), differentiating gives the body rate
+//! With C_b^n = R_z(−ψ) R_x(θ) R_y(γ) (crate::ins), differentiating gives the body rate
 //!   ω_nb^b = R_y(γ)ᵀ R_x(θ)ᵀ [0, 0, −ψ̇]ᵀ + R_y(γ)ᵀ [θ̇, 0, 0]ᵀ + [0, γ̇, 0]ᵀ,
 //! and the IMU senses (Titterton & Weston 2004 eqs. 3.69, 3.72)
 //!   ω_ib^b = ω_nb^b + C_n^b (ω_ie^n + ω_en^n),   f^b = C_n^b (v̇^n + (2ω_ie^n + ω_en^n) × v^n − g^n).
@@ -20,8 +20,8 @@
 //! mechanization then reproduce this truth up to the mechanization's own algorithm error.
 
 use crate::earth::EarthModel;
-use crate::nav::{dcm_from_euler, earth_rate_n, specific_force_n, transport_rate_n, NavState};
-use crate::units::{Angle, AngularRate, Length, Qty, Time, Velocity};
+use crate::ins::{dcm_from_euler, ImuSample, earth_rate_n, specific_force_n, transport_rate_n, NavState};
+use crate::math::units::{Angle, AngularRate, Length, Qty, Time, Velocity};
 use anyhow::{bail, Result};
 use nalgebra::{Matrix3, Vector3};
 use serde::Deserialize;
@@ -409,13 +409,6 @@ impl TrajectorySpec {
             duration: t,
         })
     }
-}
-
-/// One IMU sample: the increments over its interval.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ImuSample {
-    pub dtheta: Vector3<f64>,
-    pub dv: Vector3<f64>,
 }
 
 /// The truth at one record time.

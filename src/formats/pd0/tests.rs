@@ -260,8 +260,8 @@ fn earth_velocity_is_the_same_whatever_frame_the_instrument_recorded() {
     let (hd, pd, rd) = ((h as f64 * 0.01).to_radians(), (p as f64 * 0.01).to_radians(), (r as f64 * 0.01).to_radians());
     let v_inst = Vector3::new(0.412, -1.234, 0.021);
     let pc = (pd.tan() * rd.cos()).atan();
-    let v_earth = crate::nav::dcm_from_euler(hd, pc, rd) * v_inst;
-    let v_ship = crate::nav::dcm_from_euler(0.0, pc, rd) * v_inst;
+    let v_earth = crate::ins::dcm_from_euler(hd, pc, rd) * v_inst;
+    let v_ship = crate::ins::dcm_from_euler(0.0, pc, rd) * v_inst;
     let u = beam_directions(20.0, true);
     let enc = |v: [f64; 4]| v.map(|x| (x * 1000.0).round() as i16);
     let beams = enc([0, 1, 2, 3].map(|i| -u[i].dot(&v_inst)));

@@ -6,10 +6,10 @@
 //! geometry that matrix inverts. Ship is the instrument turned by the heading alignment EA
 //! (and levelled when tilts are applied); earth is East, North, Up. RDI's instrument → earth
 //! matrix is M = H·P·R with H the heading, P the pitch and R the roll rotations, which is
-//! exactly this crate's C_b^n = R_z(−ψ) R_x(θ) R_y(γ) ([`crate::nav::dcm_from_euler`]).
+//! exactly this crate's C_b^n = R_z(−ψ) R_x(θ) R_y(γ) ([`crate::ins::dcm_from_euler`]).
 
 use super::{Ensemble, FixedLeader, Frame};
-use crate::nav::dcm_from_euler;
+use crate::ins::dcm_from_euler;
 use nalgebra::{Matrix3, Vector3};
 
 /// Beam velocities → instrument (x, y, z) and error velocity e (RDI eq. 4-1, 4-2):

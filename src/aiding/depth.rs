@@ -1,0 +1,55 @@
+//! Depth sensor (pressure) error model: the `[depth_sensor]` table and its validated SI model
+//! (the per-run simulator is [`crate::sim::sensors::DepthSim`]).
+//!
+//! The depth sensor (pressure) reads depth + b + n, b ~ N(0, σ_b²) per run, n ~ N(0, σ_n²).
+
+use super::dvl::one_second;
+use crate::math::units::{Length, Qty, Time};
+use anyhow::{bail, Result};
+use serde::Deserialize;
+
+fn zero_m() -> Qty<Length> {
+    Qty::new(0.0)
+}
+
+/// The `[depth_sensor]` table.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DepthSpec {
+    /// σ of the run-to-run constant bias.
+    #[serde(default = "zero_m")]
+    pub bias: Qty<Length>,
+    pub noise: Qty<Length>,
+    #[serde(default = "one_second")]
+    pub interval: Qty<Time>,
+    /// Time constant of the vertical damping loop (default 20 s).
+    pub loop_time_constant: Option<Qty<Time>>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct DepthModel {
+    pub bias_sigma: f64,
+    pub noise_sigma: f64,
+    pub interval: f64,
+    pub loop_time_constant: f64,
+}
+
+impl DepthSpec {
+    pub fn model(&self) -> Result<DepthModel> {
+        if !(self.bias.si >= 0.0 && self.noise.si >= 0.0) {
+            bail!("`depth_sensor.bias` and `depth_sensor.noise` are standard deviations and must not be negative");
+        }
+        if !(self.interval.si > 0.0) {
+            bail!("`depth_sensor.interval` must be positive");
+        }
+        let tc = self.loop_time_constant.map(|q| q.si).unwrap_or(20.0);
+        if !(tc > 2.0 * self.interval.si) {
+            bail!("`depth_sensor.loop_time_constant` must exceed twice `depth_sensor.interval`");
+        }
+        Ok(DepthModel { bias_sigma: self.bias.si, noise_sigma: self.noise.si, interval: self.interval.si, loop_time_constant: tc })
+    }
+}
+
+impl DepthModel {
+    pub const DEFAULT: DepthModel = DepthModel { bias_sigma: 0.0, noise_sigma: 0.01, interval: 1.0, loop_time_constant: 20.0 };
+}

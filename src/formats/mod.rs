@@ -1,0 +1,6 @@
+//! Layer 7a, sensor data formats: the Teledyne RDI PD0 reader, Water Linked DVL JSON reports,
+//! and the IMU/DVL/depth CSV logs. A sibling of `sim`: neither uses the other.
+
+pub mod logs;
+pub mod pd0;
+pub mod waterlinked;

@@ -1,0 +1,6 @@
+//! Layer 1, mathematics: typed quantities and units, the filters' scalar precision, and the
+//! discretisation of linear stochastic systems. Uses no other layer.
+
+pub mod discretize;
+pub mod real;
+pub mod units;
