@@ -12,7 +12,6 @@ use auvnav::paper::params::builtin;
 use auvnav::math::real::{cast, Real};
 use auvnav::math::discretize::Discretisation;
 use auvnav::paper::seed::{NoiseScale, SeedModel};
-use clap::ValueEnum;
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
 use nalgebra::{SMatrix, SVector};
 use std::time::Duration;
@@ -29,7 +28,7 @@ fn bench_precision<T: Real>(c: &mut Criterion) {
     let h: SMatrix<T, M, N> = cast(&model.measurement_matrix(1000.0));
     let z: SVector<T, M> = cast(&SVector::<f64, M>::new(0.004, -0.003));
     let mut group = c.benchmark_group(format!("filters-{}", T::NAME));
-    for &kind in FilterKind::value_variants() {
+    for kind in FilterKind::ALL {
         // A filter in a realistic state: 100 epochs of the seed's covariance run.
         let mut f: Box<dyn KalmanFilter<T, N, M>> = make_filter::<T, N, M>(kind, SVector::zeros(), p0);
         for k in 1..=100 {

@@ -24,7 +24,8 @@
 use statrs::distribution::{ChiSquared, ContinuousCDF};
 
 /// Which tails of the χ² distribution alarm.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 #[serde(rename_all = "kebab-case")]
 pub enum Tail {
     Upper,

@@ -76,7 +76,8 @@ pub trait KalmanFilter<T: Real, const N: usize, const M: usize>: Send + Sync {
 }
 
 /// The filters this build offers, by command-line name.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 #[serde(rename_all = "kebab-case")]
 pub enum FilterKind {
     /// The seed's conventional form P = (I − KH) P.
@@ -94,6 +95,10 @@ pub enum FilterKind {
 }
 
 impl FilterKind {
+    /// Every kind, in the order of the command line's list.
+    pub const ALL: [FilterKind; 6] =
+        [FilterKind::Conventional, FilterKind::Joseph, FilterKind::SageHusa, FilterKind::Vb, FilterKind::Ud, FilterKind::Sqrt];
+
     pub fn name(self) -> &'static str {
         match self {
             FilterKind::Conventional => "conventional",
@@ -103,6 +108,17 @@ impl FilterKind {
             FilterKind::Ud => "ud",
             FilterKind::Sqrt => "sqrt",
         }
+    }
+}
+
+/// By command-line name, ignoring ASCII case (as `--filter` does).
+impl std::str::FromStr for FilterKind {
+    type Err = String;
+    fn from_str(name: &str) -> Result<Self, String> {
+        FilterKind::ALL.into_iter().find(|k| k.name().eq_ignore_ascii_case(name)).ok_or_else(|| {
+            let known: Vec<&str> = FilterKind::ALL.iter().map(|k| k.name()).collect();
+            format!("unknown filter `{name}`; known: {}", known.join(", "))
+        })
     }
 }
 
@@ -154,4 +170,30 @@ pub fn normalised_innovation<T: Real, const M: usize>(
     let s_inv = s.try_inverse().ok_or(FilterError::SingularInnovation)?;
     let nis = (nu.transpose() * s_inv * nu)[0];
     Ok((s_inv, nis))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::FilterKind;
+
+    #[test]
+    fn filter_kind_names_parse_back_and_unknown_names_list_the_known() {
+        for k in FilterKind::ALL {
+            assert_eq!(k.name().parse::<FilterKind>(), Ok(k));
+            assert_eq!(k.name().to_ascii_uppercase().parse::<FilterKind>(), Ok(k));
+        }
+        let e = "kalman".parse::<FilterKind>().unwrap_err();
+        assert_eq!(e, "unknown filter `kalman`; known: conventional, joseph, sage-husa, vb, ud, sqrt");
+    }
+
+    /// The command line (clap's value enum) offers exactly the same names, in the same order.
+    #[cfg(feature = "cli")]
+    #[test]
+    fn filter_kind_all_matches_the_command_line() {
+        use clap::ValueEnum;
+        assert_eq!(FilterKind::value_variants(), &FilterKind::ALL[..]);
+        for k in FilterKind::ALL {
+            assert_eq!(k.to_possible_value().unwrap().get_name(), k.name());
+        }
+    }
 }

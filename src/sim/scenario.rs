@@ -156,13 +156,7 @@ fn samples_in(key: &str, interval: f64, dt: f64) -> Result<usize> {
 }
 
 pub fn parse_filter_kind(name: &str) -> Result<FilterKind> {
-    <FilterKind as clap::ValueEnum>::from_str(name, true).map_err(|_| {
-        let known: Vec<String> = <FilterKind as clap::ValueEnum>::value_variants()
-            .iter()
-            .filter_map(|v| clap::ValueEnum::to_possible_value(v).map(|p| p.get_name().to_string()))
-            .collect();
-        anyhow::anyhow!("unknown filter `{name}`; known: {}", known.join(", "))
-    })
+    name.parse::<FilterKind>().map_err(anyhow::Error::msg)
 }
 
 impl ScenarioFile {
