@@ -1,46 +1,54 @@
 //! auvnav — SINS/DVL integrated navigation for long-range AUVs.
 //!
-//! Data flows one way: sensors → mechanization → filter → outputs. The modules, in that order:
-//! - [`units`], [`real`]: typed quantities and the filter's scalar precision;
-//! - [`earth`]: Earth models (the seed's sphere, WGS-84);
-//! - [`nav`]: navigation state and the continuous navigation equations (ENU);
-//! - [`error_model`]: the seed's 13-state error model A(t) and DVL measurement H(t);
-//! - [`discretize`]: Φ by series (seed eq. 13) and by Van Loan;
-//! - [`params`], [`seed`]: the seed's parameter sets and scenario;
-//! - [`trajectory`], [`imu`], [`dvl`]: truth trajectories and sensor error models;
-//! - [`strapdown`], [`closed_loop`], [`scenario`]: the mechanization, the closed-loop filter and
-//!   its Monte Carlo, and the scenario files of `auvnav simulate`;
-//! - [`filters`]: Kalman filters behind one trait;
-//! - [`dead_reckoning`]: DVL dead reckoning through a Kalman filter (DVL with its own compass);
-//! - [`analysis`]: covariance analysis, Monte Carlo, positive-definiteness diagnostics;
-//! - [`pd0`]: the Teledyne RDI PD0 reader (DVL/ADCP ensembles, bottom track, WinRiver II GPS);
-//! - [`waterlinked`]: the Water Linked DVL (A50/A125) JSON reports;
-//! - [`logs`]: IMU, DVL and depth CSV logs;
-//! - [`plot`], [`report`]: SVG figures and summary files;
-//! - [`cli`]: the `auvnav` command.
+//! The folder tree is the architecture. Each top folder of `src/` is a layer, and data and
+//! dependencies flow one way: a layer uses only the layers above it in this list (`formats`
+//! and `sim` are siblings and use neither each other). `tests/architecture.rs` checks it, on
+//! every `crate::` path outside test code.
+//!
+//! ```text
+//! math → earth → ins → filters → aiding → nav → formats, sim → paper → analysis → report → commands → cli
+//! ```
+//!
+//! - [`math`]: typed quantities and their units ([`math::units`]), the filters' scalar
+//!   precision ([`math::real`]), Φ by series (seed eq. 13) and by Van Loan ([`math::discretize`]);
+//! - [`earth`]: Earth models (the seed's sphere, WGS-84) and a local East/North tangent plane
+//!   ([`earth::local`]);
+//! - [`ins`]: the inertial navigation system: navigation state, IMU samples and the continuous
+//!   navigation equations in ENU ([`ins::equations`], re-exported from `ins`), the strapdown
+//!   mechanization, the seed's 13-state error model A(t), H(t) and where its Jacobians are
+//!   evaluated ([`ins::error_model`]), the IMU error models and grades ([`ins::imu_model`]),
+//!   and the TRIAD coarse alignment ([`ins::alignment`]);
+//! - [`filters`]: Kalman filters behind one trait (conventional, Joseph, U-D, square root,
+//!   Sage–Husa, variational Bayes) and the χ² innovation gate;
+//! - [`aiding`]: the DVL and depth-sensor error models and their scenario tables;
+//! - [`nav`]: navigation from real sensors: DVL dead reckoning through a Kalman filter;
+//! - [`formats`]: sensor data formats: Teledyne RDI PD0, Water Linked DVL JSON reports, and
+//!   the IMU/DVL/depth CSV logs;
+//! - [`sim`]: simulation: truth trajectories, simulated IMU and aiding sensors, the scenario
+//!   files of `auvnav simulate`, the closed-loop SINS/DVL filter and its Monte Carlo;
+//! - [`paper`]: the seed paper's parameter sets and its linear error-state model;
+//! - [`analysis`]: covariance analysis, linear Monte Carlo, positive-definiteness diagnostics,
+//!   the consistency monitor, identifiability, the Huang et al. 2018 comparison;
+//! - [`report`]: output folders, JSON summaries and CSV tables; SVG figures (`report::plot`,
+//!   with the `cli` feature);
+//! - `commands`, `cli` (feature `cli`, on by default): the `auvnav` command, one module per
+//!   subcommand.
+//!
+//! Without the `cli` feature (`--no-default-features`) the library builds without clap,
+//! plotters and indicatif.
 
-pub mod analysis;
-pub mod cli;
-pub mod closed_loop;
-pub mod commands;
-pub mod dead_reckoning;
-pub mod discretize;
-pub mod dvl;
+pub mod math;
 pub mod earth;
-pub mod engine;
-pub mod error_model;
+pub mod ins;
 pub mod filters;
-pub mod imu;
-pub mod logs;
+pub mod aiding;
 pub mod nav;
-pub mod params;
-pub mod pd0;
-pub mod plot;
-pub mod real;
+pub mod formats;
+pub mod sim;
+pub mod paper;
+pub mod analysis;
 pub mod report;
-pub mod scenario;
-pub mod seed;
-pub mod strapdown;
-pub mod trajectory;
-pub mod units;
-pub mod waterlinked;
+#[cfg(feature = "cli")]
+pub mod commands;
+#[cfg(feature = "cli")]
+pub mod cli;

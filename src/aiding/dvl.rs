@@ -1,0 +1,193 @@
+//! Doppler velocity log error model: the `[dvl]` table and its validated SI model (the
+//! per-run simulator of this model is [`crate::sim::sensors::DvlSim`]).
+//!
+//! The DVL reports the bottom-track velocity of its transducer head in its own frame d, which
+//! is the body frame b rotated by an unknown mounting misalignment m (C_d^b = exp([m×])):
+//!   v_head^b = C_n^b v^n + ω_eb^b × l,   ω_eb^b = ω_ib^b − C_n^b ω_ie^n   (lever arm l, in b),
+//!   v^d = exp(−[m×]) v_head^b.
+//! On it act the seed's errors (§2.2, eqs. 6, 9), applied to its horizontal ground speed
+//! V = |v^d_xy| and drift angle Δ = atan2(v^d_x, v^d_y) (clockwise from the forward axis):
+//!   V' = (1 + δK) V + δV_d,  Δ' = Δ + δΔ,  v'_z = (1 + δK) v_z,
+//! with δK ~ N(0, σ_K²) constant, δV_d and δΔ first-order Markov (exact discrete form at the
+//! ping interval), then white noise σ_η per axis. Pings are lost while bottom lock is lost
+//! (given intervals, or an altitude above the seabed beyond the maximum), dropped at random
+//! with a given probability, and a given fraction are outliers with extra noise σ_out.
+
+use crate::earth::EarthModel;
+use crate::ins::corrections::Corrections;
+use crate::ins::error_model::{idx, measurement_matrix, MeasVector};
+use crate::ins::{earth_rate_n, NavState};
+use crate::math::units::{Angle, Dimensionless, Length, Qty, Time, Velocity};
+use nalgebra::{SMatrix, Vector2, Vector3};
+use anyhow::{bail, Result};
+use serde::Deserialize;
+
+pub(super) fn one_second() -> Qty<Time> {
+    Qty::new(1.0)
+}
+
+/// The `[dvl]` table of a scenario.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DvlSpec {
+    /// Ping (update) interval; default 1 s.
+    #[serde(default = "one_second")]
+    pub interval: Qty<Time>,
+    pub offset_sigma: Qty<Velocity>,
+    pub offset_correlation_time: Qty<Time>,
+    pub drift_angle_sigma: Qty<Angle>,
+    pub drift_angle_correlation_time: Qty<Time>,
+    pub scale_factor_sigma: Qty<Dimensionless>,
+    pub noise_sigma: Qty<Velocity>,
+    /// Transducer position in b (right, forward, up); known to the navigation.
+    pub lever_arm: Option<[Qty<Length>; 3]>,
+    /// Mounting misalignment about b's x, y, z; unknown to the navigation.
+    pub misalignment: Option<[Qty<Angle>; 3]>,
+    /// Bottom lock is lost above this altitude over the seabed (needs `seabed_depth`).
+    pub max_altitude: Option<Qty<Length>>,
+    pub seabed_depth: Option<Qty<Length>>,
+    /// Bottom-lock loss intervals [start, end].
+    #[serde(default)]
+    pub outages: Vec<[Qty<Time>; 2]>,
+    pub dropout_probability: Option<Qty<Dimensionless>>,
+    pub outlier_probability: Option<Qty<Dimensionless>>,
+    pub outlier_sigma: Option<Qty<Velocity>>,
+}
+
+/// The DVL model in SI.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct DvlModel {
+    pub interval: f64,
+    pub offset_sigma: f64,
+    pub offset_time: f64,
+    pub drift_sigma: f64,
+    pub drift_time: f64,
+    pub scale_sigma: f64,
+    pub noise_sigma: f64,
+    pub lever_arm: [f64; 3],
+    pub misalignment: [f64; 3],
+    pub max_altitude: Option<f64>,
+    pub seabed_depth: Option<f64>,
+    pub outages: Vec<(f64, f64)>,
+    pub dropout_probability: f64,
+    pub outlier_probability: f64,
+    pub outlier_sigma: f64,
+}
+
+impl DvlSpec {
+    pub fn model(&self) -> Result<DvlModel> {
+        let pos = [
+            ("dvl.interval", self.interval.si),
+            ("dvl.offset_correlation_time", self.offset_correlation_time.si),
+            ("dvl.drift_angle_correlation_time", self.drift_angle_correlation_time.si),
+            ("dvl.noise_sigma", self.noise_sigma.si),
+        ];
+        for (k, v) in pos {
+            if !(v > 0.0) {
+                bail!("`{k}` must be positive, got {v} (SI)");
+            }
+        }
+        for (k, v) in [
+            ("dvl.offset_sigma", self.offset_sigma.si),
+            ("dvl.drift_angle_sigma", self.drift_angle_sigma.si),
+            ("dvl.scale_factor_sigma", self.scale_factor_sigma.si),
+        ] {
+            if !(v >= 0.0) {
+                bail!("`{k}` is a standard deviation and must not be negative, got {v}");
+            }
+        }
+        let prob = |k: &str, q: &Option<Qty<Dimensionless>>| -> Result<f64> {
+            let v = q.map(|x| x.si).unwrap_or(0.0);
+            if !(0.0..=1.0).contains(&v) {
+                bail!("`dvl.{k}` is a probability and must be within 0 … 1 (0 … 100 %), got {v}");
+            }
+            Ok(v)
+        };
+        let mut outages = Vec::new();
+        for (i, [a, b]) in self.outages.iter().enumerate() {
+            if !(a.si >= 0.0 && b.si > a.si) {
+                bail!("`dvl.outages` entry {}: needs 0 ≤ start < end, got [{} s, {} s]", i + 1, a.si, b.si);
+            }
+            outages.push((a.si, b.si));
+        }
+        if self.max_altitude.is_some() != self.seabed_depth.is_some() {
+            bail!("`dvl.max_altitude` and `dvl.seabed_depth` must be given together");
+        }
+        if let Some(m) = self.max_altitude {
+            if !(m.si > 0.0) {
+                bail!("`dvl.max_altitude` must be positive");
+            }
+        }
+        let outlier_sigma = self.outlier_sigma.map(|x| x.si).unwrap_or(0.0);
+        if outlier_sigma < 0.0 {
+            bail!("`dvl.outlier_sigma` must not be negative");
+        }
+        let outlier_probability = prob("outlier_probability", &self.outlier_probability)?;
+        if outlier_probability > 0.0 && outlier_sigma == 0.0 {
+            bail!("`dvl.outlier_probability` needs `dvl.outlier_sigma`");
+        }
+        Ok(DvlModel {
+            interval: self.interval.si,
+            offset_sigma: self.offset_sigma.si,
+            offset_time: self.offset_correlation_time.si,
+            drift_sigma: self.drift_angle_sigma.si,
+            drift_time: self.drift_angle_correlation_time.si,
+            scale_sigma: self.scale_factor_sigma.si,
+            noise_sigma: self.noise_sigma.si,
+            lever_arm: self.lever_arm.map(|a| a.map(|q| q.si)).unwrap_or([0.0; 3]),
+            misalignment: self.misalignment.map(|a| a.map(|q| q.si)).unwrap_or([0.0; 3]),
+            max_altitude: self.max_altitude.map(|q| q.si),
+            seabed_depth: self.seabed_depth.map(|q| q.si),
+            outages,
+            dropout_probability: prob("dropout_probability", &self.dropout_probability)?,
+            outlier_probability,
+            outlier_sigma,
+        })
+    }
+}
+
+impl DvlModel {
+    /// Whether bottom lock is lost at time t at depth `depth` (scheduled intervals, altitude).
+    pub fn no_bottom_lock(&self, t: f64, depth: f64) -> bool {
+        if self.outages.iter().any(|&(a, b)| t >= a && t < b) {
+            return true;
+        }
+        match (self.max_altitude, self.seabed_depth) {
+            (Some(m), Some(s)) => s - depth > m,
+            _ => false,
+        }
+    }
+}
+
+/// The DVL measurement model: the body-frame velocity is turned into the seed's ground speed
+/// V and drift angle Δ, corrected by the estimated DVL errors (V_c = (V − δV̂_d)/(1 + δK̂),
+/// Δ_c = Δ − δΔ̂), rebuilt as a body vector, compensated for the lever arm l
+/// (v_b = v_c − ω_eb^b × l) and resolved through the computed attitude:
+/// z = V_SINS − C_b^p v_b (E, N), z ≈ H x + v with H the Jacobian of the nonlinear DVL function
+/// (error_model::measurement_matrix, plus the φ_E, φ_N terms of a non-zero v_U).
+pub fn dvl_innovation(
+    earth: &dyn EarthModel,
+    nav: &NavState,
+    v_d: &Vector3<f64>,
+    corr: &Corrections,
+    w_ib_b: &Vector3<f64>,
+    lever: &Vector3<f64>,
+) -> (MeasVector, SMatrix<f64, 2, 13>) {
+    let speed = v_d.x.hypot(v_d.y);
+    let delta = v_d.x.atan2(v_d.y);
+    let vc = (speed - corr.dvl_offset) / (1.0 + corr.scale);
+    let dc = delta - corr.drift_angle;
+    let v_c = Vector3::new(vc * dc.sin(), vc * dc.cos(), v_d.z / (1.0 + corr.scale));
+    let c_nb = nav.c_bn.transpose();
+    let w_eb = w_ib_b - c_nb * earth_rate_n(earth, nav.lat);
+    let v_b = v_c - w_eb.cross(lever);
+    let v_n = nav.c_bn * v_b;
+    let z = Vector2::new(nav.vel.x - v_n.x, nav.vel.y - v_n.y);
+    let mut h = measurement_matrix(&nav.vel);
+    // (φ × v)_E = φ_N v_U − φ_U v_N, (φ × v)_N = φ_U v_E − φ_E v_U.
+    h[(0, idx::PHI_N)] += nav.vel.z;
+    h[(1, idx::PHI_E)] -= nav.vel.z;
+    (z, h)
+}
+
+

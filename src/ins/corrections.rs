@@ -1,0 +1,20 @@
+//! The sensor corrections a closed-loop filter feeds back into the mechanization and the
+//! aiding measurement models (estimated sensor errors, output − true).
+
+use nalgebra::Vector3;
+
+/// The sensor corrections the loop has fed back.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Corrections {
+    /// Gyro drift, body axes, rad/s.
+    pub gyro: Vector3<f64>,
+    /// Accelerometer bias (extended 16-state model only).
+    pub accel: Vector3<f64>,
+    /// DVL velocity offset, m/s.
+    pub dvl_offset: f64,
+    /// DVL drift angle, rad.
+    pub drift_angle: f64,
+    /// DVL scale-factor error.
+    pub scale: f64,
+}
+

@@ -1,0 +1,177 @@
+//! IMU error model: per axis, a run-to-run constant bias, a first-order Gauss–Markov drift (the
+//! seed's gyro model, eq. 5), white noise (angle / velocity random walk) and a scale-factor
+//! error, for the gyro and the accelerometer triads.
+//!
+//! For a sample interval Δt, the output increment of one axis is
+//!   Δθ̃ = (1 + s) Δθ + (b + m_k) Δt + N √Δt · n_k,   n_k ~ N(0, 1),
+//! with m_{k+1} = e^{−Δt/τ} m_k + σ_m √(1 − e^{−2Δt/τ}) · n'_k (the exact discrete Markov
+//! process, stationary at σ_m), b ~ N(0, σ_b²) and s ~ N(0, σ_s²) drawn once per run, and N the
+//! random-walk coefficient (rad/√s or m/s/√s). Accelerometers alike with Δv.
+//!
+//! Named grades live in `params/imu.toml`, every value with its unit.
+//! (The per-run simulator of this model is [`crate::sim::imu::ImuSim`].)
+
+use crate::math::units::{Acceleration, AngleRandomWalk, AngularRate, Dimensionless, Qty, Time, VelocityRandomWalk};
+use anyhow::{bail, Context, Result};
+use serde::Deserialize;
+use std::collections::BTreeMap;
+
+/// The built-in grade file.
+pub const IMU_TOML: &str = include_str!("../../params/imu.toml");
+
+fn hour() -> Qty<Time> {
+    Qty::new(3600.0)
+}
+
+/// One triad's error parameters, generic in the units of its rate and noise.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GyroErrors {
+    /// σ of the run-to-run constant bias.
+    #[serde(default)]
+    pub bias: Option<Qty<AngularRate>>,
+    /// Stationary σ of the first-order Markov drift.
+    #[serde(default)]
+    pub markov_sigma: Option<Qty<AngularRate>>,
+    #[serde(default = "hour")]
+    pub markov_time: Qty<Time>,
+    /// Angle random walk.
+    #[serde(default)]
+    pub white: Option<Qty<AngleRandomWalk>>,
+    /// σ of the scale-factor error.
+    #[serde(default)]
+    pub scale_factor: Option<Qty<Dimensionless>>,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AccelErrors {
+    #[serde(default)]
+    pub bias: Option<Qty<Acceleration>>,
+    #[serde(default)]
+    pub markov_sigma: Option<Qty<Acceleration>>,
+    #[serde(default = "hour")]
+    pub markov_time: Qty<Time>,
+    /// Velocity random walk.
+    #[serde(default)]
+    pub white: Option<Qty<VelocityRandomWalk>>,
+    #[serde(default)]
+    pub scale_factor: Option<Qty<Dimensionless>>,
+}
+
+/// A triad's parameters in SI.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Triad {
+    pub bias: f64,
+    pub markov_sigma: f64,
+    pub markov_time: f64,
+    pub white: f64,
+    pub scale_factor: f64,
+}
+
+impl GyroErrors {
+    pub fn si(&self) -> Triad {
+        let g = |q: &Option<Qty<AngularRate>>| q.map(|x| x.si).unwrap_or(0.0);
+        Triad {
+            bias: g(&self.bias),
+            markov_sigma: g(&self.markov_sigma),
+            markov_time: self.markov_time.si,
+            white: self.white.map(|x| x.si).unwrap_or(0.0),
+            scale_factor: self.scale_factor.map(|x| x.si).unwrap_or(0.0),
+        }
+    }
+}
+
+impl AccelErrors {
+    pub fn si(&self) -> Triad {
+        let g = |q: &Option<Qty<Acceleration>>| q.map(|x| x.si).unwrap_or(0.0);
+        Triad {
+            bias: g(&self.bias),
+            markov_sigma: g(&self.markov_sigma),
+            markov_time: self.markov_time.si,
+            white: self.white.map(|x| x.si).unwrap_or(0.0),
+            scale_factor: self.scale_factor.map(|x| x.si).unwrap_or(0.0),
+        }
+    }
+}
+
+/// A named grade of `params/imu.toml`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Grade {
+    #[serde(default)]
+    pub description: String,
+    pub gyro: GyroErrors,
+    pub accel: AccelErrors,
+}
+
+/// The IMU error model in SI.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct ImuModel {
+    pub gyro: Triad,
+    pub accel: Triad,
+}
+
+impl ImuModel {
+    /// An IMU without errors.
+    pub const PERFECT: ImuModel = ImuModel {
+        gyro: Triad { bias: 0.0, markov_sigma: 0.0, markov_time: 3600.0, white: 0.0, scale_factor: 0.0 },
+        accel: Triad { bias: 0.0, markov_sigma: 0.0, markov_time: 3600.0, white: 0.0, scale_factor: 0.0 },
+    };
+
+    pub fn validate(&self, key: &str) -> Result<()> {
+        for (name, t) in [("gyro", &self.gyro), ("accel", &self.accel)] {
+            for (k, v) in [
+                ("bias", t.bias),
+                ("markov_sigma", t.markov_sigma),
+                ("white", t.white),
+                ("scale_factor", t.scale_factor),
+            ] {
+                if !(v >= 0.0) {
+                    bail!("`{key}.{name}.{k}` is a standard deviation and must not be negative, got {v} (SI)");
+                }
+            }
+            if !(t.markov_time > 0.0) {
+                bail!("`{key}.{name}.markov_time` must be positive, got {} s", t.markov_time);
+            }
+        }
+        Ok(())
+    }
+}
+
+/// All grades of the built-in file.
+pub fn grades() -> Result<BTreeMap<String, Grade>> {
+    toml::from_str(IMU_TOML).context("the built-in params/imu.toml does not parse")
+}
+
+/// A built-in grade by name.
+pub fn grade(name: &str) -> Result<ImuModel> {
+    let g = grades()?;
+    let names: Vec<_> = g.keys().cloned().collect();
+    let gr = g.get(name).with_context(|| format!("no IMU grade `{name}`; known: {}", names.join(", ")))?;
+    let m = ImuModel { gyro: gr.gyro.si(), accel: gr.accel.si() };
+    m.validate(&format!("params/imu.toml [{name}]"))?;
+    Ok(m)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn grades_parse_and_seed_grade_matches_seed_parameters() {
+        let g = grades().unwrap();
+        assert!(g.contains_key("seed-printed") && g.contains_key("navigation-grade") && g.contains_key("tactical-mems"));
+        let seed = grade("seed-printed").unwrap();
+        let p = crate::paper::params::builtin("printed").unwrap();
+        assert!((seed.gyro.markov_sigma - p.gyro.drift_sigma.si).abs() < 1e-20);
+        assert!((seed.gyro.markov_time - p.gyro.correlation_time.si).abs() < 1e-9);
+        // The seed's velocity Q entry (t_a σ_a)² per 10 s step equals VRW²·T.
+        let step = p.scenario.step.si;
+        let q_seed = (p.accel.q_time.si * p.accel.sigma.si).powi(2);
+        assert!((seed.accel.white.powi(2) * step / q_seed - 1.0).abs() < 1e-8);
+        let nom = grade("seed-nominal").unwrap();
+        assert!((nom.gyro.markov_sigma - 0.1f64.to_radians() / 3600.0).abs() < 1e-20);
+        assert!(grade("nope").is_err());
+    }
+}

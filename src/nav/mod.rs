@@ -1,0 +1,21 @@
+//! Layer 6, the navigation engine: one streaming [`Navigator`] that every command, every input
+//! format and every binding drives, and the DVL dead reckoner for a DVL with its own compass.
+//!
+//! - [`config`]: the configuration schema (the `[filter]` table shared by scenario files and
+//!   process configurations) and its validated form [`NavConfig`];
+//! - [`model`]: the error-state filter's model (P₀, Q, correlation times, FEJ/OC transitions,
+//!   the extended accelerometer-bias states, feedback);
+//! - [`navigator`]: the engine itself (events in, solution and update records out);
+//! - [`dead_reckoning`]: DVL dead reckoning through a Kalman filter.
+
+pub mod config;
+pub mod dead_reckoning;
+pub mod model;
+pub mod navigator;
+
+pub use config::{EarthChoice, FilterOptions, FilterSpec, GateOptions, Initial, NavConfig};
+pub use model::{Corrections, Jacobians};
+pub use navigator::{
+    Aid, AidCounts, DepthEvent, DvlEvent, Event, FixEvent, ImuEvent, Linearisation, NavError, Navigator, SensorErrors, Solution, Start,
+    UpdateRecord, UpdateStatus,
+};

@@ -1,0 +1,514 @@
+//! The simulation source and its Monte Carlo: a simulated run emits the sensor events of a
+//! truth trajectory (IMU samples, depth readings, DVL pings with their no-lock and dropout
+//! epochs) into the one engine, crate::nav::Navigator, and keeps the truth to measure the
+//! navigation's errors at each DVL epoch.
+//!
+//! Event times: IMU sample j ends at j·Δt; depth reading m is at m·T_depth, DVL ping k at
+//! k·T_DVL, each on an IMU sample (a whole number of samples, odd or even). A dropout is a
+//! tick (the epoch's covariance is propagated, nothing measured).
+//!
+//! Monte Carlo: run r draws its sensor errors from ChaCha8 seeded with `seed`, streams 4r … 4r+3
+//! (initial errors, IMU, DVL, depth); runs are grouped in fixed chunks whose per-epoch sums are
+//! merged in chunk order, so results are bit-identical for any number of threads.
+
+use crate::sim::sensors::{DepthSim, DvlSim, Ping};
+use crate::nav::{Aid, Corrections, DepthEvent, DvlEvent, ImuEvent, Linearisation, NavConfig, Navigator, Start, UpdateStatus};
+use crate::filters::{FilterKind, RejectReason};
+use crate::sim::imu::ImuSim;
+use crate::ins::{euler_from_dcm, rot_exp, NavState};
+use crate::sim::scenario::Scenario;
+use crate::sim::trajectory::Truth;
+use anyhow::Result;
+use nalgebra::{Matrix2, Vector2, Vector3};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, StandardNormal};
+use rayon::prelude::*;
+
+/// Runs per chunk of the deterministic reduction.
+const CHUNK: usize = 4;
+
+/// What happened to the DVL ping of an epoch.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Status {
+    Updated,
+    Rejected,
+    NoBottomLock,
+    Dropout,
+    /// A valid ping that a free-inertial (diagnostic) run does not use.
+    Unused,
+}
+
+impl Status {
+    pub fn name(self) -> &'static str {
+        match self {
+            Status::Updated => "updated",
+            Status::Rejected => "rejected",
+            Status::NoBottomLock => "no-bottom-lock",
+            Status::Dropout => "dropout",
+            Status::Unused => "unused",
+        }
+    }
+}
+
+/// One epoch of one run, after the update.
+#[derive(Debug, Clone, Copy)]
+pub struct EpochOut {
+    pub t: f64,
+    /// Position error (computed − true), north and east, m.
+    pub err_n: f64,
+    pub err_e: f64,
+    /// Filter variance of the north and east position error, m².
+    pub var_n: f64,
+    pub var_e: f64,
+    /// Horizontal position NEES (2 d.o.f.).
+    pub nees: f64,
+    /// NIS of the ping (NaN without a ping).
+    pub nis: f64,
+    pub status: Status,
+}
+
+/// A row of nav.csv.
+#[derive(Debug, Clone, Copy)]
+pub struct NavRow {
+    pub out: EpochOut,
+    pub est: NavState,
+    pub truth: NavState,
+    pub est_euler: (f64, f64, f64),
+    pub true_euler: (f64, f64, f64),
+    pub var_heading: f64,
+}
+
+/// Counts of one run or summed over runs. Every ping is counted once:
+/// pings = updates + rejected + no_bottom_lock + dropouts + unused (failed updates are counted
+/// among the rejected).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
+pub struct Counts {
+    pub pings: u64,
+    pub updates: u64,
+    pub rejected: u64,
+    pub no_bottom_lock: u64,
+    pub dropouts: u64,
+    pub outliers_injected: u64,
+    pub outliers_rejected: u64,
+    pub depth_updates: u64,
+    pub failed_updates: u64,
+    /// Valid pings a free-inertial run ignores.
+    pub unused: u64,
+}
+
+impl Counts {
+    fn add(&mut self, o: &Counts) {
+        self.pings += o.pings;
+        self.updates += o.updates;
+        self.rejected += o.rejected;
+        self.no_bottom_lock += o.no_bottom_lock;
+        self.dropouts += o.dropouts;
+        self.outliers_injected += o.outliers_injected;
+        self.outliers_rejected += o.outliers_rejected;
+        self.depth_updates += o.depth_updates;
+        self.failed_updates += o.failed_updates;
+        self.unused += o.unused;
+    }
+}
+
+/// Errors to impose instead of drawing them (for tests of sign and observability).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Injection {
+    pub phi: Option<Vector3<f64>>,
+    pub gyro_bias: Option<Vector3<f64>>,
+    pub accel_bias: Option<Vector3<f64>>,
+}
+
+/// Options of one run.
+#[derive(Debug, Clone, Default)]
+pub struct RunOptions {
+    pub keep_rows: bool,
+    pub inject: Injection,
+    /// Run the INS without the filter (no DVL updates, no feedback).
+    pub free_inertial: bool,
+    /// Diagnostic: linearise A and H at the truth instead of the estimate (what the linear
+    /// covariance analysis of `auvnav paper` does); not available to a real vehicle.
+    pub oracle_linearization: bool,
+    /// Simulate the sensors with these models instead of the scenario's (the filter keeps
+    /// the scenario's): for tests with known errors.
+    pub truth_imu: Option<crate::ins::imu_model::ImuModel>,
+    pub truth_dvl: Option<crate::aiding::dvl::DvlModel>,
+}
+
+#[derive(Debug, Clone)]
+pub struct RunResult {
+    pub epochs: Vec<EpochOut>,
+    pub rows: Vec<NavRow>,
+    pub counts: Counts,
+    pub corrections: Corrections,
+    /// The run's true gyro drift at the end (b + m), and true DVL errors.
+    pub true_gyro_drift: Vector3<f64>,
+    pub true_dvl: (f64, f64, f64),
+}
+
+/// Generate the truth of a scenario.
+pub fn truth(sc: &Scenario) -> Truth {
+    let earth = sc.earth.model();
+    let t = &sc.trajectory;
+    crate::sim::trajectory::generate(
+        earth.as_ref(),
+        &sc.profile,
+        t.latitude.si,
+        t.longitude.si,
+        t.depth.si,
+        sc.dt,
+        sc.samples(),
+        sc.record_every,
+    )
+}
+
+/// The engine configuration of a scenario (the filter's model of its sensors).
+pub fn nav_config(sc: &Scenario, kind: FilterKind, free_inertial: bool) -> NavConfig {
+    let mut cfg = NavConfig::new(sc.earth, sc.imu, sc.dvl.clone(), sc.depth, sc.initial);
+    cfg.filter = sc.filter;
+    cfg.filter.kind = kind;
+    cfg.max_imu_gap = 1.5 * sc.dt;
+    cfg.max_lag = 0.0;
+    cfg.free_inertial = free_inertial;
+    cfg
+}
+
+fn rng(seed: u64, stream: u64) -> ChaCha8Rng {
+    let mut r = ChaCha8Rng::seed_from_u64(seed);
+    r.set_stream(stream);
+    r
+}
+
+/// One closed-loop run.
+pub fn run_once(sc: &Scenario, truth: &Truth, kind: FilterKind, seed: u64, run: u64, opt: &RunOptions) -> Result<RunResult> {
+    let mut rng_init = rng(seed, 4 * run);
+    let mut rng_imu = rng(seed, 4 * run + 1);
+    let mut rng_dvl = rng(seed, 4 * run + 2);
+    let mut rng_depth = rng(seed, 4 * run + 3);
+    let dt = sc.dt;
+    let r0 = &truth.records[0];
+    let earth = sc.earth.model();
+    let earth = earth.as_ref();
+
+    // Initial errors, drawn from the filter's own P₀ (a matched filter).
+    let mut n = || -> f64 { StandardNormal.sample(&mut rng_init) };
+    let i = &sc.initial;
+    let (dn, de) = (i.position * n(), i.position * n());
+    let dvel = Vector3::new(i.velocity * n(), i.velocity * n(), 0.0);
+    let mut phi0 = Vector3::new(i.tilt * n(), i.tilt * n(), i.heading * n());
+    if let Some(p) = opt.inject.phi {
+        phi0 = p;
+    }
+    let rm = earth.meridian_radius(r0.nav.lat) + r0.nav.h;
+    let rn = (earth.transverse_radius(r0.nav.lat) + r0.nav.h) * r0.nav.lat.cos();
+    let nav0 = NavState {
+        lat: r0.nav.lat + dn / rm,
+        lon: r0.nav.lon + de / rn,
+        h: r0.nav.h,
+        vel: r0.nav.vel + dvel,
+        c_bn: rot_exp(&(-phi0)) * r0.nav.c_bn,
+    };
+    let imu_model = opt.truth_imu.unwrap_or(sc.imu);
+    let dvl_model = opt.truth_dvl.clone().unwrap_or_else(|| sc.dvl.clone());
+    let mut imu = ImuSim::new(&imu_model, dt, &mut rng_imu);
+    if let Some(b) = opt.inject.gyro_bias {
+        imu.set_gyro_bias(&b);
+    }
+    if let Some(b) = opt.inject.accel_bias {
+        imu.set_accel_bias(&b);
+    }
+    let mut dvl = DvlSim::new(&dvl_model, &mut rng_dvl);
+    let depth = DepthSim::new(&sc.depth, &mut rng_depth);
+    let mut cfg = nav_config(sc, kind, opt.free_inertial);
+    // P₀'s position σ (m) converted to radians at the true start, as the seed's model does.
+    cfg.p0_latitude = Some(r0.nav.lat);
+    let mut nav = Navigator::new(&cfg, Start::Given { t: 0.0, nav: nav0 })?;
+
+    let mut counts = Counts::default();
+    let mut epochs = Vec::with_capacity(sc.epochs);
+    let mut rows = Vec::with_capacity(if opt.keep_rows { sc.epochs } else { 0 });
+    let mut j = 0usize;
+    for k in 1..=sc.epochs {
+        if opt.oracle_linearization {
+            // A at the truth of t_{k−1}, H at the truth of t_k (what `auvnav paper` does).
+            let rp = &truth.records[(k - 1) * sc.epoch_samples / truth.record_every];
+            let rk = &truth.records[k * sc.epoch_samples / truth.record_every];
+            let force = crate::ins::specific_force_n(earth, &rp.nav, &Vector3::zeros());
+            nav.set_linearisation(Some(Linearisation { nav: rp.nav, force, vel_h: rk.nav.vel }));
+        }
+        // The IMU samples of (t_{k−1}, t_k], and the depth readings among them.
+        while j < k * sc.epoch_samples {
+            let m = imu.measure(&truth.imu[j], &mut rng_imu);
+            j += 1;
+            nav.imu(&ImuEvent { t: j as f64 * dt, dt, dtheta: m.dtheta, dv: m.dv })?;
+            if j % sc.depth_samples == 0 {
+                let rec = &truth.records[j / truth.record_every];
+                let d = depth.measure(-rec.nav.h, &mut rng_depth);
+                let t = (j / sc.depth_samples) as f64 * sc.depth.interval;
+                nav.depth(&DepthEvent { t, depth: d, sigma: sc.depth.noise_sigma })?;
+            }
+        }
+        let rec = &truth.records[k * sc.epoch_samples / truth.record_every];
+        let t = k as f64 * sc.dvl.interval;
+        // The DVL ping.
+        counts.pings += 1;
+        let ping = dvl.ping(&dvl_model, earth, rec, &mut rng_dvl);
+        let outlier = matches!(ping, Ping::Velocity { outlier: true, .. });
+        if outlier {
+            counts.outliers_injected += 1;
+        }
+        match ping {
+            Ping::NoBottomLock => nav.dvl(&DvlEvent { t, velocity: None, covariance: None })?,
+            Ping::Dropout => nav.tick(t)?,
+            Ping::Velocity { v, .. } => nav.dvl(&DvlEvent { t, velocity: Some(v), covariance: None })?,
+        }
+        let mut nis = f64::NAN;
+        let mut status = Status::Dropout;
+        for r in nav.take_records() {
+            if r.aid != Aid::Dvl && r.aid != Aid::Tick {
+                continue;
+            }
+            nis = r.nis;
+            status = match r.status {
+                UpdateStatus::Updated | UpdateStatus::Forced => {
+                    counts.updates += 1;
+                    Status::Updated
+                }
+                UpdateStatus::Rejected(_) | UpdateStatus::Failed => {
+                    counts.rejected += 1;
+                    if r.status != UpdateStatus::Rejected(RejectReason::Chi2) {
+                        counts.failed_updates += 1;
+                    }
+                    if outlier {
+                        counts.outliers_rejected += 1;
+                    }
+                    Status::Rejected
+                }
+                UpdateStatus::NoBottomLock => {
+                    counts.no_bottom_lock += 1;
+                    Status::NoBottomLock
+                }
+                UpdateStatus::Propagated => {
+                    counts.dropouts += 1;
+                    Status::Dropout
+                }
+                UpdateStatus::Unused => {
+                    counts.unused += 1;
+                    Status::Unused
+                }
+            };
+        }
+
+        // Errors against the truth.
+        let est = nav.nav_state().expect("started");
+        let t = rec.t;
+        let rm = earth.meridian_radius(rec.nav.lat) + rec.nav.h;
+        let rn = (earth.transverse_radius(rec.nav.lat) + rec.nav.h) * rec.nav.lat.cos();
+        let d_lat = est.lat - rec.nav.lat;
+        let d_lon = est.lon - rec.nav.lon;
+        let pp: Matrix2<f64> = nav.position_covariance().expect("started");
+        let e = Vector2::new(d_lat, d_lon);
+        let nees = pp.cholesky().map(|c| (e.transpose() * c.inverse() * e)[0]).unwrap_or(f64::NAN);
+        let out = EpochOut {
+            t,
+            err_n: d_lat * rm,
+            err_e: d_lon * rn,
+            var_n: pp[(0, 0)] * rm * rm,
+            var_e: pp[(1, 1)] * rn * rn,
+            nees: if opt.free_inertial { f64::NAN } else { nees },
+            nis,
+            status,
+        };
+        epochs.push(out);
+        if opt.keep_rows {
+            rows.push(NavRow {
+                out,
+                est,
+                truth: rec.nav,
+                est_euler: euler_from_dcm(&est.c_bn),
+                true_euler: (rec.heading, rec.pitch, rec.roll),
+                var_heading: nav.heading_variance().expect("started"),
+            });
+        }
+    }
+    counts.depth_updates = nav.counts().depth_updated;
+    Ok(RunResult {
+        epochs,
+        rows,
+        counts,
+        corrections: nav.corrections().expect("started"),
+        true_gyro_drift: imu.gyro_drift(),
+        true_dvl: (dvl.offset, dvl.drift, dvl.scale),
+    })
+}
+
+/// Mergeable per-epoch statistics over runs: sums and sums of squares.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct EpochStats {
+    pub n: u64,
+    pub sum_en: f64,
+    pub sum_en2: f64,
+    pub sum_ee: f64,
+    pub sum_ee2: f64,
+    pub sum_var_n: f64,
+    pub sum_var_e: f64,
+    pub sum_nees: f64,
+    pub n_nees: u64,
+    pub sum_nis: f64,
+    pub n_nis: u64,
+    pub updates: u64,
+    pub no_lock: u64,
+}
+
+impl EpochStats {
+    pub fn add(&mut self, e: &EpochOut) {
+        self.n += 1;
+        self.sum_en += e.err_n;
+        self.sum_en2 += e.err_n * e.err_n;
+        self.sum_ee += e.err_e;
+        self.sum_ee2 += e.err_e * e.err_e;
+        self.sum_var_n += e.var_n;
+        self.sum_var_e += e.var_e;
+        if e.nees.is_finite() {
+            self.sum_nees += e.nees;
+            self.n_nees += 1;
+        }
+        if e.nis.is_finite() {
+            self.sum_nis += e.nis;
+            self.n_nis += 1;
+        }
+        if e.status == Status::Updated {
+            self.updates += 1;
+        }
+        if e.status == Status::NoBottomLock {
+            self.no_lock += 1;
+        }
+    }
+    pub fn merge(&mut self, o: &EpochStats) {
+        self.n += o.n;
+        self.sum_en += o.sum_en;
+        self.sum_en2 += o.sum_en2;
+        self.sum_ee += o.sum_ee;
+        self.sum_ee2 += o.sum_ee2;
+        self.sum_var_n += o.sum_var_n;
+        self.sum_var_e += o.sum_var_e;
+        self.sum_nees += o.sum_nees;
+        self.n_nees += o.n_nees;
+        self.sum_nis += o.sum_nis;
+        self.n_nis += o.n_nis;
+        self.updates += o.updates;
+        self.no_lock += o.no_lock;
+    }
+    fn nf(&self) -> f64 {
+        self.n.max(1) as f64
+    }
+    /// RMS over runs of the horizontal position error, m.
+    pub fn rms_h(&self) -> f64 {
+        ((self.sum_en2 + self.sum_ee2) / self.nf()).sqrt()
+    }
+    pub fn rms_n(&self) -> f64 {
+        (self.sum_en2 / self.nf()).sqrt()
+    }
+    pub fn rms_e(&self) -> f64 {
+        (self.sum_ee2 / self.nf()).sqrt()
+    }
+    /// Filter σ of the horizontal position error (root of the mean variance), m.
+    pub fn sigma_h(&self) -> f64 {
+        ((self.sum_var_n + self.sum_var_e) / self.nf()).sqrt()
+    }
+    pub fn sigma_n(&self) -> f64 {
+        (self.sum_var_n / self.nf()).sqrt()
+    }
+    pub fn sigma_e(&self) -> f64 {
+        (self.sum_var_e / self.nf()).sqrt()
+    }
+    pub fn nees(&self) -> f64 {
+        if self.n_nees == 0 {
+            f64::NAN
+        } else {
+            self.sum_nees / self.n_nees as f64
+        }
+    }
+    pub fn nis(&self) -> f64 {
+        if self.n_nis == 0 {
+            f64::NAN
+        } else {
+            self.sum_nis / self.n_nis as f64
+        }
+    }
+}
+
+/// The Monte Carlo of a scenario.
+#[derive(Debug, Clone)]
+pub struct McResult {
+    pub times: Vec<f64>,
+    pub stats: Vec<EpochStats>,
+    /// Run 0's nav rows and its epochs.
+    pub run0: RunResult,
+    pub counts: Counts,
+    pub runs: usize,
+    /// Each run's (time, NIS) of its accepted DVL updates, in run order, for the consistency
+    /// monitor.
+    pub nis_runs: Vec<Vec<(f64, f64)>>,
+}
+
+/// The (time, NIS) of a run's DVL updates (epochs without an update have no NIS).
+fn update_nis(epochs: &[EpochOut]) -> Vec<(f64, f64)> {
+    epochs.iter().filter(|e| e.nis.is_finite()).map(|e| (e.t, e.nis)).collect()
+}
+
+/// N runs in parallel, reproducible for any thread count.
+pub fn monte_carlo(
+    sc: &Scenario,
+    truth: &Truth,
+    kind: FilterKind,
+    runs: usize,
+    seed: u64,
+    progress: &(dyn Fn(u64) + Sync),
+) -> Result<McResult> {
+    let chunks = runs.div_ceil(CHUNK);
+    type Part = (Vec<EpochStats>, Counts, Option<RunResult>, Vec<Vec<(f64, f64)>>);
+    let parts: Vec<Result<Part>> = (0..chunks)
+        .into_par_iter()
+        .map(|c| {
+            let mut stats = vec![EpochStats::default(); sc.epochs];
+            let mut counts = Counts::default();
+            let mut first = None;
+            let mut nis = Vec::new();
+            for r in c * CHUNK..((c + 1) * CHUNK).min(runs) {
+                let opt = RunOptions { keep_rows: r == 0, ..Default::default() };
+                let res = run_once(sc, truth, kind, seed, r as u64, &opt)?;
+                for (s, e) in stats.iter_mut().zip(&res.epochs) {
+                    s.add(e);
+                }
+                counts.add(&res.counts);
+                nis.push(update_nis(&res.epochs));
+                if r == 0 {
+                    first = Some(res);
+                }
+                progress(1);
+            }
+            Ok((stats, counts, first, nis))
+        })
+        .collect();
+    let mut stats = vec![EpochStats::default(); sc.epochs];
+    let mut counts = Counts::default();
+    let mut run0 = None;
+    let mut nis_runs = Vec::with_capacity(runs);
+    for p in parts {
+        let (s, c, f, nis) = p?;
+        nis_runs.extend(nis);
+        for (a, b) in stats.iter_mut().zip(&s) {
+            a.merge(b);
+        }
+        counts.add(&c);
+        if f.is_some() {
+            run0 = f;
+        }
+    }
+    let run0 = run0.expect("at least one run");
+    let times = run0.epochs.iter().map(|e| e.t).collect();
+    Ok(McResult { times, stats, run0, counts, runs, nis_runs })
+}
+

@@ -1,0 +1,212 @@
+//! Scenario files for `auvnav simulate` (`scenarios/*.toml`): the trajectory, the sensors and
+//! their errors, the initial uncertainty and the filter. Every table denies unknown keys, every
+//! physical value carries its unit (crate::math::units::Qty), and [`Scenario::from_file`] validates
+//! what a parse cannot, naming the key and the file.
+
+use crate::aiding::{depth::{DepthModel, DepthSpec}, dvl::{DvlModel, DvlSpec}};
+use crate::nav::config::FilterOptions;
+use crate::ins::imu_model::{AccelErrors, GyroErrors, ImuModel};
+use crate::sim::trajectory::{Profile, TrajectorySpec};
+use crate::math::units::{Angle, Frequency, Length, Qty, Velocity};
+use anyhow::{bail, Context, Result};
+use serde::Deserialize;
+use std::path::Path;
+
+pub use crate::nav::config::{EarthChoice, FilterSpec, Initial};
+
+fn hundred_hz() -> Qty<Frequency> {
+    Qty::new(100.0)
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ImuSpec {
+    /// A grade of params/imu.toml; `gyro` / `accel` tables override its triads.
+    pub grade: Option<String>,
+    #[serde(default = "hundred_hz")]
+    pub rate: Qty<Frequency>,
+    pub gyro: Option<GyroErrors>,
+    pub accel: Option<AccelErrors>,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InitialSpec {
+    /// 1σ horizontal position error per axis.
+    pub position: Qty<Length>,
+    /// 1σ horizontal velocity error per axis.
+    pub velocity: Qty<Velocity>,
+    /// 1σ tilt (and heading, unless `heading` is given) error.
+    pub attitude: Qty<Angle>,
+    pub heading: Option<Qty<Angle>>,
+}
+
+/// The file as written.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScenarioFile {
+    #[serde(default)]
+    pub description: String,
+    #[serde(default)]
+    pub earth: EarthChoice,
+    pub trajectory: TrajectorySpec,
+    pub imu: ImuSpec,
+    pub dvl: DvlSpec,
+    pub depth_sensor: Option<DepthSpec>,
+    pub initial: InitialSpec,
+    #[serde(default)]
+    pub filter: FilterSpec,
+}
+
+/// A validated scenario in SI, with its timing resolved.
+#[derive(Debug, Clone)]
+pub struct Scenario {
+    pub name: String,
+    pub description: String,
+    pub earth: EarthChoice,
+    pub trajectory: TrajectorySpec,
+    pub profile: Profile,
+    pub imu: ImuModel,
+    /// IMU sample interval, s.
+    pub dt: f64,
+    pub dvl: DvlModel,
+    pub depth: DepthModel,
+    pub initial: Initial,
+    /// The filter (kind, discretisation, Jacobians, states, gate), the same schema as a
+    /// process configuration's.
+    pub filter: FilterOptions,
+    /// Filter epochs (one per DVL ping interval) and IMU samples per epoch.
+    pub epochs: usize,
+    pub epoch_samples: usize,
+    pub depth_samples: usize,
+    /// Truth is recorded every this many samples.
+    pub record_every: usize,
+}
+
+fn gcd(a: usize, b: usize) -> usize {
+    if b == 0 {
+        a
+    } else {
+        gcd(b, a % b)
+    }
+}
+
+/// Number of IMU samples in `interval`, which must be a whole number (the simulation emits
+/// each measurement on an IMU sample; the engine itself takes measurements at any time).
+fn samples_in(key: &str, interval: f64, dt: f64) -> Result<usize> {
+    let n = interval / dt;
+    let r = n.round();
+    if (n - r).abs() > 1e-6 || r < 1.0 {
+        bail!("`{key}` ({interval} s) must be a whole number of IMU samples (IMU interval {dt} s)");
+    }
+    Ok(r as usize)
+}
+
+pub use crate::nav::config::parse_filter_kind;
+
+impl ScenarioFile {
+    pub fn resolve(self, name: &str) -> Result<Scenario> {
+        let earth = self.earth.model();
+        let profile = self.trajectory.profile(earth.as_ref())?;
+        let rate = self.imu.rate.si;
+        if !(rate > 0.0) {
+            bail!("`imu.rate` must be positive, got {rate} Hz");
+        }
+        let dt = 1.0 / rate;
+        let mut imu = match &self.imu.grade {
+            Some(g) => crate::ins::imu_model::grade(g).context("in `imu.grade`")?,
+            None => {
+                if self.imu.gyro.is_none() || self.imu.accel.is_none() {
+                    bail!("`imu` needs a `grade` or both `[imu.gyro]` and `[imu.accel]` tables");
+                }
+                ImuModel::PERFECT
+            }
+        };
+        if let Some(g) = &self.imu.gyro {
+            imu.gyro = g.si();
+        }
+        if let Some(a) = &self.imu.accel {
+            imu.accel = a.si();
+        }
+        imu.validate("imu")?;
+        let dvl = self.dvl.model()?;
+        let depth = match &self.depth_sensor {
+            Some(d) => d.model()?,
+            None => DepthModel::DEFAULT,
+        };
+        let initial = Initial {
+            position: self.initial.position.si,
+            velocity: self.initial.velocity.si,
+            tilt: self.initial.attitude.si,
+            heading: self.initial.heading.map(|q| q.si).unwrap_or(self.initial.attitude.si),
+        };
+        initial.validate()?;
+        let filter = self.filter.resolve()?;
+        let epoch_samples = samples_in("dvl.interval", dvl.interval, dt)?;
+        let depth_samples = samples_in("depth_sensor.interval", depth.interval, dt)?;
+        let epochs = (profile.duration / dvl.interval + 1e-9).floor() as usize;
+        if epochs == 0 {
+            bail!("the trajectory ({:.1} s) is shorter than one `dvl.interval`", profile.duration);
+        }
+        // The truth keeps every IMU increment (48 bytes a sample) for all runs to share.
+        if profile.duration / dt > 2.0e7 {
+            bail!(
+                "the trajectory ({:.0} s at {rate} Hz = {:.0} IMU samples) exceeds the 2e7 samples (≈ 1 GB) a truth may hold; lower `imu.rate` or shorten it",
+                profile.duration,
+                profile.duration / dt
+            );
+        }
+        let record_every = gcd(epoch_samples, depth_samples);
+        Ok(Scenario {
+            name: name.to_string(),
+            description: self.description,
+            earth: self.earth,
+            trajectory: self.trajectory,
+            profile,
+            imu,
+            dt,
+            dvl,
+            depth,
+            initial,
+            filter,
+            epochs,
+            epoch_samples,
+            depth_samples,
+            record_every,
+        })
+    }
+}
+
+impl Scenario {
+    pub fn from_str(text: &str, name: &str) -> Result<Scenario> {
+        let f: ScenarioFile = toml::from_str(text)?;
+        f.resolve(name)
+    }
+
+    pub fn from_file(path: &Path) -> Result<Scenario> {
+        let text =
+            std::fs::read_to_string(path).with_context(|| format!("cannot read scenario file {}", path.display()))?;
+        let name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+        Scenario::from_str(&text, &name).with_context(|| format!("in scenario file {}", path.display()))
+    }
+
+    /// The same scenario at another IMU rate (tests use lower rates where the statistics do
+    /// not depend on it).
+    pub fn with_imu_rate(&self, hz: f64) -> Result<Scenario> {
+        let mut s = self.clone();
+        s.dt = 1.0 / hz;
+        s.epoch_samples = samples_in("dvl.interval", s.dvl.interval, s.dt)?;
+        s.depth_samples = samples_in("depth_sensor.interval", s.depth.interval, s.dt)?;
+        s.record_every = gcd(s.epoch_samples, s.depth_samples);
+        Ok(s)
+    }
+
+    /// Simulated duration, s.
+    pub fn duration(&self) -> f64 {
+        self.epochs as f64 * self.dvl.interval
+    }
+
+    pub fn samples(&self) -> usize {
+        self.epochs * self.epoch_samples
+    }
+}
