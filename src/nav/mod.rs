@@ -12,9 +12,11 @@ pub mod config;
 pub mod dead_reckoning;
 pub mod model;
 pub mod navigator;
+pub mod track;
 
 pub use config::{EarthChoice, FilterOptions, FilterSpec, GateOptions, Initial, NavConfig};
 pub use model::{Corrections, Jacobians};
+pub use track::{TrackRow, TRACK_COLUMNS};
 pub use navigator::{
     Aid, AidCounts, DepthEvent, DvlEvent, Event, FixEvent, ImuEvent, Linearisation, NavError, Navigator, SensorErrors, Solution, Start,
     UpdateRecord, UpdateStatus,
