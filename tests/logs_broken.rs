@@ -158,7 +158,7 @@ fn csv_and_config_corpus() {
         let mut b = dvl.clone().into_bytes();
         let at = 400 + (seed * 7919) % (b.len() - 400);
         b[at] ^= 1 << (seed % 7);
-        cases.push((format!("dvl-flip-{k}"), "dvl.csv", b, Expect::Rejected("dvl: before the navigation start", 1)));
+        cases.push((format!("dvl-flip-{k}"), "dvl.csv", b, Expect::Rejected("dvl: during the alignment window", 1)));
     }
     let base_cfg = std::fs::read_to_string(root().join("examples/logs/config.toml")).unwrap();
     let configs: Vec<(&str, String, Expect)> = vec![

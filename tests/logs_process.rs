@@ -92,7 +92,7 @@ fn given_attitude_instead_of_alignment_also_navigates() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("out/summary.json")).unwrap()).unwrap();
     assert_eq!(s["initial_attitude"]["source"], "given in [start]");
-    assert!(s["rejected"].get("dvl: before the navigation start").is_none(), "{}", s["rejected"]);
+    assert!(s["rejected"].get("dvl: during the alignment window").is_none(), "{}", s["rejected"]);
 }
 
 #[test]
@@ -112,7 +112,7 @@ fn the_ins_runs_on_after_the_last_ping_and_every_imu_row_is_used() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let track = table(&dir.join("out/track.csv"));
     let last = track.last().unwrap();
-    assert_eq!(last["dvl"], "end-of-imu-log");
+    assert_eq!(last["status"], "end-of-imu-log");
     assert!((f(last, "time_s") - 470.0).abs() < 1e-6);
     let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("out/summary.json")).unwrap()).unwrap();
     assert_eq!(s["logs"]["imu"]["records_used"], s["logs"]["imu"]["records_read"], "{}", s["logs"]["imu"]);

@@ -98,7 +98,7 @@ pub fn run(a: &ProcessArgs) -> Result<()> {
         return crate::commands::waterlinked::run(a, None, Some(f));
     }
     if let Some(c) = &a.config {
-        return crate::commands::logs::run(a, c);
+        return crate::commands::logs::run(c, a.out.as_deref());
     }
     match (&a.pd0, &a.config) {
         (Some(p), None) => run_pd0(a, p),

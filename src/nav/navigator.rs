@@ -1186,6 +1186,12 @@ impl Navigator {
         with_core!(&mut self.inner, c => c.aid(Pending::Tick(t)), _a => unreachable!())
     }
 
+    /// Mechanize an IMU sample still waiting for its pair (a single-sample update), so that
+    /// the state reaches the last sample's time; for the end of a log.
+    pub fn flush(&mut self) {
+        with_core!(&mut self.inner, c => c.flush_half(), _a => {})
+    }
+
     /// Take the update records produced since the last call (oldest first).
     pub fn take_records(&mut self) -> impl Iterator<Item = UpdateRecord> + '_ {
         let empty: &mut VecDeque<UpdateRecord> = match &mut self.inner {

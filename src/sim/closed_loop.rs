@@ -127,6 +127,9 @@ pub struct RunOptions {
     pub inject: Injection,
     /// Run the INS without the filter (no DVL updates, no feedback).
     pub free_inertial: bool,
+    /// Start at the truth (no initial errors are drawn into the state; the random numbers
+    /// are still consumed, so the sensors' errors are the same).
+    pub start_at_truth: bool,
     /// Diagnostic: linearise A and H at the truth instead of the estimate (what the linear
     /// covariance analysis of `auvnav paper` does); not available to a real vehicle.
     pub oracle_linearization: bool,
@@ -199,6 +202,10 @@ pub fn run_once(sc: &Scenario, truth: &Truth, kind: FilterKind, seed: u64, run: 
     let mut phi0 = Vector3::new(i.tilt * n(), i.tilt * n(), i.heading * n());
     if let Some(p) = opt.inject.phi {
         phi0 = p;
+    }
+    let (dn, de, dvel) = if opt.start_at_truth { (0.0, 0.0, Vector3::zeros()) } else { (dn, de, dvel) };
+    if opt.start_at_truth {
+        phi0 = Vector3::zeros();
     }
     let rm = earth.meridian_radius(r0.nav.lat) + r0.nav.h;
     let rn = (earth.transverse_radius(r0.nav.lat) + r0.nav.h) * r0.nav.lat.cos();
