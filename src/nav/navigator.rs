@@ -567,7 +567,7 @@ impl<E: EarthModel + Copy, const N: usize> Core<E, N> {
         if span > self.max_imu_gap {
             return Err(NavError::Gap { t: e.t, gap: span, max: self.max_imu_gap });
         }
-        let mut seg = if (span - e.dt).abs() <= 1e-6 * e.dt {
+        let seg = if (span - e.dt).abs() <= 1e-6 * e.dt {
             Seg { dth: e.dtheta, dv: e.dv, t: e.dt, end: e.t }
         } else {
             self.counts.imu_resampled += 1;
@@ -576,29 +576,30 @@ impl<E: EarthModel + Copy, const N: usize> Core<E, N> {
         };
         self.counts.imu_samples += 1;
         self.t_imu = e.t;
-        let mut consumed = false;
+        // The part of the sample not yet fed (None once a measurement at its end consumed it:
+        // every further measurement of that same time is due as well).
+        let end = seg.end;
+        let mut left = Some(seg);
         while let Some(tm) = self.queue.front().map(Pending::t) {
-            if tm > seg.end + TIME_TOL {
+            if tm > end + TIME_TOL {
                 break;
             }
-            let start = seg.end - seg.t;
-            let a = ((tm - start) / seg.t).clamp(0.0, 1.0);
-            if tm >= seg.end - TIME_TOL {
-                self.feed(seg);
-                consumed = true;
-            } else if tm > start + TIME_TOL {
-                let (first, rest) = seg.split(a);
-                self.feed(first);
-                seg = rest;
+            if let Some(seg) = left {
+                let start = seg.end - seg.t;
+                if tm >= seg.end - TIME_TOL {
+                    self.feed(seg);
+                    left = None;
+                } else if tm > start + TIME_TOL {
+                    let (first, rest) = seg.split(((tm - start) / seg.t).clamp(0.0, 1.0));
+                    self.feed(first);
+                    left = Some(rest);
+                }
             }
             self.flush_half();
             let p = self.queue.pop_front().expect("front exists");
             self.apply(p);
-            if consumed {
-                break;
-            }
         }
-        if !consumed {
+        if let Some(seg) = left {
             self.feed(seg);
         }
         // A long stretch without aiding: propagate the covariance on the way.
