@@ -559,6 +559,7 @@ impl<E: EarthModel + Copy, const N: usize> Core<E, N> {
 
     // ---- IMU ----
 
+    #[inline(always)]
     fn imu(&mut self, e: &ImuEvent) -> Result<(), NavError> {
         if e.t <= self.t_imu + TIME_TOL * 1e-3 {
             return Err(NavError::TimeOrder { what: "IMU sample", t: e.t, now: self.t_imu });
@@ -576,6 +577,15 @@ impl<E: EarthModel + Copy, const N: usize> Core<E, N> {
         };
         self.counts.imu_samples += 1;
         self.t_imu = e.t;
+        if self.queue.is_empty() {
+            // The usual case: no measurement waits for this sample.
+            self.feed(seg);
+            if self.half.is_none() && self.t_mech - self.t_filter > self.max_step + TIME_TOL {
+                let t = self.t_mech;
+                self.propagate_to(t);
+            }
+            return Ok(());
+        }
         // The part of the sample not yet fed (None once a measurement at its end consumed it:
         // every further measurement of that same time is due as well).
         let end = seg.end;
@@ -611,6 +621,7 @@ impl<E: EarthModel + Copy, const N: usize> Core<E, N> {
     }
 
     /// Take a sample: pair it with a waiting one, or keep it waiting.
+    #[inline]
     fn feed(&mut self, s: Seg) {
         match self.half.take() {
             Some(h) => self.mechanize(&h, Some(&s)),
@@ -625,6 +636,7 @@ impl<E: EarthModel + Copy, const N: usize> Core<E, N> {
         }
     }
 
+    #[inline]
     fn mechanize(&mut self, a: &Seg, b: Option<&Seg>) {
         self.close_epoch();
         let c = &self.corr;
@@ -974,6 +986,22 @@ impl std::fmt::Debug for Navigator {
     }
 }
 
+/// Which field of an IMU sample is bad (the sample failed the hot path's one test).
+#[cold]
+fn imu_field_error(e: &ImuEvent) -> NavError {
+    let what = "IMU sample";
+    for (field, v) in [("t", &[e.t][..]), ("dt", &[e.dt][..]), ("dtheta", e.dtheta.as_slice()), ("dv", e.dv.as_slice())] {
+        if let Err(err) = check_vec(what, e.t, field, v) {
+            return err;
+        }
+    }
+    if e.dt <= 0.0 {
+        return NavError::NotPositive { what, t: e.t, field: "dt", value: e.dt };
+    }
+    // Every field finite but their sum overflowed: values beyond any IMU's range.
+    NavError::NonFinite { what, t: e.t, field: "dtheta/dv (out of range)" }
+}
+
 fn check_vec(what: &'static str, t: f64, field: &'static str, v: &[f64]) -> Result<(), NavError> {
     if v.iter().all(|x| x.is_finite()) {
         Ok(())
@@ -1057,18 +1085,14 @@ impl Navigator {
     }
 
     /// An IMU sample.
+    #[inline]
     pub fn imu(&mut self, e: &ImuEvent) -> Result<(), NavError> {
-        if !e.t.is_finite() {
-            return Err(NavError::NonFinite { what: "IMU sample", t: e.t, field: "t" });
+        // One test on the hot path (a NaN or an infinity anywhere makes the sum non-finite);
+        // the cold path says which field.
+        let sum = e.t + e.dt + e.dtheta.x + e.dtheta.y + e.dtheta.z + e.dv.x + e.dv.y + e.dv.z;
+        if !sum.is_finite() || e.dt <= 0.0 {
+            return Err(imu_field_error(e));
         }
-        if !(e.dt.is_finite()) {
-            return Err(NavError::NonFinite { what: "IMU sample", t: e.t, field: "dt" });
-        }
-        if e.dt <= 0.0 {
-            return Err(NavError::NotPositive { what: "IMU sample", t: e.t, field: "dt", value: e.dt });
-        }
-        check_vec("IMU sample", e.t, "dtheta", e.dtheta.as_slice())?;
-        check_vec("IMU sample", e.t, "dv", e.dv.as_slice())?;
         if let Inner::Aligning(a) = &mut self.inner {
             if e.t <= a.t_last {
                 return Err(NavError::TimeOrder { what: "IMU sample", t: e.t, now: a.t_last });
@@ -1233,6 +1257,15 @@ impl Navigator {
     /// The filter's covariance of (δL, δλ) at the last filter epoch, rad².
     pub fn position_covariance(&self) -> Option<Matrix2<f64>> {
         with_core!(&self.inner, c => Some(c.position_covariance()), _a => None)
+    }
+
+    /// The filter's covariance of (δL, δλ) (rad²) and variance of the heading error (rad²) at
+    /// the last filter epoch, from one assembly of the covariance.
+    pub fn position_heading_covariance(&self) -> Option<(Matrix2<f64>, f64)> {
+        with_core!(&self.inner, c => {
+            let p = c.filter.covariance();
+            Some((Matrix2::new(p[(0, 0)], p[(0, 1)], p[(1, 0)], p[(1, 1)]), p[(idx::PHI_U, idx::PHI_U)]))
+        }, _a => None)
     }
 
     /// The filter's variance of the heading error at the last filter epoch, rad².

@@ -314,7 +314,7 @@ pub fn run_once(sc: &Scenario, truth: &Truth, kind: FilterKind, seed: u64, run: 
         let rn = (earth.transverse_radius(rec.nav.lat) + rec.nav.h) * rec.nav.lat.cos();
         let d_lat = est.lat - rec.nav.lat;
         let d_lon = est.lon - rec.nav.lon;
-        let pp: Matrix2<f64> = nav.position_covariance().expect("started");
+        let (pp, var_heading): (Matrix2<f64>, f64) = nav.position_heading_covariance().expect("started");
         let e = Vector2::new(d_lat, d_lon);
         let nees = pp.cholesky().map(|c| (e.transpose() * c.inverse() * e)[0]).unwrap_or(f64::NAN);
         let out = EpochOut {
@@ -335,7 +335,7 @@ pub fn run_once(sc: &Scenario, truth: &Truth, kind: FilterKind, seed: u64, run: 
                 truth: rec.nav,
                 est_euler: euler_from_dcm(&est.c_bn),
                 true_euler: (rec.heading, rec.pitch, rec.roll),
-                var_heading: nav.heading_variance().expect("started"),
+                var_heading,
             });
         }
     }

@@ -51,7 +51,7 @@ impl TriadState {
         }
     }
 
-    #[inline]
+    #[inline(always)]
     fn corrupt<R: Rng>(&mut self, x: &Vector3<f64>, dt: f64, rng: &mut R) -> Vector3<f64> {
         let mut y = *x + (self.bias + self.markov) * dt;
         if self.has_scale {
