@@ -37,7 +37,7 @@ fn bad_scenarios_name_the_key_and_the_file_and_exit_2() {
         "[[trajectory.segment]]\ntype = \"straight\"\nduration = \"10 s\"\n\n[imu]",
         &["not both"],
     );
-    bad("odd-interval", "interval = \"10 s\"", "interval = \"10.005 s\"", &["dvl.interval", "even"]);
+    bad("fractional-interval", "interval = \"10 s\"", "interval = \"10.005 s\"", &["dvl.interval", "whole number"]);
     bad("bad-filter", "kind = \"conventional\"", "kind = \"kalman-bucy\"", &["unknown filter `kalman-bucy`"]);
     bad("bad-grade", "grade = \"seed-printed\"", "grade = \"ring-laser\"", &["imu.grade", "ring-laser"]);
     let (code, _, err) = auvnav(&["simulate", "no/such/file.toml"]);
@@ -76,4 +76,28 @@ fn simulate_writes_summary_nav_and_plots() {
     for f in ["position_error.svg", "track.svg", "statistics.csv"] {
         assert!(std::fs::metadata(dir.join(f)).unwrap().len() > 1000, "{f}");
     }
+}
+
+/// A DVL interval of an odd number of IMU samples runs (the engine mechanizes the sample that
+/// ends an odd run alone before the ping), and its accuracy is that of the even neighbour:
+/// the seed's straight run (printed parameters) at 10.01 s (1001 samples) and 10.02 s.
+#[test]
+fn an_odd_number_of_imu_samples_per_ping_runs_and_matches_the_even_neighbour() {
+    let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(root.join("scenarios/seed-straight-nominal.toml")).unwrap();
+    let dir = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("odd-interval");
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut sigma = Vec::new();
+    for iv in ["10.01 s", "10.02 s"] {
+        let p = dir.join(format!("{}.toml", iv.replace(' ', "")));
+        std::fs::write(&p, text.replace("interval = \"10 s\"", &format!("interval = \"{iv}\""))).unwrap();
+        let out = dir.join(format!("out-{}", iv.replace(' ', "")));
+        let (code, _, err) = auvnav(&["simulate", p.to_str().unwrap(), "--runs", "4", "--out", out.to_str().unwrap()]);
+        assert_eq!(code, 0, "{iv}: {err}");
+        let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+        assert_eq!(s["dvl_updates"].as_u64().unwrap() + s["dvl_rejected"].as_u64().unwrap(), s["dvl_pings"].as_u64().unwrap());
+        sigma.push(s["final_sigma_horizontal_m"].as_f64().unwrap());
+    }
+    // The filter's σ depends on the interval smoothly: 1 ‰ apart, so within 1 %.
+    assert!((sigma[0] - sigma[1]).abs() < 0.01 * sigma[1], "{sigma:?}");
 }

@@ -388,6 +388,12 @@ pub fn run_logs(setup: &LogsSetup, mut epoch: impl FnMut(Option<&UpdateRecord>, 
         }
     };
     let mut t_start = t_start;
+    // Aids up to the window's end are the alignment's (not used); later ones wait in the
+    // engine for the navigation to start.
+    let align_end = match setup.attitude {
+        Ok(_) => f64::NEG_INFINITY,
+        Err(window) => imu_events[0].0.t - imu_events[0].0.dt + window + 1e-9,
+    };
     let mut started = nav.is_aligned();
     if started {
         epoch(None, &nav, "start");
@@ -435,7 +441,7 @@ pub fn run_logs(setup: &LogsSetup, mut epoch: impl FnMut(Option<&UpdateRecord>, 
                 st.unuse(d.line, "after the end of the IMU log", format!("time {} s after the last IMU row", d.t));
                 continue;
             }
-            if !nav.is_aligned() {
+            if d.t <= align_end {
                 st.unuse(d.line, "during the alignment window", format!("time {} s before the navigation start", d.t));
                 continue;
             }
@@ -449,7 +455,7 @@ pub fn run_logs(setup: &LogsSetup, mut epoch: impl FnMut(Option<&UpdateRecord>, 
                 dvl_st.unuse(r.line, "after the end of the IMU log", format!("time {} s after the last IMU row", r.t));
                 continue;
             }
-            if !nav.is_aligned() {
+            if r.t <= align_end {
                 dvl_st.unuse(r.line, "during the alignment window", format!("time {} s before the navigation start", r.t));
                 continue;
             }

@@ -100,6 +100,32 @@ pub enum NavError {
         /// Its value.
         value: f64,
     },
+    /// A value is outside its physical range.
+    #[error("{what} at t = {t} s: `{field}` = {value} is out of range ({range})")]
+    OutOfRange {
+        /// The kind of event.
+        what: &'static str,
+        /// Its time, s.
+        t: f64,
+        /// The offending field.
+        field: &'static str,
+        /// Its value.
+        value: f64,
+        /// The allowed range.
+        range: &'static str,
+    },
+    /// A value that must not be negative is.
+    #[error("{what} at t = {t} s: `{field}` must not be negative, got {value}")]
+    Negative {
+        /// The kind of event.
+        what: &'static str,
+        /// Its time, s.
+        t: f64,
+        /// The offending field.
+        field: &'static str,
+        /// Its value.
+        value: f64,
+    },
     /// A covariance is not symmetric positive definite.
     #[error("{what} at t = {t} s: the covariance is not symmetric positive definite")]
     Covariance {
@@ -868,8 +894,10 @@ impl<E: EarthModel + Copy, const N: usize> Core<E, N> {
             let xn = self.filter.state();
             let x: StateVector = xn.fixed_rows::<13>(0).into_owned();
             feedback(&mut self.sd, &mut self.corr, &x);
-            self.jump_vel = -Vector2::new(x[idx::VE], x[idx::VN]);
-            (self.jump_lat, self.jump_lon) = (-x[idx::LAT], -x[idx::LON]);
+            // Several updates of one epoch (a DVL ping and a fix) add their jumps.
+            self.jump_vel -= Vector2::new(x[idx::VE], x[idx::VN]);
+            self.jump_lat -= x[idx::LAT];
+            self.jump_lon -= x[idx::LON];
             if N == 16 {
                 self.corr.accel += Vector3::new(xn[13], xn[14], xn[15]);
             }
@@ -886,10 +914,18 @@ impl<E: EarthModel + Copy, const N: usize> Core<E, N> {
         if step <= TIME_TOL {
             return p;
         }
-        // Preview the propagation to the state's time (no FEJ/OC, nothing committed).
+        // Preview the propagation to the state's time (the configured discretisation, no
+        // FEJ/OC modification — they only move the unobservable heading direction —, nothing
+        // committed).
         let a = system_matrix(&self.earth, &self.lin_nav, &self.lin_f, &self.fm.tau);
         let a_n = self.ext.embed_a::<N>(&a, &self.lin_nav.c_bn);
-        let (phi, q) = exact_discretisation(&a_n, &self.qc_n, step);
+        let (phi, q) = match self.discretisation {
+            Discretisation::Seed => {
+                let qk = self.ext.embed_diag::<N>(&self.fm.qk_for(step), self.ext.qk_for(step));
+                (transition_series(&a_n, step).phi, SMatrix::from_diagonal(&qk))
+            }
+            Discretisation::VanLoan => exact_discretisation(&a_n, &self.qc_n, step),
+        };
         phi * p * phi.transpose() + q
     }
 
@@ -952,6 +988,8 @@ struct Aligning {
     time: f64,
     samples: u64,
     counts: AidCounts,
+    /// Aiding events later than the window's end, waiting for the navigation to start.
+    early: Vec<Pending>,
 }
 
 enum Inner {
@@ -1044,6 +1082,7 @@ impl Navigator {
                     time: 0.0,
                     samples: 0,
                     counts: AidCounts::default(),
+                    early: Vec::new(),
                 }))
             }
         };
@@ -1137,21 +1176,45 @@ impl Navigator {
         }
         let c_bn = crate::ins::alignment::triad(&f, &w, a.lat).ok_or_else(|| NavError::Alignment("specific force and rate are parallel".into()))?;
         let nav = NavState { lat: a.lat, lon: a.lon, h: -a.depth, vel: Vector3::zeros(), c_bn };
-        Self::core(&self.cfg, a.t_last, &nav, w, a.counts)
+        let mut inner = Self::core(&self.cfg, a.t_last, &nav, w, a.counts)?;
+        // Aids after the window's end wait for the IMU to reach them, as any later aid does.
+        with_core!(&mut inner, c => {
+            for p in &a.early {
+                c.last_aid_t = c.last_aid_t.max(p.t());
+                c.queue.push_back(*p);
+            }
+        }, _a => {});
+        Ok(inner)
     }
 
-    fn aiding_during_alignment(&mut self, aid: Aid) -> bool {
-        if let Inner::Aligning(a) = &mut self.inner {
-            match aid {
-                Aid::Dvl => a.counts.dvl_unused += 1,
-                Aid::Depth => a.counts.depth_unused += 1,
-                Aid::Fix => a.counts.fix_unused += 1,
-                Aid::Tick => a.counts.ticks += 1,
-            }
-            true
-        } else {
-            false
+    /// During the alignment: an aid inside the window is not used (counted); one after the
+    /// window's end waits for the navigation to start. Returns whether the event was taken.
+    fn aiding_during_alignment(&mut self, p: Pending) -> Result<bool, NavError> {
+        let Inner::Aligning(a) = &mut self.inner else { return Ok(false) };
+        let t = p.t();
+        if !t.is_finite() {
+            return Err(NavError::NonFinite { what: p.what(), t, field: "t" });
         }
+        if let Some(last) = a.early.last().map(Pending::t) {
+            if t < last - TIME_TOL {
+                return Err(NavError::TimeOrder { what: p.what(), t, now: last });
+            }
+        }
+        match a.t_begin {
+            Some(b) if t > b + a.window + TIME_TOL => {
+                if a.early.len() >= QUEUE_CAP {
+                    return Err(NavError::QueueFull { what: p.what(), t });
+                }
+                a.early.push(p);
+            }
+            _ => match p {
+                Pending::Dvl(_) => a.counts.dvl_unused += 1,
+                Pending::Depth(_) => a.counts.depth_unused += 1,
+                Pending::Fix(_) => a.counts.fix_unused += 1,
+                Pending::Tick(_) => a.counts.ticks += 1,
+            },
+        }
+        Ok(true)
     }
 
     /// A DVL ping.
@@ -1166,7 +1229,7 @@ impl Navigator {
                 return Err(NavError::Covariance { what: "DVL ping", t: e.t });
             }
         }
-        if self.aiding_during_alignment(Aid::Dvl) {
+        if self.aiding_during_alignment(Pending::Dvl(*e))? {
             return Ok(());
         }
         with_core!(&mut self.inner, c => c.aid(Pending::Dvl(*e)), _a => unreachable!())
@@ -1177,9 +1240,9 @@ impl Navigator {
         check_vec("depth reading", e.t, "depth", &[e.depth])?;
         check_vec("depth reading", e.t, "sigma", &[e.sigma])?;
         if e.sigma < 0.0 {
-            return Err(NavError::NotPositive { what: "depth reading", t: e.t, field: "sigma", value: e.sigma });
+            return Err(NavError::Negative { what: "depth reading", t: e.t, field: "sigma", value: e.sigma });
         }
-        if self.aiding_during_alignment(Aid::Depth) {
+        if self.aiding_during_alignment(Pending::Depth(*e))? {
             return Ok(());
         }
         with_core!(&mut self.inner, c => c.aid(Pending::Depth(*e)), _a => unreachable!())
@@ -1195,9 +1258,9 @@ impl Navigator {
             return Err(NavError::Covariance { what: "position fix", t: e.t });
         }
         if e.lat.abs() > std::f64::consts::FRAC_PI_2 {
-            return Err(NavError::Config(format!("position fix at t = {} s: latitude {} rad is beyond a pole", e.t, e.lat)));
+            return Err(NavError::OutOfRange { what: "position fix", t: e.t, field: "lat", value: e.lat, range: "±π/2 rad" });
         }
-        if self.aiding_during_alignment(Aid::Fix) {
+        if self.aiding_during_alignment(Pending::Fix(*e))? {
             return Ok(());
         }
         with_core!(&mut self.inner, c => c.aid(Pending::Fix(*e)), _a => unreachable!())
@@ -1205,7 +1268,7 @@ impl Navigator {
 
     /// A filter epoch without a measurement at time `t` (outages, dropouts).
     pub fn tick(&mut self, t: f64) -> Result<(), NavError> {
-        if self.aiding_during_alignment(Aid::Tick) {
+        if self.aiding_during_alignment(Pending::Tick(t))? {
             return Ok(());
         }
         with_core!(&mut self.inner, c => c.aid(Pending::Tick(t)), _a => unreachable!())
