@@ -18,9 +18,10 @@ fn bench(c: &mut Criterion) {
         vel0_sigma: 5.0,
         filter: auvnav::filters::FilterKind::Joseph,
     };
+    let opt = auvnav::formats::pd0::source::Pd0Options { declination: 0.0, max_speed: 10.0, max_gap: 30.0 };
     g.throughput(Throughput::Elements(p.ensembles.len() as u64));
     g.bench_function("dead reckoning RDI_withBT.000", |b| {
-        b.iter(|| auvnav::commands::process::dead_reckon(std::hint::black_box(&p), cfg, 0.0, 10.0, 30.0))
+        b.iter(|| auvnav::formats::pd0::source::dead_reckon(std::hint::black_box(&p), "RDI_withBT.000", cfg, &opt))
     });
     g.finish();
 }

@@ -4,7 +4,8 @@
 //! `PROPTEST_CASES=100000 cargo test --release --test logs_fuzz` runs it longer
 //! (scripts/fuzz.sh does).
 
-use auvnav::commands::waterlinked::{drive, WlNavigator};
+use auvnav::earth::local::LocalFrame;
+use auvnav::formats::waterlinked::source::{drive, End, WlSource};
 use auvnav::nav::dead_reckoning::DrConfig;
 use auvnav::filters::FilterKind;
 use auvnav::formats::logs::{parse_depth, parse_dvl, parse_imu};
@@ -33,19 +34,22 @@ fn dvl() -> &'static [u8] {
 
 fn check_json(b: &[u8]) {
     let cfg = DrConfig { bt_sigma: 0.03, heading_sigma: 0.01, accel_psd: 0.01, pos0_sigma: 0.0, vel0_sigma: 5.0, filter: FilterKind::Joseph };
-    let mut nav = WlNavigator::new(cfg, 0.0, 2.0, "fuzz");
+    let mut wl = WlSource::new("fuzz", 0.0, 2.0);
+    let mut dr = WlSource::driver(cfg, LocalFrame::new(0.0, 0.0));
     let mut rows = 0usize;
-    let end = drive(&mut std::io::Cursor::new(b), &mut nav, None, None, |e, _| {
-        assert!(e.pos.x.is_finite() && e.pos.y.is_finite(), "{e:?}");
+    let end = drive(&mut std::io::Cursor::new(b), &mut wl, &mut dr, None, None, |e| {
+        assert!(e.east_m.is_finite() && e.north_m.is_finite(), "{e:?}");
+        assert_eq!(e.fields().len(), auvnav::nav::track::track_header(&auvnav::formats::waterlinked::source::EXTRAS).len());
         rows += 1;
-        Ok(())
+        Ok::<(), ()>(())
     })
     .unwrap();
-    assert_eq!(end, auvnav::commands::waterlinked::End::EndOfStream);
+    assert_eq!(end, End::EndOfStream);
+    let nav = &wl.accounting;
     let segs = b.split(|&c| c == b'\n').count() - usize::from(b.last().map_or(true, |&c| c == b'\n'));
     assert_eq!(nav.records_read, segs);
     assert_eq!(nav.records_used + nav.rejected.values().sum::<usize>(), nav.records_read);
-    assert_eq!(rows, nav.track.len());
+    assert_eq!(rows, dr.epochs());
 }
 
 fn check_csv(b: &[u8]) {

@@ -4,7 +4,7 @@
 //! never panics, every candidate ensemble is decoded or rejected with a reason, the CLI exits
 //! 0 when at least one ensemble is valid and 2 (with the file named) when none is.
 
-use auvnav::commands::process::dead_reckon;
+use auvnav::formats::pd0::source::{dead_reckon, Pd0Options, Pd0Run};
 use auvnav::nav::dead_reckoning::DrConfig;
 use auvnav::filters::FilterKind;
 use auvnav::formats::pd0::{self, Pd0};
@@ -18,6 +18,10 @@ fn data(name: &str) -> Vec<u8> {
 
 fn cfg() -> DrConfig {
     DrConfig { bt_sigma: 0.03, heading_sigma: 0.017, accel_psd: 0.01, pos0_sigma: 0.0, vel0_sigma: 5.0, filter: FilterKind::Joseph }
+}
+
+fn run(p: &Pd0) -> Pd0Run {
+    dead_reckon(p, "test.PD0", cfg(), &Pd0Options { declination: 0.0, max_speed: 10.0, max_gap: 30.0 })
 }
 
 /// Recompute the checksum of the ensemble at `off` (after a deliberate, "valid" edit).
@@ -43,11 +47,16 @@ fn invariants(name: &str, p: &Pd0) {
     assert_eq!(inside + s.bytes_skipped, s.bytes_total, "{name}: bytes unaccounted");
     assert_eq!(s.ensembles, p.ensembles.len(), "{name}");
     assert_eq!(s.rejections.len(), s.rejected.values().sum::<usize>(), "{name}");
-    let run = dead_reckon(p, cfg(), 0.0, 10.0, 30.0);
-    let rej: usize = run.rejected.values().sum();
-    assert_eq!(run.records_read, run.records_used + rej, "{name}: records unaccounted {:?}", run.rejected);
+    let run = run(p);
+    let acc = &run.accounting;
+    assert!(acc.balanced(), "{name}: records unaccounted {acc:?}");
+    assert_eq!(acc.records_read, s.candidates(), "{name}");
     for e in &run.track {
-        assert!(e.pos.iter().all(|x| x.is_finite()), "{name}: non-finite track");
+        assert!(e.east_m.is_finite() && e.north_m.is_finite(), "{name}: non-finite track");
+    }
+    // Every rejection the reader made is named by its byte offset.
+    for (off, _) in s.rejections.iter().take(10) {
+        assert!(acc.messages.iter().any(|m| m.starts_with(&format!("test.PD0 byte {off}:"))), "{name}: {:?}", acc.messages);
     }
 }
 
@@ -208,9 +217,9 @@ fn every_broken_input_gives_its_documented_outcome() {
         assert_eq!(p.stats.ensembles, c.ensembles, "{}: {:?}", c.name, p.stats.rejected);
         assert_eq!(p.stats.truncated.is_some(), c.truncated, "{}: {:?}", c.name, p.stats.truncated);
         invariants(&c.name, &p);
-        let run = dead_reckon(&p, cfg(), 0.0, 10.0, 30.0);
+        let rejected = run(&p).accounting.rejected;
         for r in &c.reasons {
-            assert!(run.rejected.get(*r).copied().unwrap_or(0) >= 1, "{}: no '{r}' in {:?}", c.name, run.rejected);
+            assert!(rejected.get(*r).copied().unwrap_or(0) >= 1, "{}: no '{r}' in {:?}", c.name, rejected);
         }
     }
 }
@@ -236,7 +245,7 @@ fn the_cli_exits_2_naming_the_file_when_nothing_is_valid() {
     std::fs::write(&only_tail, &data("winriver02.PD0")[..3000]).unwrap();
     let missing = tmp("does-not-exist.PD0");
     for f in [&empty, &junk, &only_tail, &missing] {
-        for cmd in [vec!["pd0", f.to_str().unwrap()], vec!["process", "--pd0", f.to_str().unwrap(), "--out", tmp("o").to_str().unwrap()]] {
+        for cmd in [vec!["pd0", f.to_str().unwrap()], vec!["process", "pd0", f.to_str().unwrap(), "--out", tmp("o").to_str().unwrap()]] {
             let (code, _, err) = auvnav(&cmd);
             assert_eq!(code, 2, "{cmd:?}: {err}");
             assert!(err.contains(f.file_name().unwrap().to_str().unwrap()), "{cmd:?}: {err}");
@@ -249,7 +258,7 @@ fn the_cli_exits_2_naming_the_file_when_nothing_is_valid() {
     let good = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/pd0/winriver02.PD0");
     for bad in [["--bt-noise", "0.03"], ["--bt-noise", "3 deg"], ["--declination", "400"], ["--max-gap", "-1 s"]] {
         let opt = format!("{}={}", bad[0], bad[1]);
-        let (code, _, err) = auvnav(&["process", "--pd0", good.to_str().unwrap(), &opt, "--out", tmp("o").to_str().unwrap()]);
+        let (code, _, err) = auvnav(&["process", "pd0", good.to_str().unwrap(), &opt, "--out", tmp("o").to_str().unwrap()]);
         assert_eq!(code, 2, "{bad:?}: {err}");
         assert!(err.contains(bad[0].trim_start_matches('-')), "{bad:?}: {err}");
     }
@@ -270,7 +279,7 @@ fn the_cli_decodes_what_survives_and_reports_the_damage() {
     assert!(err.contains("1 × bad checksum") && err.contains(&format!("at bytes {}", p.ensembles[3].offset)), "{err}");
     assert!(err.contains(&format!("truncated: the ensemble at byte {}", p.ensembles[70].offset)), "{err}");
     let dir = tmp("out-damaged");
-    let (code, _, err) = auvnav(&["process", "--pd0", f.to_str().unwrap(), "--out", dir.to_str().unwrap()]);
+    let (code, _, err) = auvnav(&["process", "pd0", f.to_str().unwrap(), "--out", dir.to_str().unwrap()]);
     assert_eq!(code, 0, "{err}");
     let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
     assert_eq!(s["records_read"], 71);

@@ -1,4 +1,4 @@
-//! `auvnav process --pd0` and `auvnav pd0` end to end on real recordings, checked against
+//! `auvnav process pd0` and `auvnav pd0` end to end on real recordings, checked against
 //! oracles computed here independently of the code under test.
 
 use auvnav::formats::pd0;
@@ -26,7 +26,7 @@ fn haversine(lat1: f64, lon1: f64, lat2: f64, lon2: f64) -> f64 {
 #[test]
 fn riverpro_track_error_against_gps_is_what_an_independent_distance_says() {
     let dir = std::env::temp_dir().join(format!("auvnav-pd0-process-{}", std::process::id()));
-    let (code, _, err) = auvnav(&["process", "--pd0", data("RiverPro_test01.PD0").to_str().unwrap(), "--out", dir.to_str().unwrap()]);
+    let (code, _, err) = auvnav(&["process", "pd0", data("RiverPro_test01.PD0").to_str().unwrap(), "--out", dir.to_str().unwrap()]);
     assert_eq!(code, 0, "{err}");
     let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
     let rejected: u64 = s["rejected"].as_object().unwrap().values().map(|v| v.as_u64().unwrap()).sum();
@@ -39,7 +39,7 @@ fn riverpro_track_error_against_gps_is_what_an_independent_distance_says() {
     // fix (decoded here). They are < 1 s apart at ≈ 1 m/s, so within 1.5 m of the summary.
     let track = std::fs::read_to_string(dir.join("track.csv")).unwrap();
     let last: Vec<&str> = track.lines().last().unwrap().split(',').collect();
-    let (lat, lon): (f64, f64) = (last[5].parse().unwrap(), last[6].parse().unwrap());
+    let (lat, lon): (f64, f64) = (last[1].parse().unwrap(), last[2].parse().unwrap());
     let p = pd0::decode(&std::fs::read(data("RiverPro_test01.PD0")).unwrap());
     let f = p.ensembles.iter().flat_map(|e| &e.gga).last().unwrap();
     let d = haversine(lat, lon, f.lat_deg, f.lon_deg);
@@ -58,7 +58,7 @@ fn riverpro_track_error_against_gps_is_what_an_independent_distance_says() {
     // Path length of the estimate: the sum of haversine steps of track.csv.
     let pts: Vec<(f64, f64)> = track.lines().skip(1).map(|l| {
         let c: Vec<&str> = l.split(',').collect();
-        (c[5].parse().unwrap(), c[6].parse().unwrap())
+        (c[1].parse().unwrap(), c[2].parse().unwrap())
     }).collect();
     let len: f64 = pts.windows(2).map(|w| haversine(w[0].0, w[0].1, w[1].0, w[1].1)).sum();
     let dist = s["distance_m"].as_f64().unwrap();

@@ -58,8 +58,11 @@ fn summary(dir: &Path) -> serde_json::Value {
 
 fn final_position(dir: &Path) -> (f64, f64, f64) {
     let mut r = csv::Reader::from_path(dir.join("track.csv")).unwrap();
+    let h = r.headers().unwrap().clone();
+    let col = |name: &str| h.iter().position(|c| c == name).unwrap();
     let last = r.records().map(|x| x.unwrap()).last().unwrap();
-    (last[1].parse().unwrap(), last[2].parse().unwrap(), last[3].parse().unwrap())
+    let t: f64 = last[col("time_s")].parse().unwrap();
+    (t - T0, last[col("east_m")].parse().unwrap(), last[col("north_m")].parse().unwrap())
 }
 
 /// Spawn a fake DVL that sends `payload` (then closes) to the first client.
@@ -95,7 +98,7 @@ fn live_mode_navigates_from_a_fake_dvl_and_stops_when_it_closes() {
     let (addr, h) = fake_dvl(payload);
     let dir = out_dir("wl-live");
     let o = Command::new(env!("CARGO_BIN_EXE_auvnav"))
-        .args(["process", "--waterlinked", &addr, "--out"])
+        .args(["process", "waterlinked", "--tcp", &addr, "--out"])
         .arg(&dir)
         .output()
         .unwrap();
@@ -135,7 +138,7 @@ fn live_mode_shuts_down_cleanly_when_the_connection_drops_mid_line() {
     let (addr, h) = fake_dvl(payload);
     let dir = out_dir("wl-drop");
     let o = Command::new(env!("CARGO_BIN_EXE_auvnav"))
-        .args(["process", "--waterlinked", &addr, "--out"])
+        .args(["process", "waterlinked", "--tcp", &addr, "--out"])
         .arg(&dir)
         .output()
         .unwrap();
@@ -161,7 +164,7 @@ fn live_mode_duration_bounds_a_silent_dvl() {
     });
     let dir = out_dir("wl-silent");
     let o = Command::new(env!("CARGO_BIN_EXE_auvnav"))
-        .args(["process", "--waterlinked", &addr, "--duration", "0.5 s", "--out"])
+        .args(["process", "waterlinked", "--tcp", &addr, "--duration", "0.5 s", "--out"])
         .arg(&dir)
         .output()
         .unwrap();
@@ -175,7 +178,7 @@ fn refused_connection_and_bad_address_exit_2() {
     // A port nobody listens on: bind, read the port, close.
     let port = TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
     for addr in [format!("127.0.0.1:{port}"), "127.0.0.1".to_string(), "127.0.0.1:notaport".to_string()] {
-        let o = Command::new(env!("CARGO_BIN_EXE_auvnav")).args(["process", "--waterlinked", &addr]).output().unwrap();
+        let o = Command::new(env!("CARGO_BIN_EXE_auvnav")).args(["process", "waterlinked", "--tcp", &addr]).output().unwrap();
         assert_eq!(o.status.code(), Some(2), "{addr}");
         assert!(String::from_utf8_lossy(&o.stderr).contains(&addr), "{}", String::from_utf8_lossy(&o.stderr));
     }
@@ -189,7 +192,7 @@ fn file_mode_matches_live_mode_and_the_closed_form() {
     let f = dir.join("dvl.jsonl");
     std::fs::write(&f, lines.join("\n") + "\n").unwrap();
     let o = Command::new(env!("CARGO_BIN_EXE_auvnav"))
-        .args(["process", "--waterlinked-file"])
+        .args(["process", "waterlinked", "--file"])
         .arg(&f)
         .arg("--out")
         .arg(dir.join("out"))

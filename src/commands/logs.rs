@@ -19,7 +19,6 @@
 use crate::filters::gate::DEFAULT_GATE;
 use crate::aiding::dvl::dvl_innovation;
 use crate::nav::model::{feedback, Corrections, FilterModel};
-use crate::commands::process::ProcessArgs;
 use crate::earth::local::LocalFrame;
 use crate::math::discretize::van_loan;
 use crate::aiding::depth::{DepthModel, DepthSpec};
@@ -112,7 +111,7 @@ fn resolve(path: &Path, base: &Path, key: &str) -> Result<PathBuf> {
     Ok(p)
 }
 
-pub fn run(a: &ProcessArgs, config: &Path) -> Result<()> {
+pub fn run(config: &Path, out: Option<&Path>) -> Result<()> {
     let text = std::fs::read_to_string(config).with_context(|| format!("cannot read configuration {}", config.display()))?;
     let cfg: LogsConfig = toml::from_str(&text).with_context(|| format!("in configuration {}", config.display()))?;
     let base = config.parent().map(Path::to_path_buf).unwrap_or_default();
@@ -121,7 +120,7 @@ pub fn run(a: &ProcessArgs, config: &Path) -> Result<()> {
     let dvl_path = resolve(&cfg.logs.dvl, &base, "dvl").with_context(ctx)?;
     let depth_path = cfg.logs.depth.as_ref().map(|d| resolve(d, &base, "depth")).transpose().with_context(ctx)?;
     let stem = config.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_else(|| "logs".into());
-    let dir = output_dir(a.out.as_deref(), &format!("process-{stem}"))?;
+    let dir = output_dir(out, &format!("process-{stem}"))?;
     match cfg.earth {
         EarthChoice::Seed => run_in(SphericalEarth::SEED, &cfg, config, &imu_path, &dvl_path, depth_path.as_deref(), &dir),
         EarthChoice::Wgs84 => run_in(Wgs84, &cfg, config, &imu_path, &dvl_path, depth_path.as_deref(), &dir),

@@ -41,8 +41,12 @@ pub struct DrEpoch {
     pub vel: Vector2<f64>,
     /// 1σ of p_E, p_N.
     pub pos_sigma: Vector2<f64>,
+    /// 1σ of v_E, v_N.
+    pub vel_sigma: Vector2<f64>,
     /// True when this epoch's velocity measurement updated the filter.
     pub updated: bool,
+    /// NIS of this epoch's velocity update (NaN without one).
+    pub nis: f64,
 }
 
 /// The filter, driven one epoch at a time.
@@ -93,13 +97,17 @@ impl DeadReckoning {
         }
         self.t = Some(t);
         let mut updated = false;
+        let mut nis = f64::NAN;
         if let Some(v) = velocity {
             let mut h = SMatrix::<f64, 2, 4>::zeros();
             h[(0, 2)] = 1.0;
             h[(1, 3)] = 1.0;
             let s2 = self.cfg.bt_sigma.powi(2) + (self.cfg.heading_sigma * v.norm()).powi(2);
             let r = Matrix2::identity() * s2;
-            updated = self.kf.update(&v, &h, &r).is_ok();
+            if let Ok(inn) = self.kf.update(&v, &h, &r) {
+                updated = true;
+                nis = inn.nis;
+            }
         }
         let x = self.kf.state();
         let p = self.kf.covariance();
@@ -108,7 +116,9 @@ impl DeadReckoning {
             pos: Vector2::new(x[0], x[1]),
             vel: Vector2::new(x[2], x[3]),
             pos_sigma: Vector2::new(p[(0, 0)].max(0.0).sqrt(), p[(1, 1)].max(0.0).sqrt()),
+            vel_sigma: Vector2::new(p[(2, 2)].max(0.0).sqrt(), p[(3, 3)].max(0.0).sqrt()),
             updated,
+            nis,
         }
     }
 }

@@ -6,10 +6,16 @@
 //! - [`model`]: the error-state filter's model (P₀, Q, correlation times, FEJ/OC transitions,
 //!   the extended accelerometer-bias states, feedback);
 //! - [`navigator`]: the engine itself (events in, solution and update records out);
-//! - [`dead_reckoning`]: DVL dead reckoning through a Kalman filter.
+//! - [`dead_reckoning`]: DVL dead reckoning through a Kalman filter;
+//! - [`dr_driver`]: the dead-reckoning drive loop (earth-frame velocity measurements of any
+//!   source → dead reckoner → track rows);
+//! - [`estimator`]: the read-out shared by the estimators a mode drives;
+//! - [`track`]: the one track schema every processing mode writes.
 
 pub mod config;
 pub mod dead_reckoning;
+pub mod dr_driver;
+pub mod estimator;
 pub mod model;
 pub mod navigator;
 pub mod track;

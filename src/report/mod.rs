@@ -2,6 +2,8 @@
 
 #[cfg(feature = "cli")]
 pub mod plot;
+pub mod summary;
+pub mod track_csv;
 
 use anyhow::{Context, Result};
 use std::path::{Path, PathBuf};

@@ -18,6 +18,7 @@
 //! the next `7F 7F` after junk or a damaged ensemble, and accounts for every byte and every
 //! ensemble in [`DecodeStats`]. Only checksum-valid ensembles are decoded.
 
+pub mod source;
 pub mod transform;
 
 use std::collections::BTreeMap;

@@ -15,8 +15,11 @@
 //!
 //! Command responses (`"type": "response"`) are recognised and counted, not used.
 //!
-//! This module only decodes and validates one line at a time; [`LineError::reason`] is the
-//! short category a summary counts, [`LineError::detail`] the message for a human.
+//! This module decodes and validates one line at a time; [`LineError::reason`] is the short
+//! category a summary counts, [`LineError::detail`] the message for a human. [`source`] turns
+//! a stream of lines into dead-reckoned track rows.
+
+pub mod source;
 
 use serde_json::{Map, Value};
 
