@@ -4,7 +4,7 @@
 //!
 //! Every record read ends up exactly once as used or rejected:
 //! `records_read == records_used + rejected_total()` is the invariant the tests and fuzzers
-//! check. (`formats::logs::LogStats` is the CSV logs' form of the same accounting.)
+//! check. (`formats::logs::LogStats` is this type.)
 
 use serde::Serialize;
 use std::collections::BTreeMap;

@@ -20,6 +20,7 @@
 //! `outlier_probability`, `outlier_sigma`, `max_altitude`, `seabed_depth`) and the depth
 //! sensor's `bias` (a per-run draw of the simulation; the engine has no depth-bias state).
 
+use super::accounting::At;
 use super::logs::{read_depth, read_dvl, read_imu, DepthRow, DvlRow, ImuRow, LogStats};
 use crate::aiding::depth::DepthModel;
 use crate::aiding::dvl::DvlSpec;
@@ -424,7 +425,7 @@ pub fn run_logs(setup: &LogsSetup, mut epoch: impl FnMut(Option<&UpdateRecord>, 
                 ),
                 Err(e @ (NavError::Alignment(_) | NavError::Config(_))) => bail!("{imu_name} line {line}: {e}"),
                 Err(e) => {
-                    imu_st.unuse(line, "refused by the navigator", e.to_string());
+                    imu_st.unuse(At::Line(line), "refused by the navigator", e.to_string());
                     continue;
                 }
             }
@@ -438,25 +439,25 @@ pub fn run_logs(setup: &LogsSetup, mut epoch: impl FnMut(Option<&UpdateRecord>, 
             k += 1;
             let st = depth_st.as_mut().expect("depth rows have stats");
             if d.t > t_imu_end + 1e-9 {
-                st.unuse(d.line, "after the end of the IMU log", format!("time {} s after the last IMU row", d.t));
+                st.unuse(At::Line(d.line), "after the end of the IMU log", format!("time {} s after the last IMU row", d.t));
                 continue;
             }
             if d.t <= align_end {
-                st.unuse(d.line, "during the alignment window", format!("time {} s before the navigation start", d.t));
+                st.unuse(At::Line(d.line), "during the alignment window", format!("time {} s before the navigation start", d.t));
                 continue;
             }
             if let Err(e) = nav.depth(&DepthEvent { t: d.t, depth: d.depth, sigma: cfg.depth.noise_sigma }) {
-                st.unuse(d.line, "refused by the navigator", e.to_string());
+                st.unuse(At::Line(d.line), "refused by the navigator", e.to_string());
             }
         } else {
             let r: &DvlRow = &dvl_rows[j];
             j += 1;
             if r.t > t_imu_end + 1e-9 {
-                dvl_st.unuse(r.line, "after the end of the IMU log", format!("time {} s after the last IMU row", r.t));
+                dvl_st.unuse(At::Line(r.line), "after the end of the IMU log", format!("time {} s after the last IMU row", r.t));
                 continue;
             }
             if r.t <= align_end {
-                dvl_st.unuse(r.line, "during the alignment window", format!("time {} s before the navigation start", r.t));
+                dvl_st.unuse(At::Line(r.line), "during the alignment window", format!("time {} s before the navigation start", r.t));
                 continue;
             }
             if let Some(t0) = last_dvl_t {
@@ -467,7 +468,7 @@ pub fn run_logs(setup: &LogsSetup, mut epoch: impl FnMut(Option<&UpdateRecord>, 
             last_dvl_t = Some(r.t);
             match nav.dvl(&DvlEvent { t: r.t, velocity: r.v, covariance: None }) {
                 Ok(()) => dvl_lines.push_back((r.line, r.v.is_some())),
-                Err(e) => dvl_st.unuse(r.line, "refused by the navigator", e.to_string()),
+                Err(e) => dvl_st.unuse(At::Line(r.line), "refused by the navigator", e.to_string()),
             }
         }
         // Records of the DVL rows applied by this event.
@@ -478,11 +479,11 @@ pub fn run_logs(setup: &LogsSetup, mut epoch: impl FnMut(Option<&UpdateRecord>, 
             use crate::nav::UpdateStatus as S;
             match rec.status {
                 S::Updated | S::Forced => {}
-                S::NoBottomLock => dvl_st.unuse(line, "invalid (no bottom lock)", "valid = 0: the filter coasts"),
+                S::NoBottomLock => dvl_st.unuse(At::Line(line), "invalid (no bottom lock)", "valid = 0: the filter coasts"),
                 S::Rejected(crate::filters::RejectReason::Chi2) => {
-                    dvl_st.unuse(line, "rejected by the χ² gate", format!("NIS {:.1}", rec.nis))
+                    dvl_st.unuse(At::Line(line), "rejected by the χ² gate", format!("NIS {:.1}", rec.nis))
                 }
-                S::Rejected(_) | S::Failed => dvl_st.unuse(line, "filter update failed", "the Kalman update failed"),
+                S::Rejected(_) | S::Failed => dvl_st.unuse(At::Line(line), "filter update failed", "the Kalman update failed"),
                 S::Unused | S::Propagated => {}
             }
             epoch(Some(&rec), &nav, rec.status.name());
@@ -490,7 +491,7 @@ pub fn run_logs(setup: &LogsSetup, mut epoch: impl FnMut(Option<&UpdateRecord>, 
     }
     // DVL rows still waiting (beyond the last IMU row) were not applied.
     for (line, _) in dvl_lines {
-        dvl_st.unuse(line, "after the end of the IMU log", "no IMU row reached its time");
+        dvl_st.unuse(At::Line(line), "after the end of the IMU log", "no IMU row reached its time");
     }
     if !nav.is_aligned() {
         bail!("{}: the IMU log ends inside the alignment window", setup.imu.display());
@@ -520,7 +521,7 @@ fn imu_clock(rows: &[ImuRow], st: &mut LogStats, rate: Option<f64>, path: &Path)
                 let kf = (r.t - t0) / dt;
                 let k = kf.round() as i64;
                 if (kf - k as f64).abs() > 0.5 - 1e-9 || k <= k_prev {
-                    st.unuse(r.line, "off the sample grid", format!("time {} s is not on the {rate} Hz grid after the previous row", r.t));
+                    st.unuse(At::Line(r.line), "off the sample grid", format!("time {} s is not on the {rate} Hz grid after the previous row", r.t));
                     off += 1;
                     continue;
                 }
@@ -554,7 +555,7 @@ fn imu_clock(rows: &[ImuRow], st: &mut LogStats, rate: Option<f64>, path: &Path)
                     Some(p) => r.t - p,
                 };
                 if !(dt > 0.0) {
-                    st.unuse(r.line, "time not increasing", format!("time {} s is not after the previous row", r.t));
+                    st.unuse(At::Line(r.line), "time not increasing", format!("time {} s is not after the previous row", r.t));
                     continue;
                 }
                 out.push((ImuEvent::from_rates(r.t, dt, &r.w, &r.f), r.line));

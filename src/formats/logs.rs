@@ -19,6 +19,7 @@
 //! [`KEEP_MESSAGES`]); a bad file (missing, empty, no or wrong header, no data) is an error.
 //! This module knows nothing of what the samples are used for.
 
+use super::accounting::At;
 use crate::math::units::{parse_quantity, Dim};
 use anyhow::{bail, Context, Result};
 use nalgebra::Vector3;
@@ -63,32 +64,9 @@ impl Frame {
     }
 }
 
-/// What became of a file's rows.
-#[derive(Debug, Clone, Default, serde::Serialize)]
-pub struct LogStats {
-    pub file: String,
-    pub records_read: usize,
-    pub records_used: usize,
-    pub rejected: BTreeMap<String, usize>,
-    pub messages: Vec<String>,
-}
-
-impl LogStats {
-    fn reject(&mut self, line: u64, reason: &str, detail: impl std::fmt::Display) {
-        *self.rejected.entry(reason.to_string()).or_default() += 1;
-        if self.messages.len() < KEEP_MESSAGES {
-            self.messages.push(format!("{} line {line}: {detail}", self.file));
-        }
-    }
-    /// Move a used record to rejected (a later stage found it unusable).
-    pub fn unuse(&mut self, line: u64, reason: &str, detail: impl std::fmt::Display) {
-        self.records_used -= 1;
-        self.reject(line, reason, detail);
-    }
-    pub fn rejected_total(&self) -> usize {
-        self.rejected.values().sum()
-    }
-}
+/// What became of a file's rows: the accounting every source keeps
+/// ([`crate::formats::Accounting`]), its messages naming the file and line.
+pub type LogStats = super::accounting::Accounting;
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ImuRow {
@@ -233,23 +211,23 @@ fn numeric_row(
     let rec = match row {
         Ok(r) => r,
         Err(e) => {
-            st.reject(line, "unreadable row", e);
+            st.reject(At::Line(line), "unreadable row", e);
             return None;
         }
     };
     if rec.len() != ncols {
-        st.reject(line, "wrong column count", format!("{} columns, expected {ncols}", rec.len()));
+        st.reject(At::Line(line), "wrong column count", format!("{} columns, expected {ncols}", rec.len()));
         return None;
     }
     let x = match numbers(rec, 0..ncols, header) {
         Ok(x) => x,
         Err((reason, d)) => {
-            st.reject(line, reason, d);
+            st.reject(At::Line(line), reason, d);
             return None;
         }
     };
     if let Err((reason, d)) = check_time(x[0], last) {
-        st.reject(line, reason, d);
+        st.reject(At::Line(line), reason, d);
         return None;
     }
     Some(x)
@@ -275,7 +253,7 @@ pub fn parse_imu(name: &str, bytes: &[u8]) -> Result<(Vec<ImuRow>, LogStats)> {
     let frame = o.frame()?;
     let ku = o.unit("angular_rate_unit", Dim::AngularRate)?;
     let kf = o.unit("specific_force_unit", Dim::Acceleration)?;
-    let mut st = LogStats { file: o.name.clone(), ..Default::default() };
+    let mut st = LogStats::new(o.name.clone());
     let mut out = Vec::with_capacity(o.rows.len());
     let mut last = None;
     for (line, r) in &o.rows {
@@ -284,7 +262,7 @@ pub fn parse_imu(name: &str, bytes: &[u8]) -> Result<(Vec<ImuRow>, LogStats)> {
         let w = frame.to_rfu([x[1] * ku, x[2] * ku, x[3] * ku]);
         let f = frame.to_rfu([x[4] * kf, x[5] * kf, x[6] * kf]);
         if w.norm() > MAX_RATE || f.norm() > MAX_FORCE {
-            st.reject(*line, "value out of range", format!("|ω| {:.3} rad/s or |f| {:.1} m/s² beyond {MAX_RATE} rad/s / {MAX_FORCE} m/s²", w.norm(), f.norm()));
+            st.reject(At::Line(*line), "value out of range", format!("|ω| {:.3} rad/s or |f| {:.1} m/s² beyond {MAX_RATE} rad/s / {MAX_FORCE} m/s²", w.norm(), f.norm()));
             continue;
         }
         last = Some(x[0]);
@@ -312,7 +290,7 @@ pub fn parse_dvl(name: &str, bytes: &[u8]) -> Result<(Vec<DvlRow>, LogStats)> {
         }
     }
     let ncol = o.header.len();
-    let mut st = LogStats { file: o.name.clone(), ..Default::default() };
+    let mut st = LogStats::new(o.name.clone());
     let mut out = Vec::with_capacity(o.rows.len());
     let mut last = None;
     for (line, r) in &o.rows {
@@ -320,19 +298,19 @@ pub fn parse_dvl(name: &str, bytes: &[u8]) -> Result<(Vec<DvlRow>, LogStats)> {
         let rec = match r {
             Ok(r) => r,
             Err(e) => {
-                st.reject(*line, "unreadable row", e);
+                st.reject(At::Line(*line), "unreadable row", e);
                 continue;
             }
         };
         if rec.len() != ncol {
-            st.reject(*line, "wrong column count", format!("{} columns, expected {ncol}", rec.len()));
+            st.reject(At::Line(*line), "wrong column count", format!("{} columns, expected {ncol}", rec.len()));
             continue;
         }
         let valid = match rec.get(4).unwrap_or("").to_ascii_lowercase().as_str() {
             "1" | "true" => true,
             "0" | "false" => false,
             s => {
-                st.reject(*line, "not a number", format!("`valid` = \"{s}\": expected 1/0 or true/false"));
+                st.reject(At::Line(*line), "not a number", format!("`valid` = \"{s}\": expected 1/0 or true/false"));
                 continue;
             }
         };
@@ -341,7 +319,7 @@ pub fn parse_dvl(name: &str, bytes: &[u8]) -> Result<(Vec<DvlRow>, LogStats)> {
         let x = match numbers(rec, if valid { 0..4 } else { 0..1 }, &o.header) {
             Ok(x) => x,
             Err((reason, d)) => {
-                st.reject(*line, reason, d);
+                st.reject(At::Line(*line), reason, d);
                 continue;
             }
         };
@@ -361,17 +339,17 @@ pub fn parse_dvl(name: &str, bytes: &[u8]) -> Result<(Vec<DvlRow>, LogStats)> {
             }
         }
         if let Some((reason, d)) = bad {
-            st.reject(*line, reason, d);
+            st.reject(At::Line(*line), reason, d);
             continue;
         }
         if let Err((reason, d)) = check_time(x[0], last) {
-            st.reject(*line, reason, d);
+            st.reject(At::Line(*line), reason, d);
             continue;
         }
         let v = if valid {
             let v = frame.to_rfu([x[1] * kv, x[2] * kv, x[3] * kv]);
             if v.norm() > MAX_SPEED {
-                st.reject(*line, "value out of range", format!("speed {:.3} m/s above {MAX_SPEED} m/s", v.norm()));
+                st.reject(At::Line(*line), "value out of range", format!("speed {:.3} m/s above {MAX_SPEED} m/s", v.norm()));
                 continue;
             }
             Some(v)
@@ -395,7 +373,7 @@ pub fn parse_depth(name: &str, bytes: &[u8]) -> Result<(Vec<DepthRow>, LogStats)
     let head = ["time_s", "depth"];
     let o = open(name, bytes, &head)?;
     let kd = o.unit("depth_unit", Dim::Length)?;
-    let mut st = LogStats { file: o.name.clone(), ..Default::default() };
+    let mut st = LogStats::new(o.name.clone());
     let mut out = Vec::with_capacity(o.rows.len());
     let mut last = None;
     for (line, r) in &o.rows {
@@ -403,7 +381,7 @@ pub fn parse_depth(name: &str, bytes: &[u8]) -> Result<(Vec<DepthRow>, LogStats)
         let Some(x) = numeric_row(&mut st, *line, r, head.len(), &o.header, last) else { continue };
         let d = x[1] * kd;
         if !(DEPTH_RANGE.0..=DEPTH_RANGE.1).contains(&d) {
-            st.reject(*line, "value out of range", format!("depth {d} m outside {} … {} m", DEPTH_RANGE.0, DEPTH_RANGE.1));
+            st.reject(At::Line(*line), "value out of range", format!("depth {d} m outside {} … {} m", DEPTH_RANGE.0, DEPTH_RANGE.1));
             continue;
         }
         last = Some(x[0]);
