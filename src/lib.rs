@@ -34,9 +34,14 @@
 //! - `commands`, `cli` (feature `cli`, on by default): the `auvnav` command, one module per
 //!   subcommand.
 //!
+//! [`error`] holds the library's error type, [`error::Error`], which every layer returns.
+//!
 //! Without the `cli` feature (`--no-default-features`) the library builds without clap,
 //! plotters and indicatif.
 
+#![warn(missing_docs)]
+
+pub mod error;
 pub mod math;
 pub mod earth;
 pub mod ins;
@@ -52,3 +57,5 @@ pub mod report;
 pub mod commands;
 #[cfg(feature = "cli")]
 pub mod cli;
+
+pub use error::{Error, Result};

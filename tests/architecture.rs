@@ -6,7 +6,9 @@
 //! `use crate::{a::…, b::…}` groups) in code, not in comments. Test code may use any layer: a
 //! file is read up to its first `#[cfg(test)]` line (by convention its `mod tests` at the end),
 //! and a file named `tests.rs` (a test module of its own) is skipped. `lib.rs` and `main.rs`,
-//! which only declare and run the layers, are exempt.
+//! which only declare and run the layers, are exempt, and so is `error.rs`: the crate-wide
+//! error type, which wraps the layers' own errors and which every layer may use
+//! (`crate::error`).
 
 use std::path::{Path, PathBuf};
 
@@ -26,6 +28,9 @@ const LAYERS: [(&str, u32); 13] = [
     ("commands", 10),
     ("cli", 11),
 ];
+
+/// The crate-wide module every layer may use: the error type (`src/error.rs`).
+const CRATE_WIDE: &str = "error";
 
 fn rank(layer: &str) -> Option<u32> {
     LAYERS.iter().find(|(n, _)| *n == layer).map(|&(_, r)| r)
@@ -126,7 +131,7 @@ fn violations(rel: &Path, text: &str) -> Vec<String> {
     };
     let mut out = Vec::new();
     for (no, top, line) in references(text) {
-        if top == layer || top == "self" || top == "super" {
+        if top == layer || top == "self" || top == "super" || top == CRATE_WIDE {
             continue;
         }
         let why = match rank(&top) {
@@ -163,7 +168,10 @@ fn layers_only_use_earlier_layers() {
     let mut checked = 0;
     for f in &files {
         let rel = f.strip_prefix(&src).unwrap();
-        let exempt = rel == Path::new("lib.rs") || rel == Path::new("main.rs") || rel.file_name().unwrap() == "tests.rs";
+        let exempt = rel == Path::new("lib.rs")
+            || rel == Path::new("main.rs")
+            || rel == Path::new("error.rs")
+            || rel.file_name().unwrap() == "tests.rs";
         if exempt {
             continue;
         }
@@ -191,6 +199,9 @@ fn the_check_catches_planted_violations() {
     assert!(v.len() == 1 && v[0].contains("siblings"), "{v:?}");
     // A file directly under src/ is its own layer; a later one may use every earlier one.
     assert!(violations(Path::new("cli.rs"), "use crate::commands;\nuse crate::math::real::Real;\n").is_empty());
+    // Every layer may use the crate-wide error type, the first one included.
+    assert!(violations(Path::new("math/units.rs"), "use crate::error::{Error, Result};\n").is_empty());
+    assert!(violations(Path::new("math/units.rs"), "use crate::{error::Error, earth::Wgs84};\n").len() == 1);
     // An unknown folder must be placed in the order.
     assert_eq!(violations(Path::new("extra/mod.rs"), "").len(), 1);
 }
