@@ -5,7 +5,7 @@
 
 use super::dvl::one_second;
 use crate::math::units::{Length, Qty, Time};
-use anyhow::{bail, Result};
+use crate::error::{invalid, Result};
 use serde::Deserialize;
 
 fn zero_m() -> Qty<Length> {
@@ -37,14 +37,14 @@ pub struct DepthModel {
 impl DepthSpec {
     pub fn model(&self) -> Result<DepthModel> {
         if !(self.bias.si >= 0.0 && self.noise.si >= 0.0) {
-            bail!("`depth_sensor.bias` and `depth_sensor.noise` are standard deviations and must not be negative");
+            invalid!("depth_sensor.bias", "`depth_sensor.bias` and `depth_sensor.noise` are standard deviations and must not be negative");
         }
         if !(self.interval.si > 0.0) {
-            bail!("`depth_sensor.interval` must be positive");
+            invalid!("depth_sensor.interval", "`depth_sensor.interval` must be positive");
         }
         let tc = self.loop_time_constant.map(|q| q.si).unwrap_or(20.0);
         if !(tc > 2.0 * self.interval.si) {
-            bail!("`depth_sensor.loop_time_constant` must exceed twice `depth_sensor.interval`");
+            invalid!("depth_sensor.loop_time_constant", "`depth_sensor.loop_time_constant` must exceed twice `depth_sensor.interval`");
         }
         Ok(DepthModel { bias_sigma: self.bias.si, noise_sigma: self.noise.si, interval: self.interval.si, loop_time_constant: tc })
     }

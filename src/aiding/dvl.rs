@@ -19,7 +19,7 @@ use crate::ins::error_model::{idx, measurement_matrix, MeasVector};
 use crate::ins::{earth_rate_n, NavState};
 use crate::math::units::{Angle, Dimensionless, Length, Qty, Time, Velocity};
 use nalgebra::{SMatrix, Vector2, Vector3};
-use anyhow::{bail, Result};
+use crate::error::{invalid, Result};
 use serde::Deserialize;
 
 pub(super) fn one_second() -> Qty<Time> {
@@ -84,7 +84,7 @@ impl DvlSpec {
         ];
         for (k, v) in pos {
             if !(v > 0.0) {
-                bail!("`{k}` must be positive, got {v} (SI)");
+                invalid!(k, "`{k}` must be positive, got {v} (SI)");
             }
         }
         for (k, v) in [
@@ -93,38 +93,38 @@ impl DvlSpec {
             ("dvl.scale_factor_sigma", self.scale_factor_sigma.si),
         ] {
             if !(v >= 0.0) {
-                bail!("`{k}` is a standard deviation and must not be negative, got {v}");
+                invalid!(k, "`{k}` is a standard deviation and must not be negative, got {v}");
             }
         }
         let prob = |k: &str, q: &Option<Qty<Dimensionless>>| -> Result<f64> {
             let v = q.map(|x| x.si).unwrap_or(0.0);
             if !(0.0..=1.0).contains(&v) {
-                bail!("`dvl.{k}` is a probability and must be within 0 … 1 (0 … 100 %), got {v}");
+                invalid!(format!("dvl.{k}"), "`dvl.{k}` is a probability and must be within 0 … 1 (0 … 100 %), got {v}");
             }
             Ok(v)
         };
         let mut outages = Vec::new();
         for (i, [a, b]) in self.outages.iter().enumerate() {
             if !(a.si >= 0.0 && b.si > a.si) {
-                bail!("`dvl.outages` entry {}: needs 0 ≤ start < end, got [{} s, {} s]", i + 1, a.si, b.si);
+                invalid!("dvl.outages", "`dvl.outages` entry {}: needs 0 ≤ start < end, got [{} s, {} s]", i + 1, a.si, b.si);
             }
             outages.push((a.si, b.si));
         }
         if self.max_altitude.is_some() != self.seabed_depth.is_some() {
-            bail!("`dvl.max_altitude` and `dvl.seabed_depth` must be given together");
+            invalid!("dvl.max_altitude", "`dvl.max_altitude` and `dvl.seabed_depth` must be given together");
         }
         if let Some(m) = self.max_altitude {
             if !(m.si > 0.0) {
-                bail!("`dvl.max_altitude` must be positive");
+                invalid!("dvl.max_altitude", "`dvl.max_altitude` must be positive");
             }
         }
         let outlier_sigma = self.outlier_sigma.map(|x| x.si).unwrap_or(0.0);
         if outlier_sigma < 0.0 {
-            bail!("`dvl.outlier_sigma` must not be negative");
+            invalid!("dvl.outlier_sigma", "`dvl.outlier_sigma` must not be negative");
         }
         let outlier_probability = prob("outlier_probability", &self.outlier_probability)?;
         if outlier_probability > 0.0 && outlier_sigma == 0.0 {
-            bail!("`dvl.outlier_probability` needs `dvl.outlier_sigma`");
+            invalid!("dvl.outlier_probability", "`dvl.outlier_probability` needs `dvl.outlier_sigma`");
         }
         Ok(DvlModel {
             interval: self.interval.si,

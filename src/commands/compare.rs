@@ -534,5 +534,6 @@ fn plot(path: &Path, title: &str, rows: &[Row], huang: bool) -> Result<()> {
         .map(|(i, r)| Curve { label: &r.filter, x: &r.t, y: &r.rms, color: PALETTE[i % PALETTE.len()], dashed: i >= PALETTE.len() })
         .collect();
     let y = if huang { "RMSE of position [m]" } else { "RMS horizontal position error [m]" };
-    line_plot(path, title, "time [s]", y, &curves, &[])
+    line_plot(path, title, "time [s]", y, &curves, &[])?;
+    Ok(())
 }

@@ -341,5 +341,6 @@ fn plot_rows(path: &std::path::Path, title: &str, res: &LinearResult) -> Result<
             Curve { label: "filter σ east", x: &t, y: &se, color: PALETTE[3], dashed: true },
         ],
         &[],
-    )
+    )?;
+    Ok(())
 }

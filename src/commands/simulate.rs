@@ -263,7 +263,8 @@ fn write_nav_csv(path: &Path, mc: &McResult) -> Result<()> {
                 o.status.name().to_string(),
             ]
         }),
-    )
+    )?;
+    Ok(())
 }
 
 fn write_stats_csv(path: &Path, mc: &McResult) -> Result<()> {
@@ -288,7 +289,8 @@ fn write_stats_csv(path: &Path, mc: &McResult) -> Result<()> {
                 format!("{}", s.no_lock),
             ]
         }),
-    )
+    )?;
+    Ok(())
 }
 
 /// Bottom-lock losses of run 0 (configured intervals and altitude losses) as time intervals.
@@ -330,7 +332,8 @@ fn plot_errors(path: &Path, sc: &Scenario, mc: &McResult, shaded: &[(f64, f64)],
         curves.push(Curve { label: "Monte Carlo RMS horizontal", x: &t, y: &rms, color: PALETTE[3], dashed: false });
     }
     let title = format!("{}: position error, {} filter, {} runs (grey: no bottom lock)", sc.name, kind.name(), mc.runs);
-    line_plot(path, &title, "time [s]", "position error [m]", &curves, shaded)
+    line_plot(path, &title, "time [s]", "position error [m]", &curves, shaded)?;
+    Ok(())
 }
 
 fn plot_track(path: &Path, sc: &Scenario, mc: &McResult) -> Result<()> {
@@ -366,5 +369,6 @@ fn plot_track(path: &Path, sc: &Scenario, mc: &McResult) -> Result<()> {
             Curve { label: "estimated", x: &ex, y: &ey, color: PALETTE[1], dashed: true },
         ],
         &[],
-    )
+    )?;
+    Ok(())
 }

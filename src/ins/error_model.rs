@@ -205,12 +205,15 @@ pub enum Jacobians {
 }
 
 impl Jacobians {
-    pub fn parse(s: &str) -> anyhow::Result<Jacobians> {
+    pub fn parse(s: &str) -> crate::error::Result<Jacobians> {
         match s {
             "estimate" => Ok(Jacobians::Estimate),
             "fej" => Ok(Jacobians::Fej),
             "oc" => Ok(Jacobians::Oc),
-            other => anyhow::bail!("jacobians must be `estimate`, `fej` or `oc`, got `{other}`"),
+            other => Err(crate::error::Error::invalid(
+                "jacobians",
+                format!("jacobians must be `estimate`, `fej` or `oc`, got `{other}`"),
+            )),
         }
     }
 }

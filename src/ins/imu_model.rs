@@ -12,7 +12,7 @@
 //! (The per-run simulator of this model is [`crate::sim::imu::ImuSim`].)
 
 use crate::math::units::{Acceleration, AngleRandomWalk, AngularRate, Dimensionless, Qty, Time, VelocityRandomWalk};
-use anyhow::{bail, Context, Result};
+use crate::error::{Error, Result, ResultExt};
 use serde::Deserialize;
 use std::collections::BTreeMap;
 
@@ -128,11 +128,17 @@ impl ImuModel {
                 ("scale_factor", t.scale_factor),
             ] {
                 if !(v >= 0.0) {
-                    bail!("`{key}.{name}.{k}` is a standard deviation and must not be negative, got {v} (SI)");
+                    return Err(Error::invalid(
+                        format!("{key}.{name}.{k}"),
+                        format!("`{key}.{name}.{k}` is a standard deviation and must not be negative, got {v} (SI)"),
+                    ));
                 }
             }
             if !(t.markov_time > 0.0) {
-                bail!("`{key}.{name}.markov_time` must be positive, got {} s", t.markov_time);
+                return Err(Error::invalid(
+                    format!("{key}.{name}.markov_time"),
+                    format!("`{key}.{name}.markov_time` must be positive, got {} s", t.markov_time),
+                ));
             }
         }
         Ok(())
@@ -141,14 +147,16 @@ impl ImuModel {
 
 /// All grades of the built-in file.
 pub fn grades() -> Result<BTreeMap<String, Grade>> {
-    toml::from_str(IMU_TOML).context("the built-in params/imu.toml does not parse")
+    toml::from_str(IMU_TOML)
+        .map_err(|e| Error::toml("params/imu.toml", IMU_TOML, &e))
+        .context("the built-in params/imu.toml does not parse")
 }
 
 /// A built-in grade by name.
 pub fn grade(name: &str) -> Result<ImuModel> {
     let g = grades()?;
     let names: Vec<_> = g.keys().cloned().collect();
-    let gr = g.get(name).with_context(|| format!("no IMU grade `{name}`; known: {}", names.join(", ")))?;
+    let gr = g.get(name).ok_or_else(|| Error::Unknown { what: "IMU grade", name: name.to_string(), known: names })?;
     let m = ImuModel { gyro: gr.gyro.si(), accel: gr.accel.si() };
     m.validate(&format!("params/imu.toml [{name}]"))?;
     Ok(m)

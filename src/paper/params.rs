@@ -5,7 +5,7 @@
 
 use crate::earth::SphericalEarth;
 use crate::math::units::{Acceleration, Angle, AngularRate, Dimensionless, Length, Qty, Time, Velocity};
-use anyhow::{bail, Context, Result};
+use crate::error::{invalid, Error, Result, ResultExt};
 use serde::Deserialize;
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -98,7 +98,7 @@ impl ParamSet {
         ];
         for (k, v) in positive {
             if v <= 0.0 {
-                bail!("`{k}` must be positive, got {v} (SI)");
+                invalid!(k, "`{k}` must be positive, got {v} (SI)");
             }
         }
         let non_negative = [
@@ -115,15 +115,15 @@ impl ParamSet {
         ];
         for (k, v) in non_negative {
             if v < 0.0 {
-                bail!("`{k}` must not be negative, got {v} (SI)");
+                invalid!(k, "`{k}` must not be negative, got {v} (SI)");
             }
         }
         if self.scenario.latitude.si.abs() >= 89f64.to_radians() {
-            bail!("`scenario.latitude` must be within ±89°: the ENU error model is singular at the poles");
+            invalid!("scenario.latitude", "`scenario.latitude` must be within ±89°: the ENU error model is singular at the poles");
         }
         let steps = self.scenario.duration.si / self.scenario.step.si;
         if (steps - steps.round()).abs() > 1e-9 * steps.max(1.0) {
-            bail!("`scenario.duration` must be a whole number of `scenario.step`s");
+            invalid!("scenario.duration", "`scenario.duration` must be a whole number of `scenario.step`s");
         }
         Ok(())
     }
@@ -131,21 +131,24 @@ impl ParamSet {
 
 /// A built-in set by name (`printed`, `nominal`).
 pub fn builtin(name: &str) -> Result<ParamSet> {
-    let sets: BTreeMap<String, ParamSet> =
-        toml::from_str(SEED_TOML).context("the built-in params/seed.toml does not parse")?;
+    let sets: BTreeMap<String, ParamSet> = toml::from_str(SEED_TOML)
+        .map_err(|e| Error::toml("params/seed.toml", SEED_TOML, &e))
+        .context("the built-in params/seed.toml does not parse")?;
     let names: Vec<_> = sets.keys().cloned().collect();
     let set = sets
         .get(name)
         .cloned()
-        .with_context(|| format!("no built-in parameter set `{name}`; known: {}", names.join(", ")))?;
+        .ok_or_else(|| Error::Unknown { what: "built-in parameter set", name: name.to_string(), known: names })?;
     set.validate()?;
     Ok(set)
 }
 
 /// A set from a user file (one set at the top level).
 pub fn from_file(path: &Path) -> Result<ParamSet> {
-    let text = std::fs::read_to_string(path).with_context(|| format!("cannot read parameter file {}", path.display()))?;
-    let set: ParamSet = toml::from_str(&text).with_context(|| format!("in parameter file {}", path.display()))?;
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io("read parameter file", path, e))?;
+    let set: ParamSet = toml::from_str(&text)
+        .map_err(|e| Error::toml(path.display().to_string(), &text, &e))
+        .with_context(|| format!("in parameter file {}", path.display()))?;
     set.validate().with_context(|| format!("in parameter file {}", path.display()))?;
     Ok(set)
 }

@@ -3,7 +3,7 @@
 #[cfg(feature = "cli")]
 pub mod plot;
 
-use anyhow::{Context, Result};
+use crate::error::{Error, Result};
 use std::path::{Path, PathBuf};
 
 /// The output folder: `out` if given, else `./auvnav-out/<default_name>`; created if missing.
@@ -12,25 +12,24 @@ pub fn output_dir(out: Option<&Path>, default_name: &str) -> Result<PathBuf> {
         Some(p) => p.to_path_buf(),
         None => PathBuf::from("auvnav-out").join(default_name),
     };
-    std::fs::create_dir_all(&dir).with_context(|| format!("cannot create output folder {}", dir.display()))?;
+    std::fs::create_dir_all(&dir).map_err(|e| Error::io("create output folder", &dir, e))?;
     Ok(dir)
 }
 
 /// Write `value` as pretty JSON.
 pub fn write_json(path: &Path, value: &serde_json::Value) -> Result<()> {
-    let text = serde_json::to_string_pretty(value)?;
-    std::fs::write(path, text + "\n").with_context(|| format!("cannot write {}", path.display()))
+    let text = serde_json::to_string_pretty(value).map_err(|e| Error::write(path, e))?;
+    std::fs::write(path, text + "\n").map_err(|e| Error::io("write", path, e))
 }
 
 /// Write a CSV table with a header row.
 pub fn write_csv(path: &Path, header: &[&str], rows: impl IntoIterator<Item = Vec<String>>) -> Result<()> {
-    let mut w = csv::Writer::from_path(path).with_context(|| format!("cannot write {}", path.display()))?;
-    w.write_record(header)?;
+    let mut w = csv::Writer::from_path(path).map_err(|e| Error::write(path, e))?;
+    w.write_record(header).map_err(|e| Error::write(path, e))?;
     for r in rows {
-        w.write_record(&r)?;
+        w.write_record(&r).map_err(|e| Error::write(path, e))?;
     }
-    w.flush()?;
-    Ok(())
+    w.flush().map_err(|e| Error::io("write", path, e))
 }
 
 /// A float for JSON: non-finite values become null rather than invalid JSON.

@@ -1,6 +1,7 @@
 //! SVG line plots (plotters' SVG backend: no system fonts needed).
 
-use anyhow::{Context, Result};
+use crate::error::{Error, Result};
+use plotters::drawing::DrawingAreaErrorKind;
 use plotters::prelude::*;
 use std::path::Path;
 
@@ -34,6 +35,20 @@ pub fn line_plot(
     curves: &[Curve],
     shaded: &[(f64, f64)],
 ) -> Result<()> {
+    draw_lines(path, title, x_label, y_label, curves, shaded).map_err(|e| Error::write(path, e))
+}
+
+/// A drawing error of the SVG backend.
+type DrawError = DrawingAreaErrorKind<std::io::Error>;
+
+fn draw_lines(
+    path: &Path,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    curves: &[Curve],
+    shaded: &[(f64, f64)],
+) -> Result<(), DrawError> {
     let finite = |v: &&f64| v.is_finite();
     let x_max = curves.iter().flat_map(|c| c.x.iter().filter(finite)).cloned().fold(f64::MIN, f64::max);
     let x_min = curves.iter().flat_map(|c| c.x.iter().filter(finite)).cloned().fold(f64::MAX, f64::min);
@@ -78,7 +93,7 @@ pub fn line_plot(
         .background_style(WHITE.mix(0.85))
         .border_style(BLACK)
         .draw()?;
-    root.present().with_context(|| format!("cannot write {}", path.display()))?;
+    root.present()?;
     Ok(())
 }
 
@@ -88,6 +103,10 @@ pub type TrackSeries<'a> = (&'a str, &'a [(f64, f64)], RGBColor);
 /// Plan view of tracks (East, North in metres) with equal scales on both axes, so that shapes
 /// and distances read true. Empty series are skipped.
 pub fn track_plot(path: &Path, title: &str, series: &[TrackSeries]) -> Result<()> {
+    draw_tracks(path, title, series).map_err(|e| Error::write(path, e))
+}
+
+fn draw_tracks(path: &Path, title: &str, series: &[TrackSeries]) -> Result<(), DrawError> {
     let pts = || series.iter().flat_map(|s| s.1.iter()).filter(|(x, y)| x.is_finite() && y.is_finite());
     let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
     for &(x, y) in pts() {
@@ -129,6 +148,6 @@ pub fn track_plot(path: &Path, title: &str, series: &[TrackSeries]) -> Result<()
         .background_style(WHITE.mix(0.85))
         .border_style(BLACK)
         .draw()?;
-    root.present().with_context(|| format!("cannot write {}", path.display()))?;
+    root.present()?;
     Ok(())
 }

@@ -8,7 +8,7 @@ use crate::nav::config::FilterOptions;
 use crate::ins::imu_model::{AccelErrors, GyroErrors, ImuModel};
 use crate::sim::trajectory::{Profile, TrajectorySpec};
 use crate::math::units::{Angle, Frequency, Length, Qty, Velocity};
-use anyhow::{bail, Context, Result};
+use crate::error::{invalid, Error, Result, ResultExt};
 use serde::Deserialize;
 use std::path::Path;
 
@@ -97,7 +97,7 @@ fn samples_in(key: &str, interval: f64, dt: f64) -> Result<usize> {
     let n = interval / dt;
     let r = n.round();
     if (n - r).abs() > 1e-6 || r < 1.0 {
-        bail!("`{key}` ({interval} s) must be a whole number of IMU samples (IMU interval {dt} s)");
+        invalid!(key, "`{key}` ({interval} s) must be a whole number of IMU samples (IMU interval {dt} s)");
     }
     Ok(r as usize)
 }
@@ -110,14 +110,14 @@ impl ScenarioFile {
         let profile = self.trajectory.profile(earth.as_ref())?;
         let rate = self.imu.rate.si;
         if !(rate > 0.0) {
-            bail!("`imu.rate` must be positive, got {rate} Hz");
+            invalid!("imu.rate", "`imu.rate` must be positive, got {rate} Hz");
         }
         let dt = 1.0 / rate;
         let mut imu = match &self.imu.grade {
             Some(g) => crate::ins::imu_model::grade(g).context("in `imu.grade`")?,
             None => {
                 if self.imu.gyro.is_none() || self.imu.accel.is_none() {
-                    bail!("`imu` needs a `grade` or both `[imu.gyro]` and `[imu.accel]` tables");
+                    invalid!("imu", "`imu` needs a `grade` or both `[imu.gyro]` and `[imu.accel]` tables");
                 }
                 ImuModel::PERFECT
             }
@@ -140,21 +140,23 @@ impl ScenarioFile {
             tilt: self.initial.attitude.si,
             heading: self.initial.heading.map(|q| q.si).unwrap_or(self.initial.attitude.si),
         };
-        initial.validate()?;
-        let filter = self.filter.resolve()?;
+        // `Initial` and `FilterSpec` (nav::config) still return anyhow errors: passed through
+        // with their chain until they return `crate::error::Error`.
+        initial.validate().map_err(Error::other)?;
+        let filter = self.filter.resolve().map_err(Error::other)?;
         let epoch_samples = samples_in("dvl.interval", dvl.interval, dt)?;
         let depth_samples = samples_in("depth_sensor.interval", depth.interval, dt)?;
         let epochs = (profile.duration / dvl.interval + 1e-9).floor() as usize;
         if epochs == 0 {
-            bail!("the trajectory ({:.1} s) is shorter than one `dvl.interval`", profile.duration);
+            invalid!("dvl.interval", "the trajectory ({:.1} s) is shorter than one `dvl.interval`", profile.duration);
         }
         // The truth keeps every IMU increment (48 bytes a sample) for all runs to share.
         if profile.duration / dt > 2.0e7 {
-            bail!(
+            invalid!(
+                "imu.rate",
                 "the trajectory ({:.0} s at {rate} Hz = {:.0} IMU samples) exceeds the 2e7 samples (≈ 1 GB) a truth may hold; lower `imu.rate` or shorten it",
                 profile.duration,
-                profile.duration / dt
-            );
+                profile.duration / dt);
         }
         let record_every = gcd(epoch_samples, depth_samples);
         Ok(Scenario {
@@ -179,13 +181,12 @@ impl ScenarioFile {
 
 impl Scenario {
     pub fn from_str(text: &str, name: &str) -> Result<Scenario> {
-        let f: ScenarioFile = toml::from_str(text)?;
+        let f: ScenarioFile = toml::from_str(text).map_err(|e| Error::toml(name, text, &e))?;
         f.resolve(name)
     }
 
     pub fn from_file(path: &Path) -> Result<Scenario> {
-        let text =
-            std::fs::read_to_string(path).with_context(|| format!("cannot read scenario file {}", path.display()))?;
+        let text = std::fs::read_to_string(path).map_err(|e| Error::io("read scenario file", path, e))?;
         let name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
         Scenario::from_str(&text, &name).with_context(|| format!("in scenario file {}", path.display()))
     }

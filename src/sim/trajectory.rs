@@ -22,7 +22,7 @@
 use crate::earth::EarthModel;
 use crate::ins::{dcm_from_euler, ImuSample, earth_rate_n, specific_force_n, transport_rate_n, NavState};
 use crate::math::units::{Angle, AngularRate, Length, Qty, Time, Velocity};
-use anyhow::{bail, Result};
+use crate::error::{invalid, Result};
 use nalgebra::{Matrix3, Vector3};
 use serde::Deserialize;
 
@@ -231,30 +231,30 @@ fn lawnmower_segments(
     ramp: f64,
 ) -> Result<()> {
     if lines == 0 {
-        bail!("`trajectory.preset.lines` must be at least 1");
+        invalid!("trajectory.preset.lines", "`trajectory.preset.lines` must be at least 1");
     }
     if speed <= 0.0 {
-        bail!("the lawnmower preset needs a positive `trajectory.speed`");
+        invalid!("trajectory.speed", "the lawnmower preset needs a positive `trajectory.speed`");
     }
     if turn_rate <= 0.0 {
-        bail!("`trajectory.preset.turn_rate` must be positive, got {turn_rate} rad/s");
+        invalid!("trajectory.preset.turn_rate", "`trajectory.preset.turn_rate` must be positive, got {turn_rate} rad/s");
     }
     if line_length <= 0.0 {
-        bail!("`trajectory.preset.line_length` must be positive");
+        invalid!("trajectory.preset.line_length", "`trajectory.preset.line_length` must be positive");
     }
     // A 90° turn at rate r displaces the path laterally by about s/r; the cross leg makes up
     // the rest of the spacing.
     let radius = speed / turn_rate;
     let cross = spacing - 2.0 * radius;
     if cross < 0.0 {
-        bail!(
+        invalid!(
+            "trajectory.preset.spacing",
             "`trajectory.preset.spacing` ({spacing:.1} m) is less than the turn diameter 2·speed/turn_rate = {:.1} m",
-            2.0 * radius
-        );
+            2.0 * radius);
     }
     let q = std::f64::consts::FRAC_PI_2;
     if q / turn_rate < ramp {
-        bail!("a 90° turn at `trajectory.preset.turn_rate` is shorter than `trajectory.ramp`");
+        invalid!("trajectory.preset.turn_rate", "a 90° turn at `trajectory.preset.turn_rate` is shorter than `trajectory.ramp`");
     }
     for i in 0..lines {
         out.push(Segment::Straight { duration: Qty::new(line_length / speed) });
@@ -277,8 +277,8 @@ impl TrajectorySpec {
         let s = self.speed.si;
         let mut out = Vec::new();
         match (&self.preset, self.segments.is_empty()) {
-            (Some(_), false) => bail!("give either `trajectory.preset` or `[[trajectory.segment]]`s, not both"),
-            (None, true) => bail!("`trajectory` needs a `preset` table or at least one `[[trajectory.segment]]`"),
+            (Some(_), false) => invalid!("trajectory.preset", "give either `trajectory.preset` or `[[trajectory.segment]]`s, not both"),
+            (None, true) => invalid!("trajectory", "`trajectory` needs a `preset` table or at least one `[[trajectory.segment]]`"),
             (None, false) => out = self.segments.clone(),
             (Some(Preset::SeedStraight { duration }), true) => out.push(Segment::Straight { duration: *duration }),
             (Some(Preset::Lawnmower { lines, line_length, spacing, turn_rate }), true) => {
@@ -297,10 +297,10 @@ impl TrajectorySpec {
                 true,
             ) => {
                 if vertical_speed.si <= 0.0 {
-                    bail!("`trajectory.preset.vertical_speed` must be positive");
+                    invalid!("trajectory.preset.vertical_speed", "`trajectory.preset.vertical_speed` must be positive");
                 }
                 if transit_length.si <= 0.0 || s <= 0.0 {
-                    bail!("`trajectory.preset.transit_length` and `trajectory.speed` must be positive");
+                    invalid!("trajectory.preset.transit_length", "`trajectory.preset.transit_length` and `trajectory.speed` must be positive");
                 }
                 let dz = (dive_depth.si - self.depth.si).abs();
                 // The depth segment's peak vertical speed is 2Δd/T (Segment::Depth).
@@ -318,17 +318,17 @@ impl TrajectorySpec {
     pub fn profile(&self, earth: &dyn EarthModel) -> Result<Profile> {
         let lat = self.latitude.si;
         if !(lat.abs() <= 85f64.to_radians()) {
-            bail!("`trajectory.latitude` must be within ±85° (the ENU mechanization is singular at the poles)");
+            invalid!("trajectory.latitude", "`trajectory.latitude` must be within ±85° (the ENU mechanization is singular at the poles)");
         }
         if self.speed.si < 0.0 {
-            bail!("`trajectory.speed` must not be negative");
+            invalid!("trajectory.speed", "`trajectory.speed` must not be negative");
         }
         if self.depth.si < 0.0 {
-            bail!("`trajectory.depth` is a depth, positive down; it must not be negative");
+            invalid!("trajectory.depth", "`trajectory.depth` is a depth, positive down; it must not be negative");
         }
         let ramp = self.ramp.si;
         if !(ramp > 0.0) {
-            bail!("`trajectory.ramp` must be positive");
+            invalid!("trajectory.ramp", "`trajectory.ramp` must be positive");
         }
         let segs = self.expand()?;
         let mut speed = Channel::new(self.speed.si);
@@ -340,7 +340,7 @@ impl TrajectorySpec {
             let n = i + 1;
             let positive = |name: &str, v: f64| -> Result<()> {
                 if !(v > 0.0) {
-                    bail!("`trajectory.segment` {n}: `{name}` must be positive, got {v} (SI)");
+                    invalid!("trajectory.segment", "`trajectory.segment` {n}: `{name}` must be positive, got {v} (SI)");
                 }
                 Ok(())
             };
@@ -352,15 +352,15 @@ impl TrajectorySpec {
                 Segment::Turn { angle, rate: r } => {
                     positive("rate", r.si)?;
                     if angle.si == 0.0 {
-                        bail!("`trajectory.segment` {n}: a turn needs a non-zero `angle`");
+                        invalid!("trajectory.segment", "`trajectory.segment` {n}: a turn needs a non-zero `angle`");
                     }
                     let plateau = angle.si.abs() / r.si - ramp;
                     if plateau < 0.0 {
-                        bail!(
+                        invalid!(
+                            "trajectory.segment",
                             "`trajectory.segment` {n}: a turn of {:.2}° at {:.3}°/s is shorter than `trajectory.ramp` ({ramp} s)",
                             angle.si.to_degrees(),
-                            r.si.to_degrees()
-                        );
+                            r.si.to_degrees());
                     }
                     let signed = r.si * angle.si.signum();
                     rate.push(t, t + ramp, signed);
@@ -370,7 +370,7 @@ impl TrajectorySpec {
                 Segment::Speed { to, duration } => {
                     positive("duration", duration.si)?;
                     if to.si < 0.0 {
-                        bail!("`trajectory.segment` {n}: speed `to` must not be negative");
+                        invalid!("trajectory.segment", "`trajectory.segment` {n}: speed `to` must not be negative");
                     }
                     speed.push(t, t + duration.si, to.si);
                     t += duration.si;
@@ -378,10 +378,10 @@ impl TrajectorySpec {
                 Segment::Depth { to, duration } => {
                     positive("duration", duration.si)?;
                     if to.si < 0.0 {
-                        bail!("`trajectory.segment` {n}: depth `to` is positive down and must not be negative");
+                        invalid!("trajectory.segment", "`trajectory.segment` {n}: depth `to` is positive down and must not be negative");
                     }
                     if speed.last() < 0.3 {
-                        bail!("`trajectory.segment` {n}: a depth change pitches along the path and needs a speed of at least 0.3 m/s");
+                        invalid!("trajectory.segment", "`trajectory.segment` {n}: a depth change pitches along the path and needs a speed of at least 0.3 m/s");
                     }
                     // w rises by a smoothstep to w_peak over T/2 and falls back over T/2; each
                     // half integrates to w_peak·T/4, so w_peak = −2Δd/T gives exactly −Δd (up +).
@@ -389,7 +389,7 @@ impl TrajectorySpec {
                     let tt = duration.si;
                     let peak = 2.0 * dz.abs() / tt;
                     if peak > 0.5 * speed.last() {
-                        bail!("`trajectory.segment` {n}: depth change too steep (peak vertical speed {peak:.2} m/s exceeds half the speed)");
+                        invalid!("trajectory.segment", "`trajectory.segment` {n}: depth change too steep (peak vertical speed {peak:.2} m/s exceeds half the speed)");
                     }
                     let w = -2.0 * dz / tt;
                     vert.push(t, t + 0.5 * tt, w);
