@@ -37,7 +37,7 @@ fn bad_scenarios_name_the_key_and_the_file_and_exit_2() {
         "[[trajectory.segment]]\ntype = \"straight\"\nduration = \"10 s\"\n\n[imu]",
         &["not both"],
     );
-    bad("odd-interval", "interval = \"10 s\"", "interval = \"10.005 s\"", &["dvl.interval", "even"]);
+    bad("odd-interval", "interval = \"10 s\"", "interval = \"10.005 s\"", &["dvl.interval", "whole number"]);
     bad("bad-filter", "kind = \"conventional\"", "kind = \"kalman-bucy\"", &["unknown filter `kalman-bucy`"]);
     bad("bad-grade", "grade = \"seed-printed\"", "grade = \"ring-laser\"", &["imu.grade", "ring-laser"]);
     let (code, _, err) = auvnav(&["simulate", "no/such/file.toml"]);
