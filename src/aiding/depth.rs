@@ -19,22 +19,30 @@ pub struct DepthSpec {
     /// σ of the run-to-run constant bias.
     #[serde(default = "zero_m")]
     pub bias: Qty<Length>,
+    /// σ of the white measurement noise.
     pub noise: Qty<Length>,
     #[serde(default = "one_second")]
+    /// Interval between depth readings (default 1 s).
     pub interval: Qty<Time>,
     /// Time constant of the vertical damping loop (default 20 s).
     pub loop_time_constant: Option<Qty<Time>>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+/// The validated depth-sensor model, in SI.
 pub struct DepthModel {
+    /// σ of the run-to-run constant bias b, m.
     pub bias_sigma: f64,
+    /// σ of the white noise n, m.
     pub noise_sigma: f64,
+    /// Interval between readings, s.
     pub interval: f64,
+    /// Time constant of the vertical damping loop, s.
     pub loop_time_constant: f64,
 }
 
 impl DepthSpec {
+    /// Validate the table and convert it to SI, naming the offending key.
     pub fn model(&self) -> Result<DepthModel> {
         if !(self.bias.si >= 0.0 && self.noise.si >= 0.0) {
             invalid!("depth_sensor.bias", "`depth_sensor.bias` and `depth_sensor.noise` are standard deviations and must not be negative");
@@ -51,5 +59,6 @@ impl DepthSpec {
 }
 
 impl DepthModel {
+    /// The model used when a scenario has no `[depth_sensor]` table: unbiased, 1 cm noise, 1 Hz, 20 s loop.
     pub const DEFAULT: DepthModel = DepthModel { bias_sigma: 0.0, noise_sigma: 0.01, interval: 1.0, loop_time_constant: 20.0 };
 }

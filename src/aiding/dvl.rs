@@ -33,11 +33,17 @@ pub struct DvlSpec {
     /// Ping (update) interval; default 1 s.
     #[serde(default = "one_second")]
     pub interval: Qty<Time>,
+    /// σ of the first-order Markov velocity offset δV_d.
     pub offset_sigma: Qty<Velocity>,
+    /// Correlation time of the velocity offset.
     pub offset_correlation_time: Qty<Time>,
+    /// σ of the first-order Markov drift angle δΔ.
     pub drift_angle_sigma: Qty<Angle>,
+    /// Correlation time of the drift angle.
     pub drift_angle_correlation_time: Qty<Time>,
+    /// σ of the run-to-run constant scale-factor error δC.
     pub scale_factor_sigma: Qty<Dimensionless>,
+    /// σ of the white velocity noise.
     pub noise_sigma: Qty<Velocity>,
     /// Transducer position in b (right, forward, up); known to the navigation.
     pub lever_arm: Option<[Qty<Length>; 3]>,
@@ -45,36 +51,56 @@ pub struct DvlSpec {
     pub misalignment: Option<[Qty<Angle>; 3]>,
     /// Bottom lock is lost above this altitude over the seabed (needs `seabed_depth`).
     pub max_altitude: Option<Qty<Length>>,
+    /// Depth of the seabed (positive down), with `max_altitude`: no bottom lock above it.
     pub seabed_depth: Option<Qty<Length>>,
     /// Bottom-lock loss intervals [start, end].
     #[serde(default)]
     pub outages: Vec<[Qty<Time>; 2]>,
+    /// Probability that a ping is lost (no velocity).
     pub dropout_probability: Option<Qty<Dimensionless>>,
+    /// Probability that a ping is an outlier (a gross error of σ `outlier_sigma`).
     pub outlier_probability: Option<Qty<Dimensionless>>,
+    /// σ of an outlier's added velocity error.
     pub outlier_sigma: Option<Qty<Velocity>>,
 }
 
 /// The DVL model in SI.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct DvlModel {
+    /// Ping interval, s.
     pub interval: f64,
+    /// σ of the velocity offset, m/s.
     pub offset_sigma: f64,
+    /// Correlation time of the velocity offset, s.
     pub offset_time: f64,
+    /// σ of the drift angle, rad.
     pub drift_sigma: f64,
+    /// Correlation time of the drift angle, s.
     pub drift_time: f64,
+    /// σ of the scale-factor error (dimensionless).
     pub scale_sigma: f64,
+    /// σ of the white velocity noise, m/s.
     pub noise_sigma: f64,
+    /// Lever arm of the DVL from the IMU in the body frame, m.
     pub lever_arm: [f64; 3],
+    /// Misalignment of the DVL frame from the body frame (small angles), rad.
     pub misalignment: [f64; 3],
+    /// Maximum altitude above the seabed for bottom lock, m.
     pub max_altitude: Option<f64>,
+    /// Depth of the seabed, m (positive down).
     pub seabed_depth: Option<f64>,
+    /// Outage intervals [start, end), s.
     pub outages: Vec<(f64, f64)>,
+    /// Probability that a ping is lost.
     pub dropout_probability: f64,
+    /// Probability that a ping is an outlier.
     pub outlier_probability: f64,
+    /// σ of an outlier's velocity error, m/s.
     pub outlier_sigma: f64,
 }
 
 impl DvlSpec {
+    /// Validate the table and convert it to SI, naming the offending key.
     pub fn model(&self) -> Result<DvlModel> {
         let pos = [
             ("dvl.interval", self.interval.si),

@@ -28,7 +28,9 @@ use statrs::distribution::{ChiSquared, ContinuousCDF};
 #[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 #[serde(rename_all = "kebab-case")]
 pub enum Tail {
+    /// Alarm only when the windowed NIS sum is too large (the filter is overconfident).
     Upper,
+    /// Alarm when the sum is too large or too small (overconfident or too pessimistic).
     TwoSided,
 }
 
@@ -39,6 +41,7 @@ pub struct MonitorConfig {
     pub window: usize,
     /// Probability that a consistent filter alarms anywhere in a run.
     pub false_alarm: f64,
+    /// Which tails alarm.
     pub tail: Tail,
 }
 
@@ -49,6 +52,7 @@ impl Default for MonitorConfig {
 }
 
 impl MonitorConfig {
+    /// Check the window length and the false-alarm probability.
     pub fn validate(&self) -> Result<(), String> {
         if self.window == 0 {
             return Err("monitor window must be at least 1 epoch".into());
@@ -77,9 +81,11 @@ pub fn window_bounds(dof: f64, alpha_w: f64, tail: Tail) -> (f64, f64) {
 /// The monitor prepared for runs of a given length.
 #[derive(Debug, Clone)]
 pub struct Monitor {
+    /// The settings.
     pub config: MonitorConfig,
     /// Measurement components per epoch (χ² dof of one NIS).
     pub m: usize,
+    /// Epochs per run.
     pub epochs: usize,
     /// Per-window level α_w.
     pub alpha_window: f64,
@@ -88,6 +94,7 @@ pub struct Monitor {
 }
 
 impl Monitor {
+    /// The windows and their χ² bounds for runs of `epochs` epochs of `m` components each.
     pub fn new(config: MonitorConfig, m: usize, epochs: usize) -> Monitor {
         let w = config.window.max(1);
         let n_w = epochs.div_ceil(w).max(1);
@@ -155,10 +162,13 @@ impl Monitor {
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+/// The monitor's verdict over many runs.
 pub struct MonitorSummary {
     /// The test fired in more than half of the runs.
     pub consistency_alarm: bool,
+    /// Runs in which some window alarmed.
     pub alarmed_runs: usize,
+    /// Runs monitored.
     pub runs: usize,
     /// Median over alarmed runs of the first alarm time (end of the first alarming window), s.
     pub first_alarm_s: Option<f64>,

@@ -13,12 +13,17 @@ use crate::math::real::Real;
 use nalgebra::SMatrix;
 
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+/// Positive-definiteness diagnostics of one covariance matrix.
 pub struct PdDiagnostics {
+    /// Largest |P_ij − P_ji|.
     pub max_asymmetry: f64,
+    /// Largest |P_ij − P_ji| / √(P_ii P_jj).
     pub max_relative_asymmetry: f64,
     /// Smallest eigenvalue of the correlation matrix (over states with positive variance).
     pub min_corr_eigenvalue: f64,
+    /// Whether a Cholesky factorisation succeeds.
     pub cholesky_ok: bool,
+    /// Number of negative or non-finite diagonal entries.
     pub negative_diagonals: usize,
 }
 
@@ -73,8 +78,11 @@ impl PdDiagnostics {
 /// Worst-case summary over many epochs.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct PdSummary {
+    /// Largest absolute asymmetry over the epochs.
     pub max_asymmetry: f64,
+    /// Largest relative asymmetry over the epochs.
     pub max_relative_asymmetry: f64,
+    /// Smallest correlation-matrix eigenvalue over the epochs.
     pub min_corr_eigenvalue: f64,
     /// Epochs whose covariance failed a Cholesky factorisation.
     pub cholesky_failures: usize,
@@ -83,6 +91,7 @@ pub struct PdSummary {
 }
 
 impl PdSummary {
+    /// The worst case over `it`.
     pub fn of<'a>(it: impl IntoIterator<Item = &'a PdDiagnostics>) -> PdSummary {
         let mut s = PdSummary {
             max_asymmetry: 0.0,

@@ -27,9 +27,13 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 use rayon::prelude::*;
 
+/// Steps of one run.
 pub const STEPS: usize = 1000;
+/// Step Δt, s.
 pub const DT: f64 = 1.0;
+/// A 4×4 matrix of the target-tracking model.
 pub type M4 = SMatrix<f64, 4, 4>;
+/// A state (east, north position; east, north velocity).
 pub type V4 = SVector<f64, 4>;
 
 /// Q(q) = q [[Δt³/3 I₂, Δt²/2 I₂], [Δt²/2 I₂, Δt I₂]].
@@ -38,6 +42,7 @@ pub fn q_cwna(q: f64) -> M4 {
     M4::new(a, 0.0, b, 0.0, 0.0, a, 0.0, b, b, 0.0, c, 0.0, 0.0, b, 0.0, c) * q
 }
 
+/// The constant-velocity transition F.
 pub fn transition() -> M4 {
     let mut f = M4::identity();
     f[(0, 2)] = DT;
@@ -45,6 +50,7 @@ pub fn transition() -> M4 {
     f
 }
 
+/// The position observation H = [I₂ 0].
 pub fn observation() -> SMatrix<f64, 2, 4> {
     SMatrix::<f64, 2, 4>::new(1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0)
 }
@@ -55,13 +61,17 @@ pub fn true_noise(k: usize) -> (M4, Matrix2<f64>) {
     (q_cwna(1.0) * (6.5 + 0.5 * c), Matrix2::identity() * ((0.1 + 0.05 * c) * 100.0))
 }
 
+/// The initial state x₀.
 pub fn x0() -> V4 {
     V4::new(100.0, 100.0, 10.0, 10.0)
 }
+/// The initial covariance P₀ = 100 I₄.
 pub fn p0() -> M4 {
     M4::identity() * 100.0
 }
+/// α of the nominal Q̃ = α I₄.
 pub const ALPHA: f64 = 1.0;
+/// β of the nominal R̃ = β I₂.
 pub const BETA: f64 = 100.0;
 
 /// Which noise model a filter is given.
@@ -76,6 +86,7 @@ pub enum NoiseModel {
 }
 
 impl NoiseModel {
+    /// Q_k and R_k of step k (1-based) under this model.
     pub fn at(self, k: usize) -> (M4, Matrix2<f64>) {
         match self {
             NoiseModel::Nominal => (M4::identity() * ALPHA, Matrix2::identity() * BETA),
@@ -87,14 +98,18 @@ impl NoiseModel {
 
 /// One filter entered in the comparison.
 pub struct Entry<'a, T: Real> {
+    /// Name in outputs.
     pub label: String,
+    /// The noise model the filter is given.
     pub noise: NoiseModel,
+    /// Builds the filter from x₀ and P₀.
     pub make: &'a (dyn Fn(SVector<T, 4>, SMatrix<T, 4, 4>) -> Box<dyn KalmanFilter<T, 4, 2>> + Sync),
 }
 
 /// Per-filter results.
 #[derive(Debug, Clone)]
 pub struct FilterResult {
+    /// The entry's label.
     pub label: String,
     /// RMSE of position at each step, m.
     pub rmse_pos: Vec<f64>,
@@ -106,18 +121,22 @@ pub struct FilterResult {
     pub nis: Vec<f64>,
     /// Per run, per step NIS.
     pub nis_runs: Vec<Vec<f64>>,
+    /// Updates that failed (singular innovation covariance, factorisation).
     pub failed_updates: usize,
     /// Run 0: positive-definiteness diagnostics of the posterior at every step.
     pub pd_run0: Vec<crate::analysis::diagnostics::PdDiagnostics>,
 }
 
 impl FilterResult {
+    /// Average over steps of the position RMSE, m.
     pub fn armse_pos(&self) -> f64 {
         self.rmse_pos.iter().sum::<f64>() / self.rmse_pos.len() as f64
     }
+    /// Average over steps of the velocity RMSE, m/s.
     pub fn armse_vel(&self) -> f64 {
         self.rmse_vel.iter().sum::<f64>() / self.rmse_vel.len() as f64
     }
+    /// Average over the finite steps of the mean position NEES.
     pub fn nees_pos_mean(&self) -> f64 {
         let v: Vec<f64> = self.nees_pos.iter().cloned().filter(|v| v.is_finite()).collect();
         v.iter().sum::<f64>() / v.len().max(1) as f64

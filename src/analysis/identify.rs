@@ -36,10 +36,13 @@ use rayon::prelude::*;
 /// One independent noise source of a linear-Gaussian model.
 #[derive(Debug, Clone)]
 pub struct Source<const N: usize, const M: usize> {
+    /// Name in outputs.
     pub name: String,
+    /// Its contribution to P₀.
     pub p0: SMatrix<f64, N, N>,
     /// Q_kʲ for k = 1 … K (one entry: the same at every step).
     pub q: Vec<SMatrix<f64, N, N>>,
+    /// Its contribution to R.
     pub r: SMatrix<f64, M, M>,
     /// Whether the source has a scale parameter (the initial state does not).
     pub parameter: bool,
@@ -61,15 +64,20 @@ impl<const N: usize, const M: usize> Source<N, M> {
 pub struct Model<const N: usize, const M: usize> {
     /// Φ_k, k = 1 … K (index k−1).
     pub phi: Vec<SMatrix<f64, N, N>>,
+    /// H_k, k = 1 … K (index k−1).
     pub h: Vec<SMatrix<f64, M, N>>,
     /// Truth's sources (at the evaluation point).
     pub sources: Vec<Source<N, M>>,
 }
 
 #[derive(Debug, Clone)]
+/// What the analysis finds about one source.
 pub struct SourceResult {
+    /// The source's name.
     pub name: String,
+    /// Whether it has a scale parameter.
     pub parameter: bool,
+    /// Its share of the innovation variance, Σ_k tr C_kʲ / Σ_k tr S_k.
     pub innovation_share: f64,
     /// Σ_k tr C_kʲ (the numerator of the share).
     pub innovation_variance_sum: f64,
@@ -85,7 +93,9 @@ pub struct SourceResult {
 }
 
 #[derive(Debug, Clone)]
+/// The result of [`analyse`]: per-source shares and the Cramér–Rao bounds of the scales.
 pub struct Identifiability {
+    /// Per source, in the model's order.
     pub sources: Vec<SourceResult>,
     /// Fisher information about the log scales of the parameter sources (in their order).
     pub fisher: DMatrix<f64>,

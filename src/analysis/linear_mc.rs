@@ -39,23 +39,30 @@ const CHUNK: usize = 8;
 /// A linear-model experiment.
 #[derive(Debug, Clone)]
 pub struct LinearCase {
+    /// The seed's model.
     pub model: SeedModel,
     /// Noise scale of the truth (the filter always assumes [`NoiseScale::ONE`]).
     pub truth: NoiseScale,
+    /// How Φ and Q_k are discretised.
     pub discretisation: Discretisation,
+    /// Monte Carlo runs.
     pub runs: usize,
+    /// Seed of the first run's random stream.
     pub seed: u64,
 }
 
 /// Per-epoch statistics.
 #[derive(Debug, Clone, Copy, serde::Serialize)]
 pub struct EpochRow {
+    /// Time, s.
     pub t: f64,
     /// Filter-predicted 1σ north and east position error, m (RMS over runs for adaptive filters).
     pub sigma_n: f64,
+    /// Filter-predicted 1σ east position error, m.
     pub sigma_e: f64,
     /// Monte Carlo RMS of the actual north and east position error, m.
     pub rms_n: f64,
+    /// Monte Carlo RMS of the east position error, m.
     pub rms_e: f64,
     /// Average over runs of the horizontal-position NEES (2 degrees of freedom).
     pub nees: f64,
@@ -66,25 +73,31 @@ pub struct EpochRow {
 }
 
 impl EpochRow {
+    /// Horizontal filter σ, √(σ_n² + σ_e²), m.
     pub fn sigma_h(&self) -> f64 {
         self.sigma_n.hypot(self.sigma_e)
     }
+    /// Horizontal Monte Carlo RMS, m.
     pub fn rms_h(&self) -> f64 {
         self.rms_n.hypot(self.rms_e)
     }
 }
 
 #[derive(Debug, Clone)]
+/// The result of a linear-model experiment.
 pub struct LinearResult {
+    /// Per-epoch statistics.
     pub rows: Vec<EpochRow>,
     /// Each run's horizontal position error at the last epoch, m, in run order.
     pub final_errors_m: Vec<f64>,
+    /// Worst-case positive-definiteness summary of the covariance run.
     pub pd: PdSummary,
     /// Updates whose innovation covariance could not be inverted (covariance run; for
     /// data-dependent filters, summed over all Monte Carlo runs).
     pub failed_updates: usize,
     /// NIS of every run at every epoch (NaN where the update failed), in run order.
     pub nis_runs: Vec<Vec<f64>>,
+    /// Monte Carlo runs.
     pub runs: usize,
     /// Whether the shared-gain fast path was used.
     pub shared_gain: bool,
@@ -92,6 +105,7 @@ pub struct LinearResult {
     pub gate: Option<GateCounts>,
     /// Wall time of the covariance run and of the Monte Carlo, s.
     pub covariance_seconds: f64,
+    /// Wall time of the Monte Carlo, s.
     pub monte_carlo_seconds: f64,
 }
 

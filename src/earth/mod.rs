@@ -25,8 +25,11 @@ pub trait EarthModel: Send + Sync + std::fmt::Debug {
 /// The seed's spherical Earth with constant gravity.
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
 pub struct SphericalEarth {
+    /// Radius R, m.
     pub radius: f64,
+    /// Gravity g, m/s², the same everywhere.
     pub gravity: f64,
+    /// Earth rate ω_ie, rad/s.
     pub rate: f64,
 }
 
@@ -57,13 +60,19 @@ impl EarthModel for SphericalEarth {
 pub struct Wgs84;
 
 impl Wgs84 {
+    /// Semi-major axis a, m.
     pub const A: f64 = 6_378_137.0;
+    /// Flattening f.
     pub const F: f64 = 1.0 / 298.257_223_563;
+    /// First eccentricity squared e² = f (2 − f).
     pub const E2: f64 = Self::F * (2.0 - Self::F);
+    /// Earth rate ω_ie, rad/s.
     pub const OMEGA: f64 = 7.292_115e-5;
+    /// Gravitational constant GM, m³/s².
     pub const GM: f64 = 3.986_004_418e14;
     /// Normal gravity at the equator and the pole, m/s².
     pub const GAMMA_E: f64 = 9.780_325_335_9;
+    /// Normal gravity at the poles γ_p, m/s².
     pub const GAMMA_P: f64 = 9.832_184_937_8;
 }
 

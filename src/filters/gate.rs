@@ -40,22 +40,30 @@ pub enum RejectReason {
 /// Counts of gated measurements, by outcome.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
 pub struct GateCounts {
+    /// Measurements accepted.
     pub accepted: u64,
     /// Accepted despite a NIS above the threshold, after the maximum run of rejections.
     pub accepted_forced: u64,
+    /// Rejected: NIS above the χ² threshold.
     pub rejected_chi2: u64,
+    /// Rejected: a non-finite innovation or NIS.
     pub rejected_non_finite: u64,
+    /// Rejected: a singular innovation covariance.
     pub rejected_singular: u64,
+    /// Rejected: the filter's update failed otherwise.
     pub rejected_filter_error: u64,
 }
 
 impl GateCounts {
+    /// All rejections.
     pub fn rejected(&self) -> u64 {
         self.rejected_chi2 + self.rejected_non_finite + self.rejected_singular + self.rejected_filter_error
     }
+    /// All measurements tested.
     pub fn total(&self) -> u64 {
         self.accepted + self.accepted_forced + self.rejected()
     }
+    /// Add another gate's counts.
     pub fn add(&mut self, o: &GateCounts) {
         self.accepted += o.accepted;
         self.accepted_forced += o.accepted_forced;
@@ -77,20 +85,29 @@ impl GateCounts {
 /// What the gate did with one measurement.
 #[derive(Debug, Clone, Copy)]
 pub enum GateOutcome<T: Real, const N: usize, const M: usize> {
+    /// Used: its NIS was within the threshold.
     Accepted(Innovation<T, N, M>),
     /// Used although its NIS exceeded the threshold, because the maximum run of consecutive
     /// χ² rejections had been reached.
     Forced(Innovation<T, N, M>),
     /// Not used; `nis` is the normalised innovation that was tested (NaN when it could not be
     /// formed).
-    Rejected { reason: RejectReason, nis: f64 },
+    Rejected {
+        /// Why.
+        reason: RejectReason,
+        /// The NIS tested.
+        nis: f64,
+    },
 }
 
 #[derive(Debug, Clone, thiserror::Error, PartialEq)]
+/// Why a gate could not be built.
 pub enum GateError {
     #[error("gate probability must be strictly between 0 and 1, got {0}")]
+    /// The acceptance probability is not strictly between 0 and 1.
     Probability(f64),
     #[error("gate degrees of freedom must be at least 1")]
+    /// Zero measurement components.
     Dof,
 }
 
@@ -102,6 +119,7 @@ pub struct Gate {
     threshold: f64,
     max_consecutive: Option<u32>,
     consecutive: u32,
+    /// What the gate has done so far.
     pub counts: GateCounts,
 }
 
@@ -132,6 +150,7 @@ impl Gate {
         self
     }
 
+    /// The acceptance probability p.
     pub fn probability(&self) -> f64 {
         self.probability
     }

@@ -41,8 +41,10 @@ pub struct Innovation<T: Real, const N: usize, const M: usize> {
 #[derive(Debug, Clone, thiserror::Error, PartialEq)]
 pub enum FilterError {
     #[error("innovation covariance is singular or not positive")]
+    /// The innovation covariance S is singular, not positive or not finite.
     SingularInnovation,
     #[error("covariance factorisation failed: {0}")]
+    /// A covariance factorisation (Cholesky, U-D, QR) failed; the message says which.
     Factorisation(&'static str),
 }
 
@@ -99,6 +101,7 @@ impl FilterKind {
     pub const ALL: [FilterKind; 6] =
         [FilterKind::Conventional, FilterKind::Joseph, FilterKind::SageHusa, FilterKind::Vb, FilterKind::Ud, FilterKind::Sqrt];
 
+    /// The name used on the command line and in outputs.
     pub fn name(self) -> &'static str {
         match self {
             FilterKind::Conventional => "conventional",
@@ -125,11 +128,14 @@ impl std::str::FromStr for FilterKind {
 /// Tuning of the adaptive filters (the other kinds have none).
 #[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
 pub struct Tuning {
+    /// Sage–Husa tuning (used by `sage-husa`).
     pub sage_husa: SageHusaTuning,
+    /// Variational Bayes tuning (used by `vb`).
     pub vb: VbTuning,
 }
 
 impl Tuning {
+    /// Check the tuning of both adaptive filters.
     pub fn validate(&self) -> Result<(), String> {
         self.sage_husa.validate()?;
         self.vb.validate()

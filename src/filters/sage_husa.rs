@@ -57,6 +57,7 @@ impl Default for SageHusaTuning {
 }
 
 impl SageHusaTuning {
+    /// Check the forgetting factor and the window.
     pub fn validate(&self) -> Result<(), String> {
         if !(self.fading > 0.0 && self.fading < 1.0) {
             return Err(format!("Sage–Husa fading factor must lie in (0, 1), got {}", self.fading));
@@ -88,6 +89,7 @@ pub struct SageHusa<T: Real, const N: usize> {
 }
 
 impl<T: Real, const N: usize> SageHusa<T, N> {
+    /// A filter at x₀, P₀ with the given tuning.
     pub fn new(x0: SVector<T, N>, p0: SMatrix<T, N, N>, tuning: SageHusaTuning) -> Self {
         SageHusa { x: x0, p: p0, phi_p_phit: None, q_nominal: SMatrix::zeros(), q_hat: None, k: 0, tuning }
     }

@@ -3,7 +3,7 @@
 //! - Measurement update: Carlson's triangular update (Carlson 1973, "Fast triangular
 //!   formulation of the square root filter", AIAA J. 11(9); Bierman 1977; Grewal &
 //!   Andrews ch. 6), one scalar component at a time after decorrelating R
-//!   ([`super::sequential`]). For z = h x + v, v ~ N(0, r): f = Sᵀ hᵀ and
+//!   (the crate-internal `filters::sequential`). For z = h x + v, v ~ N(0, r): f = Sᵀ hᵀ and
 //!   P⁺ = S (I − f fᵀ/α) Sᵀ, α = r + fᵀ f. With α_j = r + Σ_{k≤j} f_k² the bracket is Ŝ Ŝᵀ for
 //!   the upper triangular Ŝ_jj = √(α_{j−1}/α_j), Ŝ_ij = −f_i f_j/√(α_{j−1} α_j), so column j
 //!   of S⁺ = S Ŝ is √(α_{j−1}/α_j) s_j − f_j/√(α_{j−1} α_j) e_{j−1}, e_j = Σ_{k≤j} f_k s_k,
@@ -13,7 +13,7 @@
 //!   square-root time update"), bring A to [S⁻ 0] with S⁻ upper triangular; the reflections
 //!   are orthogonal, so S⁻ S⁻ᵀ = A Aᵀ exactly in exact arithmetic and to rounding otherwise.
 //!   G = diag √Q_ii for a diagonal Q (zeros skipped), else G_q D_q^{1/2} from
-//!   [`super::sequential::psd_factor`] (U-D, or eigenvectors for a semi-definite Q; unlike
+//!   the crate-internal `sequential::psd_factor` (U-D, or eigenvectors for a semi-definite Q; unlike
 //!   Cholesky it accepts a semi-definite Q). S₀ = U D^{1/2} from the same factorisation of P₀,
 //!   or the triangularisation of G D^{1/2} when that is not triangular.
 //!

@@ -61,6 +61,7 @@ macro_rules! covariance_filter {
         }
 
         impl<T: Real, const N: usize> $name<T, N> {
+            /// A filter at x₀, P₀.
             pub fn new(x0: SVector<T, N>, p0: SMatrix<T, N, N>) -> Self {
                 $name { inner: Covariance { x: x0, p: p0 } }
             }

@@ -3,7 +3,7 @@
 //! - Measurement update: Bierman's algorithm (Bierman 1977, "Factorization Methods for
 //!   Discrete Sequential Estimation"; Grewal & Andrews, "Kalman Filtering: Theory and
 //!   Practice", ch. 6), one scalar component at a time after decorrelating R
-//!   ([`super::sequential`]). For a scalar z = h x + v, v ~ N(0, r): f = Uᵀ hᵀ, v = D f,
+//!   (the crate-internal `filters::sequential`). For a scalar z = h x + v, v ~ N(0, r): f = Uᵀ hᵀ, v = D f,
 //!   α₀ = r + f₀ v₀, d₀ ← d₀ r/α₀, b₀ = v₀, and for j = 1 … N−1:
 //!   α_j = α_{j−1} + f_j v_j, d_j ← d_j α_{j−1}/α_j, λ = −f_j/α_{j−1},
 //!   U_ij ← U_ij + λ b_i and b_i ← b_i + v_j U_ij(old) for i < j, b_j = v_j;
@@ -13,7 +13,7 @@
 //!   Grewal & Andrews ch. 6). With Q = G D_q Gᵀ, Φ P Φᵀ + Q = W D̃ Wᵀ for W = [Φ U | G],
 //!   D̃ = diag(D, D_q); the rows w_j of W are D̃-orthogonalised from the last:
 //!   d_j = w_jᵀ D̃ w_j, U_ij = w_iᵀ D̃ w_j / d_j, w_i ← w_i − U_ij w_j (i < j).
-//!   Q is factored by [`super::sequential::psd_factor`] (U-D, or eigenvectors for a
+//!   Q is factored by the crate-internal `sequential::psd_factor` (U-D, or eigenvectors for a
 //!   semi-definite Q); a diagonal Q (the seed's Q_k) is used as it is, G = I, zero entries
 //!   skipped. P₀ is factored the same way; when that gives a non-triangular G (a semi-definite
 //!   full P₀), U and D come from one Thornton step with an empty first block.

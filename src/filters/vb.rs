@@ -23,7 +23,7 @@
 //! exactly, so T/(t − n − 1) is used directly (no loss of precision from inverting an n×n
 //! matrix twice; the results are the same up to rounding).
 //!
-//! Initial R prior (17): E[R₀] = Û₀/(û₀ − m − 1) = R̃₀ with û₀ = m + 1 + τ, Û₀ = τ R̃₀ (the
+//! Initial R prior (17): E\[R₀\] = Û₀/(û₀ − m − 1) = R̃₀ with û₀ = m + 1 + τ, Û₀ = τ R̃₀ (the
 //! authors' simulation code); R̃₀ is the R that the driver passes on the first update.
 //! Defaults are the paper's: τ = 3, ρ = 1 − e⁻⁴, N = 10.
 //!
@@ -53,6 +53,7 @@ impl Default for VbTuning {
 }
 
 impl VbTuning {
+    /// Check the tuning's ranges.
     pub fn validate(&self) -> Result<(), String> {
         if !(self.tau.is_finite() && self.tau > 0.0) {
             return Err(format!("VB τ must be a positive number, got {}", self.tau));
@@ -85,6 +86,7 @@ pub struct Vb<T: Real, const N: usize, const M: usize> {
 }
 
 impl<T: Real, const N: usize, const M: usize> Vb<T, N, M> {
+    /// A filter at x₀, P₀ with the given tuning.
     pub fn new(x0: SVector<T, N>, p0: SMatrix<T, N, N>, tuning: VbTuning) -> Self {
         Vb {
             x: x0,

@@ -1,6 +1,6 @@
 //! Navigation state and the continuous navigation equations in the local-level ENU frame.
 //!
-//! Frames (as in the seed and its reference [3], Qin 1998):
+//! Frames (as in the seed and its reference \[3\], Qin 1998):
 //! - navigation frame n: local level, x East, y North, z Up;
 //! - body frame b: x to the right (starboard), y forward, z up (RFU);
 //! - heading ψ is measured clockwise from North, pitch θ nose-up positive, roll γ
@@ -87,10 +87,15 @@ pub fn transport_rate_n(earth: &dyn EarthModel, lat: f64, h: f64, v: &Vector3<f6
 /// Time derivatives of the navigation state.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct NavRates {
+    /// Latitude L, rad.
     pub lat: f64,
+    /// Longitude λ, rad.
     pub lon: f64,
+    /// Height h, m (negative below the surface).
     pub h: f64,
+    /// Velocity in ENU, m/s.
     pub vel: Vector3<f64>,
+    /// Attitude: the body-to-navigation direction cosine matrix C_b^n.
     pub c_bn: Matrix3<f64>,
 }
 
@@ -119,7 +124,9 @@ pub fn specific_force_n(earth: &dyn EarthModel, s: &NavState, v_dot: &Vector3<f6
 /// One IMU sample: the increments over its interval.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ImuSample {
+    /// Angle increment Δθ over the sample, rad.
     pub dtheta: Vector3<f64>,
+    /// Velocity increment Δv over the sample, m/s.
     pub dv: Vector3<f64>,
 }
 

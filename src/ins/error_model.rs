@@ -1,7 +1,7 @@
 //! The seed's 13-state SINS/DVL error model: X = [δL, δλ, δV_E, δV_N, φ_E, φ_N, φ_U, ε_x, ε_y,
 //! ε_z, δV_d, δΔ, δK] (seed §2, eqs. 1–10; see docs/model.md for every deviation from the print).
 //!
-//! Conventions (Qin 1998, the seed's reference [3]):
+//! Conventions (Qin 1998, the seed's reference \[3\]):
 //! - φ is the misalignment of the computed frame p relative to the true n frame, with
 //!   C_n^p = I − [φ×]. A vector resolved through the computed attitude reads v − φ × v, so the
 //!   computed heading is ψ + φ_U (φ_U positive up, counter-clockwise; heading clockwise).
@@ -23,25 +23,42 @@ pub const N: usize = 13;
 /// Number of measurement components (East and North velocity difference).
 pub const M: usize = 2;
 
+/// A 13-state error vector.
 pub type StateVector = SVector<f64, N>;
+/// A 13 × 13 matrix (A, Φ, P, Q).
 pub type StateMatrix = SMatrix<f64, N, N>;
+/// The 2 × 13 measurement matrix H.
 pub type MeasMatrix = SMatrix<f64, M, N>;
+/// A 2-component measurement.
 pub type MeasVector = SVector<f64, M>;
 
 /// Indices of the error states, in the seed's order.
 pub mod idx {
+    /// Index of δL, the latitude error.
     pub const LAT: usize = 0;
+    /// Index of δλ, the longitude error.
     pub const LON: usize = 1;
+    /// Index of δV_E.
     pub const VE: usize = 2;
+    /// Index of δV_N.
     pub const VN: usize = 3;
+    /// Index of φ_E.
     pub const PHI_E: usize = 4;
+    /// Index of φ_N.
     pub const PHI_N: usize = 5;
+    /// Index of φ_U.
     pub const PHI_U: usize = 6;
+    /// Index of the gyro drift ε_x.
     pub const EPS_X: usize = 7;
+    /// Index of the gyro drift ε_y.
     pub const EPS_Y: usize = 8;
+    /// Index of the gyro drift ε_z.
     pub const EPS_Z: usize = 9;
+    /// Index of the DVL velocity offset δV_d.
     pub const DVL_OFFSET: usize = 10;
+    /// Index of the DVL drift angle δΔ.
     pub const DRIFT_ANGLE: usize = 11;
+    /// Index of the DVL scale-factor error δC.
     pub const SCALE: usize = 12;
     /// Human names, with units, for outputs.
     pub const NAMES: [&str; super::N] = [
@@ -64,8 +81,11 @@ pub mod idx {
 /// Correlation times of the first-order Markov states (seed eqs. 5–6); β = 1/τ.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CorrelationTimes {
+    /// Gyro drift correlation times (x, y, z), s.
     pub gyro: [f64; 3],
+    /// DVL velocity offset correlation time, s.
     pub dvl_offset: f64,
+    /// DVL drift angle correlation time, s.
     pub drift_angle: f64,
 }
 
@@ -194,17 +214,18 @@ pub enum Jacobians {
     #[default]
     Estimate,
     /// First-estimates Jacobian (Huang, Mourikis & Roumeliotis 2010): Φ_k additionally
-    /// carries the feedback jump of t_{k−1} (see [`crate::sim::closed_loop::fej_transition`]), so that Φ_k maps the
+    /// carries the feedback jump of t_{k−1} (see [`crate::nav::model::fej_transition`]), so that Φ_k maps the
     /// heading-rotation direction at the *predicted* state of t_{k−1} (where H_{k−1} was
     /// evaluated) to the one at the predicted state of t_k (where H_k is evaluated).
     Fej,
     /// Observability-constrained (Huang et al. 2010; Hesch et al. 2014): the δV and δp rows of
     /// Φ_k's φ_U column are set so that Φ_k maps the heading-rotation direction at the predicted
-    /// state of t_{k−1} exactly onto the one at the predicted state of t_k ([`crate::sim::closed_loop::oc_transition`]).
+    /// state of t_{k−1} exactly onto the one at the predicted state of t_k ([`crate::nav::model::oc_transition`]).
     Oc,
 }
 
 impl Jacobians {
+    /// Parse `estimate`, `fej` or `oc`.
     pub fn parse(s: &str) -> crate::error::Result<Jacobians> {
         match s {
             "estimate" => Ok(Jacobians::Estimate),

@@ -34,6 +34,7 @@ pub struct GyroErrors {
     #[serde(default)]
     pub markov_sigma: Option<Qty<AngularRate>>,
     #[serde(default = "hour")]
+    /// Correlation time of the Markov drift.
     pub markov_time: Qty<Time>,
     /// Angle random walk.
     #[serde(default)]
@@ -45,31 +46,42 @@ pub struct GyroErrors {
 
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
+/// The accelerometer triad's errors as written (`[imu.accel]`, a grade's `accel`).
 pub struct AccelErrors {
     #[serde(default)]
+    /// σ of the run-to-run constant bias.
     pub bias: Option<Qty<Acceleration>>,
     #[serde(default)]
+    /// σ of the first-order Markov bias.
     pub markov_sigma: Option<Qty<Acceleration>>,
     #[serde(default = "hour")]
+    /// Correlation time of the Markov bias.
     pub markov_time: Qty<Time>,
     /// Velocity random walk.
     #[serde(default)]
     pub white: Option<Qty<VelocityRandomWalk>>,
     #[serde(default)]
+    /// σ of the scale-factor error.
     pub scale_factor: Option<Qty<Dimensionless>>,
 }
 
 /// A triad's parameters in SI.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct Triad {
+    /// σ of the run-to-run constant bias (SI).
     pub bias: f64,
+    /// σ of the first-order Markov error (SI).
     pub markov_sigma: f64,
+    /// Correlation time of the Markov error, s.
     pub markov_time: f64,
+    /// White-noise density (angle or velocity random walk, SI).
     pub white: f64,
+    /// σ of the scale-factor error.
     pub scale_factor: f64,
 }
 
 impl GyroErrors {
+    /// The errors in SI (absent σ are 0).
     pub fn si(&self) -> Triad {
         let g = |q: &Option<Qty<AngularRate>>| q.map(|x| x.si).unwrap_or(0.0);
         Triad {
@@ -83,6 +95,7 @@ impl GyroErrors {
 }
 
 impl AccelErrors {
+    /// The errors in SI (absent σ are 0).
     pub fn si(&self) -> Triad {
         let g = |q: &Option<Qty<Acceleration>>| q.map(|x| x.si).unwrap_or(0.0);
         Triad {
@@ -100,15 +113,20 @@ impl AccelErrors {
 #[serde(deny_unknown_fields)]
 pub struct Grade {
     #[serde(default)]
+    /// What the grade describes.
     pub description: String,
+    /// Gyro errors.
     pub gyro: GyroErrors,
+    /// Accelerometer errors.
     pub accel: AccelErrors,
 }
 
 /// The IMU error model in SI.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct ImuModel {
+    /// Gyro triad errors.
     pub gyro: Triad,
+    /// Accelerometer triad errors.
     pub accel: Triad,
 }
 
@@ -119,6 +137,7 @@ impl ImuModel {
         accel: Triad { bias: 0.0, markov_sigma: 0.0, markov_time: 3600.0, white: 0.0, scale_factor: 0.0 },
     };
 
+    /// Check the σ and correlation times; `key` prefixes the key named in the message.
     pub fn validate(&self, key: &str) -> Result<()> {
         for (name, t) in [("gyro", &self.gyro), ("accel", &self.accel)] {
             for (k, v) in [

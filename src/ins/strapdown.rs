@@ -21,12 +21,17 @@ use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
 /// The mechanization's state.
 #[derive(Debug, Clone)]
 pub struct Strapdown<E: EarthModel> {
+    /// The Earth model.
     pub earth: E,
     /// C_b^n as a unit quaternion.
     pub q: UnitQuaternion<f64>,
+    /// Velocity in ENU, m/s.
     pub vel: Vector3<f64>,
+    /// Latitude, rad.
     pub lat: f64,
+    /// Longitude, rad.
     pub lon: f64,
+    /// Height, m.
     pub h: f64,
     /// Velocity one update earlier, for the midpoint extrapolation.
     prev_vel: Vector3<f64>,
@@ -54,6 +59,7 @@ fn quat_from_rotvec(v: &Vector3<f64>) -> UnitQuaternion<f64> {
 }
 
 impl<E: EarthModel> Strapdown<E> {
+    /// A mechanization at `nav` with IMU sample interval `dt`.
     pub fn new(earth: E, nav: &NavState, dt: f64) -> Self {
         let q = UnitQuaternion::from_matrix(&nav.c_bn);
         let rm_prev = earth.meridian_radius(nav.lat);
@@ -77,6 +83,7 @@ impl<E: EarthModel> Strapdown<E> {
         NavState { lat: self.lat, lon: self.lon, h: self.h, vel: self.vel, c_bn: self.c_bn() }
     }
 
+    /// The attitude C_b^n.
     pub fn c_bn(&self) -> Matrix3<f64> {
         self.q.to_rotation_matrix().into_inner()
     }

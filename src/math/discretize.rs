@@ -14,7 +14,9 @@ use nalgebra::SMatrix;
 /// Result of the series: Φ and the number of terms summed beyond the identity.
 #[derive(Debug, Clone, Copy)]
 pub struct Series<T: Real, const N: usize> {
+    /// The transition Φ.
     pub phi: SMatrix<T, N, N>,
+    /// Series terms used.
     pub terms: usize,
 }
 

@@ -13,7 +13,9 @@ pub trait Real: RealField + Copy + Send + Sync + std::fmt::Debug + 'static {
     const EPSILON: Self;
     /// Name used in outputs ("f64" or "f32").
     const NAME: &'static str;
+    /// From f64 (rounded for f32).
     fn from_f(x: f64) -> Self;
+    /// To f64 (exact).
     fn as_f64(self) -> f64;
 }
 

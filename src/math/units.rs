@@ -13,17 +13,25 @@ use std::marker::PhantomData;
 /// Physical dimension of a typed quantity.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Dim {
+    /// Length (m).
     Length,
+    /// Time (s).
     Time,
+    /// Angle (rad).
     Angle,
+    /// Angular rate (rad/s).
     AngularRate,
+    /// Velocity (m/s).
     Velocity,
+    /// Acceleration (m/s²).
     Acceleration,
+    /// Dimensionless (a ratio: 1, %, ppm).
     Dimensionless,
     /// Angle random walk, SI rad/√s.
     AngleRandomWalk,
     /// Velocity random walk, SI (m/s)/√s = m/s^1.5.
     VelocityRandomWalk,
+    /// Frequency (Hz).
     Frequency,
 }
 
@@ -99,6 +107,7 @@ impl Dim {
             .collect::<Vec<_>>()
             .join(", ")
     }
+    /// The dimension's name in messages.
     pub fn name(self) -> &'static str {
         match self {
             Dim::Length => "length",
@@ -152,10 +161,12 @@ pub fn parse_quantity(text: &str, dim: Dim) -> Result<f64, String> {
 
 /// Marker types naming a dimension at the type level.
 pub trait DimMarker {
+    /// The dimension.
     const DIM: Dim;
 }
 macro_rules! dims {
     ($($t:ident),*) => {$(
+        #[doc = concat!("The dimension [`Dim::", stringify!($t), "`] at the type level.")]
         #[derive(Debug, Clone, Copy, PartialEq)]
         pub struct $t;
         impl DimMarker for $t { const DIM: Dim = Dim::$t; }
@@ -178,11 +189,13 @@ dims!(
 /// number is accepted only for dimensionless quantities.
 #[derive(Clone, Copy, PartialEq)]
 pub struct Qty<D: DimMarker> {
+    /// The value in SI units.
     pub si: f64,
     _d: PhantomData<D>,
 }
 
 impl<D: DimMarker> Qty<D> {
+    /// A quantity of `si` SI units.
     pub fn new(si: f64) -> Self {
         Qty { si, _d: PhantomData }
     }

@@ -15,53 +15,81 @@ pub const SEED_TOML: &str = include_str!("../../params/seed.toml");
 
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
+/// `[earth]`: the seed's spherical Earth.
 pub struct EarthParams {
+    /// Radius.
     pub radius: Qty<Length>,
+    /// Gravity.
     pub gravity: Qty<Acceleration>,
+    /// Earth rate.
     pub rate: Qty<AngularRate>,
 }
 
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
+/// `[scenario]`: the straight run.
 pub struct ScenarioParams {
+    /// Start latitude.
     pub latitude: Qty<Angle>,
+    /// Start longitude.
     pub longitude: Qty<Angle>,
+    /// Speed.
     pub speed: Qty<Velocity>,
+    /// Heading.
     pub heading: Qty<Angle>,
+    /// Filter step T.
     pub step: Qty<Time>,
+    /// Duration.
     pub duration: Qty<Time>,
 }
 
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
+/// `[initial]`: initial 1σ errors.
 pub struct InitialParams {
+    /// Position (as an angle of latitude and longitude).
     pub position: Qty<Angle>,
+    /// Velocity.
     pub velocity: Qty<Velocity>,
+    /// Attitude.
     pub attitude: Qty<Angle>,
 }
 
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
+/// `[gyro]`: the gyro drifts.
 pub struct GyroParams {
+    /// σ of the first-order Markov drift.
     pub drift_sigma: Qty<AngularRate>,
+    /// Its correlation time.
     pub correlation_time: Qty<Time>,
 }
 
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
+/// `[accel]`: the accelerometer errors.
 pub struct AccelParams {
+    /// σ of the accelerometer error.
     pub sigma: Qty<Acceleration>,
+    /// The time over which `sigma` sets the process noise.
     pub q_time: Qty<Time>,
 }
 
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
+/// `[dvl]`: the DVL errors.
 pub struct DvlParams {
+    /// σ of the Markov velocity offset.
     pub offset_sigma: Qty<Velocity>,
+    /// Its correlation time.
     pub offset_correlation_time: Qty<Time>,
+    /// σ of the Markov drift angle.
     pub drift_angle_sigma: Qty<Angle>,
+    /// Its correlation time.
     pub drift_angle_correlation_time: Qty<Time>,
+    /// σ of the scale-factor error.
     pub scale_factor_sigma: Qty<Dimensionless>,
+    /// σ of the white velocity noise.
     pub noise_sigma: Qty<Velocity>,
 }
 
@@ -70,16 +98,24 @@ pub struct DvlParams {
 #[serde(deny_unknown_fields)]
 pub struct ParamSet {
     #[serde(default)]
+    /// What the set is.
     pub description: String,
+    /// `[earth]`.
     pub earth: EarthParams,
+    /// `[scenario]`.
     pub scenario: ScenarioParams,
+    /// `[initial]`.
     pub initial: InitialParams,
+    /// `[gyro]`.
     pub gyro: GyroParams,
+    /// `[accel]`.
     pub accel: AccelParams,
+    /// `[dvl]`.
     pub dvl: DvlParams,
 }
 
 impl ParamSet {
+    /// The set's spherical Earth.
     pub fn earth_model(&self) -> SphericalEarth {
         SphericalEarth { radius: self.earth.radius.si, gravity: self.earth.gravity.si, rate: self.earth.rate.si }
     }

@@ -23,15 +23,22 @@ use nalgebra::{SMatrix, Vector3};
 /// noise and its initial spread, so the process stays stationary.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct NoiseScale {
+    /// Gyro drift scale per axis.
     pub gyro: [f64; 3],
+    /// Accelerometer noise scale.
     pub accel: f64,
+    /// DVL velocity offset scale.
     pub dvl_offset: f64,
+    /// DVL drift angle scale.
     pub drift_angle: f64,
+    /// DVL scale-factor error scale.
     pub scale_factor: f64,
+    /// DVL white noise scale.
     pub dvl_noise: f64,
 }
 
 impl NoiseScale {
+    /// Every source as modelled.
     pub const ONE: NoiseScale =
         NoiseScale { gyro: [1.0; 3], accel: 1.0, dvl_offset: 1.0, drift_angle: 1.0, scale_factor: 1.0, dvl_noise: 1.0 };
 
@@ -44,8 +51,11 @@ impl NoiseScale {
 /// The seed's scenario and its model matrices.
 #[derive(Debug, Clone)]
 pub struct SeedModel {
+    /// The parameter set.
     pub params: ParamSet,
+    /// Its spherical Earth.
     pub earth: SphericalEarth,
+    /// The Markov correlation times.
     pub tau: CorrelationTimes,
     /// Filter step T, s.
     pub step: f64,
@@ -54,6 +64,7 @@ pub struct SeedModel {
 }
 
 impl SeedModel {
+    /// The model of a parameter set.
     pub fn new(params: ParamSet) -> SeedModel {
         let earth = params.earth_model();
         let tau = CorrelationTimes {
@@ -166,6 +177,7 @@ impl SeedModel {
         self.nav_at(k as f64 * self.step).lat
     }
 
+    /// The Earth model as a trait object.
     pub fn earth(&self) -> &dyn EarthModel {
         &self.earth
     }

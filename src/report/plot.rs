@@ -7,10 +7,15 @@ use std::path::Path;
 
 /// One curve of a plot.
 pub struct Curve<'a> {
+    /// Legend entry.
     pub label: &'a str,
+    /// x values.
     pub x: &'a [f64],
+    /// y values (non-finite points are skipped).
     pub y: &'a [f64],
+    /// Line colour.
     pub color: RGBColor,
+    /// Dashed rather than solid.
     pub dashed: bool,
 }
 

@@ -80,6 +80,7 @@ pub struct ImuSim {
 }
 
 impl ImuSim {
+    /// One run's IMU, its run-to-run errors drawn from `rng`.
     pub fn new<R: Rng>(model: &ImuModel, dt: f64, rng: &mut R) -> Self {
         ImuSim { gyro: TriadState::new(&model.gyro, dt, rng), accel: TriadState::new(&model.accel, dt, rng), dt }
     }
@@ -107,6 +108,7 @@ impl ImuSim {
     pub fn gyro_drift(&self) -> Vector3<f64> {
         self.gyro.bias + self.gyro.markov
     }
+    /// The accelerometer bias (constant + Markov) now, m/s².
     pub fn accel_bias(&self) -> Vector3<f64> {
         self.accel.bias + self.accel.markov
     }

@@ -20,17 +20,22 @@ fn hundred_hz() -> Qty<Frequency> {
 
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
+/// The `[imu]` table.
 pub struct ImuSpec {
     /// A grade of params/imu.toml; `gyro` / `accel` tables override its triads.
     pub grade: Option<String>,
     #[serde(default = "hundred_hz")]
+    /// Sample rate (default 100 Hz).
     pub rate: Qty<Frequency>,
+    /// `[imu.gyro]`: gyro errors, overriding the grade's.
     pub gyro: Option<GyroErrors>,
+    /// `[imu.accel]`: accelerometer errors, overriding the grade's.
     pub accel: Option<AccelErrors>,
 }
 
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
+/// The `[initial]` table: the filter's initial 1σ errors (also the truth's spread).
 pub struct InitialSpec {
     /// 1σ horizontal position error per axis.
     pub position: Qty<Length>,
@@ -38,6 +43,7 @@ pub struct InitialSpec {
     pub velocity: Qty<Velocity>,
     /// 1σ tilt (and heading, unless `heading` is given) error.
     pub attitude: Qty<Angle>,
+    /// 1σ heading error (default: `attitude`).
     pub heading: Option<Qty<Angle>>,
 }
 
@@ -46,38 +52,57 @@ pub struct InitialSpec {
 #[serde(deny_unknown_fields)]
 pub struct ScenarioFile {
     #[serde(default)]
+    /// What the scenario shows.
     pub description: String,
     #[serde(default)]
+    /// `earth`: the Earth model (default WGS-84).
     pub earth: EarthChoice,
+    /// `[trajectory]`.
     pub trajectory: TrajectorySpec,
+    /// `[imu]`.
     pub imu: ImuSpec,
+    /// `[dvl]`.
     pub dvl: DvlSpec,
+    /// `[depth_sensor]` (default [`DepthModel::DEFAULT`]).
     pub depth_sensor: Option<DepthSpec>,
+    /// `[initial]`.
     pub initial: InitialSpec,
     #[serde(default)]
+    /// `[filter]` (default: the defaults of every key).
     pub filter: FilterSpec,
 }
 
 /// A validated scenario in SI, with its timing resolved.
 #[derive(Debug, Clone)]
 pub struct Scenario {
+    /// The file's stem.
     pub name: String,
+    /// What the scenario shows.
     pub description: String,
+    /// The Earth model.
     pub earth: EarthChoice,
+    /// The trajectory as written.
     pub trajectory: TrajectorySpec,
+    /// The trajectory's motion profile.
     pub profile: Profile,
+    /// The IMU's error model.
     pub imu: ImuModel,
     /// IMU sample interval, s.
     pub dt: f64,
+    /// The DVL's error model.
     pub dvl: DvlModel,
+    /// The depth sensor's error model.
     pub depth: DepthModel,
+    /// Initial 1σ errors.
     pub initial: Initial,
     /// The filter (kind, discretisation, Jacobians, states, gate), the same schema as a
     /// process configuration's.
     pub filter: FilterOptions,
     /// Filter epochs (one per DVL ping interval) and IMU samples per epoch.
     pub epochs: usize,
+    /// IMU samples per filter epoch (DVL ping).
     pub epoch_samples: usize,
+    /// IMU samples per depth reading.
     pub depth_samples: usize,
     /// Truth is recorded every this many samples.
     pub record_every: usize,
@@ -105,6 +130,7 @@ fn samples_in(key: &str, interval: f64, dt: f64) -> Result<usize> {
 pub use crate::nav::config::parse_filter_kind;
 
 impl ScenarioFile {
+    /// Validate the file and resolve its timing; `name` names the scenario.
     pub fn resolve(self, name: &str) -> Result<Scenario> {
         let earth = self.earth.model();
         let profile = self.trajectory.profile(earth.as_ref())?;
@@ -180,11 +206,13 @@ impl ScenarioFile {
 }
 
 impl Scenario {
+    /// Parse and validate a scenario from TOML text.
     pub fn from_str(text: &str, name: &str) -> Result<Scenario> {
         let f: ScenarioFile = toml::from_str(text).map_err(|e| Error::toml(name, text, &e))?;
         f.resolve(name)
     }
 
+    /// Read, parse and validate a scenario file; errors name the file and the key.
     pub fn from_file(path: &Path) -> Result<Scenario> {
         let text = std::fs::read_to_string(path).map_err(|e| Error::io("read scenario file", path, e))?;
         let name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
@@ -207,6 +235,7 @@ impl Scenario {
         self.epochs as f64 * self.dvl.interval
     }
 
+    /// IMU samples of the simulated duration.
     pub fn samples(&self) -> usize {
         self.epochs * self.epoch_samples
     }

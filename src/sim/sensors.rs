@@ -13,18 +13,29 @@ use rand::Rng;
 use rand_distr::StandardNormal;
 
 #[derive(Debug, Clone, Copy, PartialEq)]
+/// One DVL ping.
 pub enum Ping {
     /// A velocity in the DVL frame; `outlier` marks pings the simulation corrupted on purpose.
-    Velocity { v: Vector3<f64>, outlier: bool },
+    Velocity {
+        /// The measured velocity, m/s.
+        v: Vector3<f64>,
+        /// Whether the simulation made it an outlier.
+        outlier: bool,
+    },
+    /// No bottom lock (above the maximum altitude, or in an outage).
     NoBottomLock,
+    /// A lost ping.
     Dropout,
 }
 
 /// One run's DVL: drawn scale factor and evolving Markov errors.
 #[derive(Debug, Clone)]
 pub struct DvlSim {
+    /// This run's scale-factor error.
     pub scale: f64,
+    /// The velocity offset now, m/s.
     pub offset: f64,
+    /// The drift angle now, rad.
     pub drift: f64,
     phi_offset: f64,
     drive_offset: f64,
@@ -35,6 +46,7 @@ pub struct DvlSim {
 }
 
 impl DvlSim {
+    /// One run's DVL, its run-to-run errors drawn from `rng`.
     pub fn new<R: Rng>(m: &DvlModel, rng: &mut R) -> Self {
         let mut n = || rng.sample::<f64, _>(StandardNormal);
         let scale = m.scale_sigma * n();
@@ -107,6 +119,7 @@ pub struct DepthSim {
 }
 
 impl DepthSim {
+    /// One run's depth sensor, its bias drawn from `rng`.
     pub fn new<R: Rng>(m: &DepthModel, rng: &mut R) -> Self {
         DepthSim { bias: m.bias_sigma * rng.sample::<f64, _>(StandardNormal), noise: m.noise_sigma }
     }

@@ -98,14 +98,19 @@ impl Channel {
 /// Kinematics at one instant.
 #[derive(Debug, Clone, Copy)]
 pub struct Kinematics {
+    /// Heading ψ, rad (clockwise from North).
     pub heading: f64,
+    /// Pitch θ, rad.
     pub pitch: f64,
+    /// Roll γ, rad.
     pub roll: f64,
     /// ENU velocity and its time derivative.
     pub vel: Vector3<f64>,
+    /// Acceleration in ENU, m/s².
     pub vel_dot: Vector3<f64>,
     /// Body rate relative to n, resolved in b.
     pub w_nb_b: Vector3<f64>,
+    /// Attitude C_b^n.
     pub c_bn: Matrix3<f64>,
 }
 
@@ -119,10 +124,12 @@ pub struct Profile {
     coordinated: bool,
     /// Gravity used for the coordinated-turn bank angle.
     g_bank: f64,
+    /// Duration, s.
     pub duration: f64,
 }
 
 impl Profile {
+    /// The vehicle's motion at time `t`.
     pub fn kinematics(&self, t: f64) -> Kinematics {
         let (s, s_dot, _) = self.speed.eval(t);
         let (r, r_dot, r_int) = self.rate.eval(t);
@@ -156,16 +163,37 @@ impl Profile {
 #[serde(tag = "type", rename_all = "kebab-case", deny_unknown_fields)]
 pub enum Segment {
     /// Constant speed and heading, level.
-    Straight { duration: Qty<Time> },
+    Straight {
+        /// How long.
+        duration: Qty<Time>,
+    },
     /// Turn by `angle` (clockwise positive) at `rate`: the rate ramps up over the ramp time,
     /// holds, and ramps down, so the heading changes by exactly `angle` in |angle|/rate + ramp.
-    Turn { angle: Qty<Angle>, rate: Qty<AngularRate> },
+    Turn {
+        /// Heading change, clockwise positive.
+        angle: Qty<Angle>,
+        /// Plateau turn rate (positive).
+        rate: Qty<AngularRate>,
+    },
     /// Change horizontal speed to `to` over `duration`.
-    Speed { to: Qty<Velocity>, duration: Qty<Time> },
+    Speed {
+        /// The new speed.
+        to: Qty<Velocity>,
+        /// How long the change takes.
+        duration: Qty<Time>,
+    },
     /// Change depth to `to` (positive down) over `duration`, pitching along the path.
-    Depth { to: Qty<Length>, duration: Qty<Time> },
+    Depth {
+        /// The new depth, positive down.
+        to: Qty<Length>,
+        /// How long the change takes.
+        duration: Qty<Time>,
+    },
     /// Keep every channel as it is (a stationary vehicle stays stationary).
-    Hold { duration: Qty<Time> },
+    Hold {
+        /// How long.
+        duration: Qty<Time>,
+    },
 }
 
 /// Named trajectories built from segments.
@@ -173,17 +201,36 @@ pub enum Segment {
 #[serde(tag = "name", rename_all = "kebab-case", deny_unknown_fields)]
 pub enum Preset {
     /// The seed's run: constant speed and heading for `duration`.
-    SeedStraight { duration: Qty<Time> },
+    SeedStraight {
+        /// How long.
+        duration: Qty<Time>,
+    },
     /// Parallel survey lines joined by two 90° turns and a cross leg.
-    Lawnmower { lines: u32, line_length: Qty<Length>, spacing: Qty<Length>, turn_rate: Qty<AngularRate> },
+    Lawnmower {
+        /// Number of survey lines.
+        lines: u32,
+        /// Length of each line.
+        line_length: Qty<Length>,
+        /// Distance between neighbouring lines.
+        spacing: Qty<Length>,
+        /// Rate of the 90° turns.
+        turn_rate: Qty<AngularRate>,
+    },
     /// Dive at the start speed, transit, survey lines, climb back.
     DiveTransitSurvey {
+        /// Depth of the transit and the survey, positive down.
         dive_depth: Qty<Length>,
+        /// Peak vertical speed of the dive and the climb.
         vertical_speed: Qty<Velocity>,
+        /// Length of the transit leg.
         transit_length: Qty<Length>,
+        /// Number of survey lines.
         lines: u32,
+        /// Length of each line.
         line_length: Qty<Length>,
+        /// Distance between neighbouring lines.
         spacing: Qty<Length>,
+        /// Rate of the 90° turns.
         turn_rate: Qty<AngularRate>,
     },
 }
@@ -202,11 +249,14 @@ fn zero_len() -> Qty<Length> {
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TrajectorySpec {
+    /// Start latitude.
     pub latitude: Qty<Angle>,
+    /// Start longitude.
     pub longitude: Qty<Angle>,
     /// Start depth, positive down.
     #[serde(default = "zero_len")]
     pub depth: Qty<Length>,
+    /// Start heading (clockwise from North).
     pub heading: Qty<Angle>,
     /// Start horizontal speed.
     pub speed: Qty<Velocity>,
@@ -216,8 +266,10 @@ pub struct TrajectorySpec {
     /// Duration of every smooth transition (turn-rate ramps).
     #[serde(default = "default_ramp")]
     pub ramp: Qty<Time>,
+    /// A named trajectory.
     pub preset: Option<Preset>,
     #[serde(default, rename = "segment")]
+    /// Explicit segments (`[[trajectory.segment]]`).
     pub segments: Vec<Segment>,
 }
 
@@ -414,10 +466,15 @@ impl TrajectorySpec {
 /// The truth at one record time.
 #[derive(Debug, Clone, Copy)]
 pub struct TruthRecord {
+    /// Time, s.
     pub t: f64,
+    /// The true navigation state.
     pub nav: NavState,
+    /// Heading, rad.
     pub heading: f64,
+    /// Pitch, rad.
     pub pitch: f64,
+    /// Roll, rad.
     pub roll: f64,
     /// Instantaneous ω_ib^b, for the DVL lever arm.
     pub w_ib_b: Vector3<f64>,
@@ -430,15 +487,20 @@ pub struct TruthRecord {
 pub struct Truth {
     /// IMU sample interval, s.
     pub dt: f64,
+    /// The error-free IMU increments of every sample.
     pub imu: Vec<ImuSample>,
+    /// A record every this many samples.
     pub record_every: usize,
+    /// The recorded truth.
     pub records: Vec<TruthRecord>,
 }
 
 impl Truth {
+    /// Duration, s.
     pub fn duration(&self) -> f64 {
         self.imu.len() as f64 * self.dt
     }
+    /// Distance travelled, m.
     pub fn distance(&self) -> f64 {
         self.records.last().map(|r| r.distance).unwrap_or(0.0)
     }

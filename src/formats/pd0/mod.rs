@@ -29,13 +29,18 @@ pub const INVALID_VELOCITY: i16 = -32768;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Frame {
+    /// Beam coordinates: one velocity per beam.
     Beam,
+    /// Instrument coordinates (X, Y, Z of the transducer head).
     Instrument,
+    /// Ship coordinates (starboard, forward, up), corrected for heading misalignment.
     Ship,
+    /// Earth coordinates (East, North, Up).
     Earth,
 }
 
 impl Frame {
+    /// The frame's name in outputs.
     pub fn name(self) -> &'static str {
         match self {
             Frame::Beam => "beam",
@@ -49,7 +54,9 @@ impl Frame {
 /// Fixed leader (ID 0x0000): the instrument's configuration.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FixedLeader {
+    /// Firmware version.
     pub firmware_version: u8,
+    /// Firmware revision.
     pub firmware_revision: u8,
     /// System configuration word (bytes 4–5).
     pub system_config: u16,
@@ -62,13 +69,19 @@ pub struct FixedLeader {
     /// Beam angle from vertical, degrees: byte 58 where the firmware writes it, else the
     /// configuration word's 15/20/30°.
     pub beam_angle_deg: f64,
+    /// Number of beams.
     pub n_beams: u8,
+    /// Number of depth cells.
     pub n_cells: u8,
+    /// Pings per ensemble.
     pub pings_per_ensemble: u16,
+    /// Depth-cell length, m.
     pub cell_size_m: f64,
+    /// Blank after transmit, m.
     pub blank_m: f64,
     /// The EX byte as recorded.
     pub coord_transform: u8,
+    /// The coordinate frame of the velocities.
     pub frame: Frame,
     /// EX bit 2: pitch and roll were applied to the velocities.
     pub tilts_used: bool,
@@ -80,8 +93,11 @@ pub struct FixedLeader {
     pub heading_alignment_deg: f64,
     /// EB, degrees: heading bias (magnetic declination) the instrument adds to its compass.
     pub heading_bias_deg: f64,
+    /// Sensor source bits (where heading, pitch, roll, … come from).
     pub sensor_source: u8,
+    /// Sensors-available bits.
     pub sensors_available: u8,
+    /// Distance to the middle of the first depth cell, m.
     pub bin1_distance_m: f64,
     /// Instrument serial number (firmware ≥ 16.27 writes it).
     pub serial_number: Option<u32>,
@@ -90,12 +106,19 @@ pub struct FixedLeader {
 /// Instrument clock time as recorded (local time of the instrument, no zone).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
 pub struct ClockTime {
+    /// Year (four digits).
     pub year: i32,
+    /// Month, 1 … 12.
     pub month: u8,
+    /// Day of the month.
     pub day: u8,
+    /// Hour.
     pub hour: u8,
+    /// Minute.
     pub minute: u8,
+    /// Second.
     pub second: u8,
+    /// Hundredths of a second.
     pub hundredths: u8,
 }
 
@@ -187,16 +210,23 @@ pub fn iso_from_epoch(t: f64) -> String {
 pub struct VariableLeader {
     /// Ensemble number including the roll-over byte (byte 11).
     pub ensemble_number: u32,
+    /// The ensemble's real-time clock.
     pub time: ClockTime,
+    /// Built-in test result (0 = no fault).
     pub bit_result: u16,
+    /// Speed of sound, m/s.
     pub speed_of_sound_mps: f64,
     /// Depth of transducer (ED), m.
     pub depth_m: f64,
+    /// Heading, degrees.
     pub heading_deg: f64,
+    /// Pitch, degrees.
     pub pitch_deg: f64,
+    /// Roll, degrees.
     pub roll_deg: f64,
     /// Salinity (ES), parts per thousand.
     pub salinity_ppt: f64,
+    /// Water temperature, °C.
     pub temperature_c: f64,
     /// Pressure, Pa (firmware ≥ 8.13 writes it; deca-pascals in the file).
     pub pressure_pa: Option<f64>,
@@ -211,8 +241,11 @@ pub struct BottomTrack {
     /// Range to the bottom per beam, m (LSB word + MSB byte where the firmware writes it);
     /// 0 where there was no detection.
     pub range_m: [f64; 4],
+    /// Bottom-track correlation per beam (0 … 255).
     pub correlation: [u8; 4],
+    /// Bottom-track evaluation amplitude per beam.
     pub amplitude: [u8; 4],
+    /// Bottom-track percent good per beam.
     pub percent_good: [u8; 4],
 }
 
@@ -229,12 +262,17 @@ impl BottomTrack {
 pub struct GpsFix {
     /// UTC time of day of the fix, s.
     pub utc_seconds_of_day: f64,
+    /// Latitude, degrees.
     pub lat_deg: f64,
+    /// Longitude, degrees.
     pub lon_deg: f64,
     /// GGA fix quality (0 = invalid, 1 = GPS, 2 = DGPS, 4/5 = RTK).
     pub quality: u8,
+    /// Satellites in use.
     pub n_satellites: u8,
+    /// Horizontal dilution of precision.
     pub hdop: f64,
+    /// Altitude above the geoid, m.
     pub altitude_m: f64,
     /// Seconds from the sentence's arrival to the ensemble's time (positive = before it), as
     /// WinRiver II records it: the fix arrived at instrument time `t_ensemble − delta_s`.
@@ -244,8 +282,11 @@ pub struct GpsFix {
 /// One GPS velocity (VTG) from a 0x2022 block.
 #[derive(Debug, Clone, PartialEq)]
 pub struct GpsVelocity {
+    /// Course over ground, degrees true.
     pub course_true_deg: f64,
+    /// Speed over ground, m/s.
     pub speed_mps: f64,
+    /// Time since the ensemble's time, s.
     pub delta_s: f64,
 }
 
@@ -256,10 +297,15 @@ pub struct Ensemble {
     pub offset: usize,
     /// Its length in bytes, checksum included (nbytes + 2).
     pub size: usize,
+    /// The fixed leader.
     pub fixed: FixedLeader,
+    /// The variable leader.
     pub variable: VariableLeader,
+    /// The bottom track, when the ensemble has one.
     pub bottom_track: Option<BottomTrack>,
+    /// GPS position fixes (NMEA GGA) in the ensemble.
     pub gga: Vec<GpsFix>,
+    /// GPS velocities (NMEA VTG) in the ensemble.
     pub vtg: Vec<GpsVelocity>,
 }
 
@@ -277,6 +323,7 @@ pub struct Truncation {
 /// Accounting of everything the reader met.
 #[derive(Debug, Clone, Default, PartialEq, serde::Serialize)]
 pub struct DecodeStats {
+    /// Bytes read.
     pub bytes_total: usize,
     /// Bytes outside every checksum-valid ensemble (junk, false headers, damaged ensembles,
     /// the truncated tail).
@@ -295,6 +342,7 @@ pub struct DecodeStats {
     pub unknown_types: BTreeMap<u16, usize>,
     /// Per rejected candidate: (byte offset, reason), in file order.
     pub rejections: Vec<(usize, String)>,
+    /// The truncated tail, if the buffer ends inside an ensemble.
     pub truncated: Option<Truncation>,
 }
 
@@ -312,7 +360,9 @@ impl DecodeStats {
 /// A whole decoded buffer.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Pd0 {
+    /// The decoded ensembles, in file order.
     pub ensembles: Vec<Ensemble>,
+    /// What the reader met.
     pub stats: DecodeStats,
 }
 

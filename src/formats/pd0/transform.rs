@@ -91,6 +91,7 @@ pub fn ship_to_earth(heading: f64) -> Matrix3<f64> {
 /// instrument as PD0 records it, so the vehicle's velocity is its negative).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EarthVelocity {
+    /// Velocity in East, North, Up, m/s.
     pub enu: Vector3<f64>,
     /// Beams (or, for transformed data, components) that went into it: 4, or 3 for a
     /// three-beam solution.
