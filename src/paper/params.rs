@@ -5,7 +5,7 @@
 
 use crate::earth::SphericalEarth;
 use crate::math::units::{Acceleration, Angle, AngularRate, Dimensionless, Length, Qty, Time, Velocity};
-use anyhow::{bail, Context, Result};
+use crate::error::{invalid, Error, Result, ResultExt};
 use serde::Deserialize;
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -15,53 +15,81 @@ pub const SEED_TOML: &str = include_str!("../../params/seed.toml");
 
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
+/// `[earth]`: the seed's spherical Earth.
 pub struct EarthParams {
+    /// Radius.
     pub radius: Qty<Length>,
+    /// Gravity.
     pub gravity: Qty<Acceleration>,
+    /// Earth rate.
     pub rate: Qty<AngularRate>,
 }
 
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
+/// `[scenario]`: the straight run.
 pub struct ScenarioParams {
+    /// Start latitude.
     pub latitude: Qty<Angle>,
+    /// Start longitude.
     pub longitude: Qty<Angle>,
+    /// Speed.
     pub speed: Qty<Velocity>,
+    /// Heading.
     pub heading: Qty<Angle>,
+    /// Filter step T.
     pub step: Qty<Time>,
+    /// Duration.
     pub duration: Qty<Time>,
 }
 
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
+/// `[initial]`: initial 1σ errors.
 pub struct InitialParams {
+    /// Position (as an angle of latitude and longitude).
     pub position: Qty<Angle>,
+    /// Velocity.
     pub velocity: Qty<Velocity>,
+    /// Attitude.
     pub attitude: Qty<Angle>,
 }
 
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
+/// `[gyro]`: the gyro drifts.
 pub struct GyroParams {
+    /// σ of the first-order Markov drift.
     pub drift_sigma: Qty<AngularRate>,
+    /// Its correlation time.
     pub correlation_time: Qty<Time>,
 }
 
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
+/// `[accel]`: the accelerometer errors.
 pub struct AccelParams {
+    /// σ of the accelerometer error.
     pub sigma: Qty<Acceleration>,
+    /// The time over which `sigma` sets the process noise.
     pub q_time: Qty<Time>,
 }
 
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
+/// `[dvl]`: the DVL errors.
 pub struct DvlParams {
+    /// σ of the Markov velocity offset.
     pub offset_sigma: Qty<Velocity>,
+    /// Its correlation time.
     pub offset_correlation_time: Qty<Time>,
+    /// σ of the Markov drift angle.
     pub drift_angle_sigma: Qty<Angle>,
+    /// Its correlation time.
     pub drift_angle_correlation_time: Qty<Time>,
+    /// σ of the scale-factor error.
     pub scale_factor_sigma: Qty<Dimensionless>,
+    /// σ of the white velocity noise.
     pub noise_sigma: Qty<Velocity>,
 }
 
@@ -70,16 +98,24 @@ pub struct DvlParams {
 #[serde(deny_unknown_fields)]
 pub struct ParamSet {
     #[serde(default)]
+    /// What the set is.
     pub description: String,
+    /// `[earth]`.
     pub earth: EarthParams,
+    /// `[scenario]`.
     pub scenario: ScenarioParams,
+    /// `[initial]`.
     pub initial: InitialParams,
+    /// `[gyro]`.
     pub gyro: GyroParams,
+    /// `[accel]`.
     pub accel: AccelParams,
+    /// `[dvl]`.
     pub dvl: DvlParams,
 }
 
 impl ParamSet {
+    /// The set's spherical Earth.
     pub fn earth_model(&self) -> SphericalEarth {
         SphericalEarth { radius: self.earth.radius.si, gravity: self.earth.gravity.si, rate: self.earth.rate.si }
     }
@@ -98,7 +134,7 @@ impl ParamSet {
         ];
         for (k, v) in positive {
             if v <= 0.0 {
-                bail!("`{k}` must be positive, got {v} (SI)");
+                invalid!(k, "`{k}` must be positive, got {v} (SI)");
             }
         }
         let non_negative = [
@@ -115,15 +151,15 @@ impl ParamSet {
         ];
         for (k, v) in non_negative {
             if v < 0.0 {
-                bail!("`{k}` must not be negative, got {v} (SI)");
+                invalid!(k, "`{k}` must not be negative, got {v} (SI)");
             }
         }
         if self.scenario.latitude.si.abs() >= 89f64.to_radians() {
-            bail!("`scenario.latitude` must be within ±89°: the ENU error model is singular at the poles");
+            invalid!("scenario.latitude", "`scenario.latitude` must be within ±89°: the ENU error model is singular at the poles");
         }
         let steps = self.scenario.duration.si / self.scenario.step.si;
         if (steps - steps.round()).abs() > 1e-9 * steps.max(1.0) {
-            bail!("`scenario.duration` must be a whole number of `scenario.step`s");
+            invalid!("scenario.duration", "`scenario.duration` must be a whole number of `scenario.step`s");
         }
         Ok(())
     }
@@ -131,21 +167,24 @@ impl ParamSet {
 
 /// A built-in set by name (`printed`, `nominal`).
 pub fn builtin(name: &str) -> Result<ParamSet> {
-    let sets: BTreeMap<String, ParamSet> =
-        toml::from_str(SEED_TOML).context("the built-in params/seed.toml does not parse")?;
+    let sets: BTreeMap<String, ParamSet> = toml::from_str(SEED_TOML)
+        .map_err(|e| Error::toml("params/seed.toml", SEED_TOML, &e))
+        .context("the built-in params/seed.toml does not parse")?;
     let names: Vec<_> = sets.keys().cloned().collect();
     let set = sets
         .get(name)
         .cloned()
-        .with_context(|| format!("no built-in parameter set `{name}`; known: {}", names.join(", ")))?;
+        .ok_or_else(|| Error::Unknown { what: "built-in parameter set", name: name.to_string(), known: names })?;
     set.validate()?;
     Ok(set)
 }
 
 /// A set from a user file (one set at the top level).
 pub fn from_file(path: &Path) -> Result<ParamSet> {
-    let text = std::fs::read_to_string(path).with_context(|| format!("cannot read parameter file {}", path.display()))?;
-    let set: ParamSet = toml::from_str(&text).with_context(|| format!("in parameter file {}", path.display()))?;
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io("read parameter file", path, e))?;
+    let set: ParamSet = toml::from_str(&text)
+        .map_err(|e| Error::toml(path.display().to_string(), &text, &e))
+        .with_context(|| format!("in parameter file {}", path.display()))?;
     set.validate().with_context(|| format!("in parameter file {}", path.display()))?;
     Ok(set)
 }

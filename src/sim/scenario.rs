@@ -8,7 +8,7 @@ use crate::nav::config::FilterOptions;
 use crate::ins::imu_model::{AccelErrors, GyroErrors, ImuModel};
 use crate::sim::trajectory::{Profile, TrajectorySpec};
 use crate::math::units::{Angle, Frequency, Length, Qty, Velocity};
-use anyhow::{bail, Context, Result};
+use crate::error::{invalid, Error, Result, ResultExt};
 use serde::Deserialize;
 use std::path::Path;
 
@@ -20,17 +20,22 @@ fn hundred_hz() -> Qty<Frequency> {
 
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
+/// The `[imu]` table.
 pub struct ImuSpec {
     /// A grade of params/imu.toml; `gyro` / `accel` tables override its triads.
     pub grade: Option<String>,
     #[serde(default = "hundred_hz")]
+    /// Sample rate (default 100 Hz).
     pub rate: Qty<Frequency>,
+    /// `[imu.gyro]`: gyro errors, overriding the grade's.
     pub gyro: Option<GyroErrors>,
+    /// `[imu.accel]`: accelerometer errors, overriding the grade's.
     pub accel: Option<AccelErrors>,
 }
 
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
+/// The `[initial]` table: the filter's initial 1σ errors (also the truth's spread).
 pub struct InitialSpec {
     /// 1σ horizontal position error per axis.
     pub position: Qty<Length>,
@@ -38,6 +43,7 @@ pub struct InitialSpec {
     pub velocity: Qty<Velocity>,
     /// 1σ tilt (and heading, unless `heading` is given) error.
     pub attitude: Qty<Angle>,
+    /// 1σ heading error (default: `attitude`).
     pub heading: Option<Qty<Angle>>,
 }
 
@@ -46,38 +52,57 @@ pub struct InitialSpec {
 #[serde(deny_unknown_fields)]
 pub struct ScenarioFile {
     #[serde(default)]
+    /// What the scenario shows.
     pub description: String,
     #[serde(default)]
+    /// `earth`: the Earth model (default WGS-84).
     pub earth: EarthChoice,
+    /// `[trajectory]`.
     pub trajectory: TrajectorySpec,
+    /// `[imu]`.
     pub imu: ImuSpec,
+    /// `[dvl]`.
     pub dvl: DvlSpec,
+    /// `[depth_sensor]` (default [`DepthModel::DEFAULT`]).
     pub depth_sensor: Option<DepthSpec>,
+    /// `[initial]`.
     pub initial: InitialSpec,
     #[serde(default)]
+    /// `[filter]` (default: the defaults of every key).
     pub filter: FilterSpec,
 }
 
 /// A validated scenario in SI, with its timing resolved.
 #[derive(Debug, Clone)]
 pub struct Scenario {
+    /// The file's stem.
     pub name: String,
+    /// What the scenario shows.
     pub description: String,
+    /// The Earth model.
     pub earth: EarthChoice,
+    /// The trajectory as written.
     pub trajectory: TrajectorySpec,
+    /// The trajectory's motion profile.
     pub profile: Profile,
+    /// The IMU's error model.
     pub imu: ImuModel,
     /// IMU sample interval, s.
     pub dt: f64,
+    /// The DVL's error model.
     pub dvl: DvlModel,
+    /// The depth sensor's error model.
     pub depth: DepthModel,
+    /// Initial 1σ errors.
     pub initial: Initial,
     /// The filter (kind, discretisation, Jacobians, states, gate), the same schema as a
     /// process configuration's.
     pub filter: FilterOptions,
     /// Filter epochs (one per DVL ping interval) and IMU samples per epoch.
     pub epochs: usize,
+    /// IMU samples per filter epoch (DVL ping).
     pub epoch_samples: usize,
+    /// IMU samples per depth reading.
     pub depth_samples: usize,
     /// Truth is recorded every this many samples.
     pub record_every: usize,
@@ -97,7 +122,7 @@ fn samples_in(key: &str, interval: f64, dt: f64) -> Result<usize> {
     let n = interval / dt;
     let r = n.round();
     if (n - r).abs() > 1e-6 || r < 1.0 {
-        bail!("`{key}` ({interval} s) must be a whole number of IMU samples (IMU interval {dt} s)");
+        invalid!(key, "`{key}` ({interval} s) must be a whole number of IMU samples (IMU interval {dt} s)");
     }
     Ok(r as usize)
 }
@@ -105,19 +130,20 @@ fn samples_in(key: &str, interval: f64, dt: f64) -> Result<usize> {
 pub use crate::nav::config::parse_filter_kind;
 
 impl ScenarioFile {
+    /// Validate the file and resolve its timing; `name` names the scenario.
     pub fn resolve(self, name: &str) -> Result<Scenario> {
         let earth = self.earth.model();
         let profile = self.trajectory.profile(earth.as_ref())?;
         let rate = self.imu.rate.si;
         if !(rate > 0.0) {
-            bail!("`imu.rate` must be positive, got {rate} Hz");
+            invalid!("imu.rate", "`imu.rate` must be positive, got {rate} Hz");
         }
         let dt = 1.0 / rate;
         let mut imu = match &self.imu.grade {
             Some(g) => crate::ins::imu_model::grade(g).context("in `imu.grade`")?,
             None => {
                 if self.imu.gyro.is_none() || self.imu.accel.is_none() {
-                    bail!("`imu` needs a `grade` or both `[imu.gyro]` and `[imu.accel]` tables");
+                    invalid!("imu", "`imu` needs a `grade` or both `[imu.gyro]` and `[imu.accel]` tables");
                 }
                 ImuModel::PERFECT
             }
@@ -140,21 +166,23 @@ impl ScenarioFile {
             tilt: self.initial.attitude.si,
             heading: self.initial.heading.map(|q| q.si).unwrap_or(self.initial.attitude.si),
         };
-        initial.validate()?;
-        let filter = self.filter.resolve()?;
+        // `Initial` and `FilterSpec` (nav::config) still return anyhow errors: passed through
+        // with their chain until they return `crate::error::Error`.
+        initial.validate().map_err(Error::other)?;
+        let filter = self.filter.resolve().map_err(Error::other)?;
         let epoch_samples = samples_in("dvl.interval", dvl.interval, dt)?;
         let depth_samples = samples_in("depth_sensor.interval", depth.interval, dt)?;
         let epochs = (profile.duration / dvl.interval + 1e-9).floor() as usize;
         if epochs == 0 {
-            bail!("the trajectory ({:.1} s) is shorter than one `dvl.interval`", profile.duration);
+            invalid!("dvl.interval", "the trajectory ({:.1} s) is shorter than one `dvl.interval`", profile.duration);
         }
         // The truth keeps every IMU increment (48 bytes a sample) for all runs to share.
         if profile.duration / dt > 2.0e7 {
-            bail!(
+            invalid!(
+                "imu.rate",
                 "the trajectory ({:.0} s at {rate} Hz = {:.0} IMU samples) exceeds the 2e7 samples (≈ 1 GB) a truth may hold; lower `imu.rate` or shorten it",
                 profile.duration,
-                profile.duration / dt
-            );
+                profile.duration / dt);
         }
         let record_every = gcd(epoch_samples, depth_samples);
         Ok(Scenario {
@@ -178,14 +206,15 @@ impl ScenarioFile {
 }
 
 impl Scenario {
+    /// Parse and validate a scenario from TOML text.
     pub fn from_str(text: &str, name: &str) -> Result<Scenario> {
-        let f: ScenarioFile = toml::from_str(text)?;
+        let f: ScenarioFile = toml::from_str(text).map_err(|e| Error::toml(name, text, &e))?;
         f.resolve(name)
     }
 
+    /// Read, parse and validate a scenario file; errors name the file and the key.
     pub fn from_file(path: &Path) -> Result<Scenario> {
-        let text =
-            std::fs::read_to_string(path).with_context(|| format!("cannot read scenario file {}", path.display()))?;
+        let text = std::fs::read_to_string(path).map_err(|e| Error::io("read scenario file", path, e))?;
         let name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
         Scenario::from_str(&text, &name).with_context(|| format!("in scenario file {}", path.display()))
     }
@@ -206,6 +235,7 @@ impl Scenario {
         self.epochs as f64 * self.dvl.interval
     }
 
+    /// IMU samples of the simulated duration.
     pub fn samples(&self) -> usize {
         self.epochs * self.epoch_samples
     }
