@@ -20,12 +20,16 @@
 //!   and the TRIAD coarse alignment ([`ins::alignment`]);
 //! - [`filters`]: Kalman filters behind one trait (conventional, Joseph, U-D, square root,
 //!   Sage–Husa, variational Bayes) and the χ² innovation gate;
-//! - [`aiding`]: the DVL and depth-sensor error models and their scenario tables;
-//! - [`nav`]: navigation from real sensors: DVL dead reckoning through a Kalman filter;
-//! - [`formats`]: sensor data formats: Teledyne RDI PD0, Water Linked DVL JSON reports, and
-//!   the IMU/DVL/depth CSV logs;
+//! - [`aiding`]: the DVL and depth-sensor error models and their scenario tables, and the
+//!   measurement models of the aids (DVL bottom track, position fix): (z, H, R);
+//! - [`nav`]: the one navigation engine, [`nav::Navigator`] (events in: IMU samples, DVL
+//!   pings, depth readings, position fixes, ticks; solution and update records out), its
+//!   configuration and filter model, the track schema, and the DVL dead reckoner;
+//! - [`formats`]: sensor data formats as sources of events: Teledyne RDI PD0, Water Linked DVL
+//!   JSON reports, and the IMU/DVL/depth CSV logs with their process configuration;
 //! - [`sim`]: simulation: truth trajectories, simulated IMU and aiding sensors, the scenario
-//!   files of `auvnav simulate`, the closed-loop SINS/DVL filter and its Monte Carlo;
+//!   files of `auvnav simulate`, the simulation source that drives the engine, and its Monte
+//!   Carlo;
 //! - [`paper`]: the seed paper's parameter sets and its linear error-state model;
 //! - [`analysis`]: covariance analysis, linear Monte Carlo, positive-definiteness diagnostics,
 //!   the consistency monitor, identifiability, the Huang et al. 2018 comparison;
@@ -38,6 +42,51 @@
 //!
 //! Without the `cli` feature (`--no-default-features`) the library builds without clap,
 //! plotters and indicatif.
+//!
+//! # Navigating a stream
+//!
+//! A vehicle's software builds a [`nav::Navigator`] from a configuration and a start, feeds it
+//! events in time order, and reads the solution when it wants it. Here a vehicle at rest at
+//! 30°N, level and heading north, with a navigation-grade IMU at 100 Hz and a DVL at 1 Hz
+//! reading zero velocity:
+//!
+//! ```
+//! use auvnav::aiding::{depth::DepthModel, dvl::DvlModel};
+//! use auvnav::earth::{EarthChoice, EarthModel, Wgs84};
+//! use auvnav::ins::{dcm_from_euler, earth_rate_n, imu_model::grade, NavState};
+//! use auvnav::nav::{DvlEvent, ImuEvent, Initial, NavConfig, Navigator, Start, UpdateStatus};
+//! use nalgebra::Vector3;
+//!
+//! let dvl = DvlModel {
+//!     interval: 1.0, offset_sigma: 0.003, offset_time: 300.0, drift_sigma: 1e-3, drift_time: 300.0,
+//!     scale_sigma: 0.002, noise_sigma: 0.01, lever_arm: [0.0; 3], misalignment: [0.0; 3],
+//!     max_altitude: None, seabed_depth: None, outages: Vec::new(),
+//!     dropout_probability: 0.0, outlier_probability: 0.0, outlier_sigma: 0.0,
+//! };
+//! let initial = Initial { position: 1.0, velocity: 0.05, tilt: 1e-4, heading: 1e-3 };
+//! let cfg = NavConfig::new(EarthChoice::Wgs84, grade("navigation-grade")?, dvl, DepthModel::DEFAULT, initial);
+//! let lat = 30f64.to_radians();
+//! let start = NavState { lat, lon: 0.0, h: -10.0, vel: Vector3::zeros(), c_bn: dcm_from_euler(0.0, 0.0, 0.0) };
+//! let mut nav = Navigator::new(&cfg, Start::Given { t: 0.0, nav: start })?;
+//!
+//! // At rest the IMU senses gravity (up) and Earth rate.
+//! let (f, w) = (Vector3::new(0.0, 0.0, Wgs84.gravity(lat, -10.0)), earth_rate_n(&Wgs84, lat));
+//! let dt = 0.01;
+//! for k in 1..=6000 {
+//!     let t = k as f64 * dt;
+//!     nav.imu(&ImuEvent::from_rates(t, dt, &w, &f))?;
+//!     if k % 100 == 0 {
+//!         nav.dvl(&DvlEvent { t, velocity: Some(Vector3::zeros()), covariance: None })?;
+//!     }
+//! }
+//! let updated = nav.take_records().filter(|r| r.status == UpdateStatus::Updated).count();
+//! assert_eq!(updated, 60);
+//! let sol = nav.solution().expect("started");
+//! // A minute later the solution is still where it started, and knows how well.
+//! assert!(((sol.nav.lat - lat) * 6.4e6).abs() < 0.01 && sol.nav.lon.abs() * 6.4e6 < 0.01);
+//! assert!(sol.nav.vel.norm() < 1e-3 && sol.sigma_north > 0.5 && sol.sigma_north < 1.5);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
 
 #![warn(missing_docs)]
 
