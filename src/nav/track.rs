@@ -142,7 +142,8 @@ impl TrackRow {
             f(self.nis, 3),
             f(self.lag_s, 6),
         ];
-        v.extend(self.extras.iter().map(|&x| f(x, 6)));
+        // Extras: whole numbers (an ensemble index, a beam count) without decimals.
+        v.extend(self.extras.iter().map(|&x| if x.is_finite() && x.fract() == 0.0 && x.abs() < 1e15 { format!("{x:.0}") } else { f(x, 6) }));
         v
     }
 }
@@ -185,5 +186,6 @@ mod tests {
         assert_eq!(f.len(), track_header(&["extra"]).len());
         assert_eq!(f[5], "");
         assert_eq!(f[17], "updated");
+        assert_eq!(f[20], "2");
     }
 }
