@@ -8,7 +8,8 @@ use crate::earth::local::LocalFrame;
 use crate::formats::log_source::{run_logs, LogsConfig};
 use crate::formats::logs::LogStats;
 use crate::nav::track::{track_header, TrackRow};
-use crate::report::{num, output_dir, write_csv, write_json};
+use crate::report::summary::{summary, TrackStats};
+use crate::report::{output_dir, write_csv, write_json};
 use anyhow::{Context, Result};
 use serde_json::json;
 use std::collections::BTreeMap;
@@ -61,6 +62,7 @@ pub fn run(config: &Path, out: Option<&Path>) -> Result<()> {
     )?;
 
     let logs: Vec<&LogStats> = [Some(&run.imu), Some(&run.dvl), run.depth.as_ref()].into_iter().flatten().collect();
+    // Reasons prefixed by the log they come from (`dvl: rejected by the χ² gate`).
     let mut rejected: BTreeMap<String, usize> = BTreeMap::new();
     for (name, st) in [("imu", Some(&run.imu)), ("dvl", Some(&run.dvl)), ("depth", run.depth.as_ref())] {
         if let Some(st) = st {
@@ -69,64 +71,58 @@ pub fn run(config: &Path, out: Option<&Path>) -> Result<()> {
             }
         }
     }
+    let stats = TrackStats::of(&track);
     let read: usize = logs.iter().map(|s| s.records_read).sum();
     let used: usize = logs.iter().map(|s| s.records_used).sum();
-    let dist: f64 = track.windows(2).map(|w| (w[1].east_m - w[0].east_m).hypot(w[1].north_m - w[0].north_m)).sum();
+    let dist = stats.distance_m;
     let (t_a, t_b) = (track[0].t, track.last().unwrap().t);
     let first = &track[0];
     let f = &nav.config().filter;
     let s = &sol.sensors;
-    let summary = json!({
-        "config": config.display().to_string(),
-        "description": cfg.description,
-        "records_read": read,
-        "records_used": used,
-        "records_rejected": rejected.values().sum::<usize>(),
-        "rejected": rejected,
-        "logs": {"imu": run.imu, "dvl": run.dvl, "depth": run.depth},
-        "imu_clock": match setup.rate { Some(r) => format!("grid of {r} Hz"), None => "the rows' own times".into() },
-        "imu_rows_bridged_after_gaps": run.imu_rows_bridged,
-        "imu_samples_resampled": counts.imu_resampled,
-        "alignment_imu_rows": counts.imu_alignment,
-        "depth_updates": counts.depth_updated,
-        "dvl_epochs": epochs,
-        "navigator_counts": counts,
-        "max_abs_measurement_lag_s": run.max_abs_lag,
-        "gps_fixes": 0,
-        "distance_m": num(dist),
-        "duration_s": num(t_b - t_a),
-        "start_time_s": t_a,
-        "end_time_s": t_b,
-        "gaps": run.dvl_gaps.iter().map(|(a, b)| json!({"from_s": a, "to_s": b, "length_s": b - a})).collect::<Vec<_>>(),
-        "initial_attitude": {
-            "source": if setup.attitude.is_ok() { "given in [start]" } else { "coarse alignment (levelling + gyrocompassing)" },
-            "heading_deg": first.heading_deg, "pitch_deg": first.pitch_deg, "roll_deg": first.roll_deg,
-        },
-        "start": {"lat_deg": first.lat_deg, "lon_deg": first.lon_deg, "depth_m": first.depth_m},
-        "final": {
-            "lat_deg": sol.nav.lat.to_degrees(),
-            "lon_deg": sol.nav.lon.to_degrees(),
-            "sigma_east_m": sol.sigma_east,
-            "sigma_north_m": sol.sigma_north,
-            "sigma_heading_deg": sol.sigma_heading.to_degrees(),
-        },
-        "estimated_sensor_errors": {
-            "gyro_drift_deg_h": s.gyro_drift.map(|g| g.to_degrees() * 3600.0),
-            "accel_bias_ug": s.accel_bias.map(|a| a.map(|x| x / 9.80665e-6)),
-            "dvl_offset_mps": s.dvl_offset,
-            "drift_angle_deg": s.drift_angle.to_degrees(),
-            "scale_factor": s.scale_factor,
-        },
-        "filter": {
-            "kind": f.kind.name(),
-            "discretisation": f.discretisation,
-            "jacobians": f.jacobians,
-            "states": f.states,
-            "gate_probability": f.gate.probability,
-            "gate_max_rejections": f.gate.max_rejections,
-            "max_step_s": f.max_step,
-        },
-    });
+    let summary = summary(
+        &logs,
+        &stats,
+        json!({
+            "config": config.display().to_string(),
+            "description": cfg.description,
+            "rejected": rejected,
+            "logs": {"imu": run.imu, "dvl": run.dvl, "depth": run.depth},
+            "imu_clock": match setup.rate { Some(r) => format!("grid of {r} Hz"), None => "the rows' own times".into() },
+            "imu_rows_bridged_after_gaps": run.imu_rows_bridged,
+            "imu_samples_resampled": counts.imu_resampled,
+            "alignment_imu_rows": counts.imu_alignment,
+            "depth_updates": counts.depth_updated,
+            "dvl_epochs": epochs,
+            "navigator_counts": counts,
+            "max_abs_measurement_lag_s": run.max_abs_lag,
+            "gps_fixes": 0,
+            "start_time_s": t_a,
+            "end_time_s": t_b,
+            "gaps": run.dvl_gaps.iter().map(|(a, b)| json!({"from_s": a, "to_s": b, "length_s": b - a})).collect::<Vec<_>>(),
+            "initial_attitude": {
+                "source": if setup.attitude.is_ok() { "given in [start]" } else { "coarse alignment (levelling + gyrocompassing)" },
+                "heading_deg": first.heading_deg, "pitch_deg": first.pitch_deg, "roll_deg": first.roll_deg,
+            },
+            "start_depth_m": first.depth_m,
+            "final_sigma_heading_deg": sol.sigma_heading.to_degrees(),
+            "estimated_sensor_errors": {
+                "gyro_drift_deg_h": s.gyro_drift.map(|g| g.to_degrees() * 3600.0),
+                "accel_bias_ug": s.accel_bias.map(|a| a.map(|x| x / 9.80665e-6)),
+                "dvl_offset_mps": s.dvl_offset,
+                "drift_angle_deg": s.drift_angle.to_degrees(),
+                "scale_factor": s.scale_factor,
+            },
+            "filter": {
+                "kind": f.kind.name(),
+                "discretisation": f.discretisation,
+                "jacobians": f.jacobians,
+                "states": f.states,
+                "gate_probability": f.gate.probability,
+                "gate_max_rejections": f.gate.max_rejections,
+                "max_step_s": f.max_step,
+            },
+        }),
+    );
     write_json(&dir.join("summary.json"), &summary)?;
     eprintln!(
         "{}: {read} records read, {used} used, {} rejected; distance {dist:.1} m over {:.0} s; final σ E/N {:.2}/{:.2} m",

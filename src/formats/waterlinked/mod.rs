@@ -19,6 +19,7 @@
 //! category a summary counts, [`LineError::detail`] the message for a human. [`source`] turns
 //! a stream of lines into dead-reckoned track rows.
 
+pub mod event;
 pub mod source;
 
 use serde_json::{Map, Value};
