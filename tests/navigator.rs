@@ -262,7 +262,7 @@ fn stationary_run(bad: bool) -> Navigator {
             let old = DvlEvent { t: t - 1.0, velocity: Some(Vector3::zeros()), covariance: None };
             check(&mut |n| n.dvl(&old), &|e| matches!(e, NavError::TimeOrder { what: "DVL ping", .. }));
             check(&mut |n| n.depth(&DepthEvent { t, depth: f64::NAN, sigma: 0.01 }), &|e| matches!(e, NavError::NonFinite { .. }));
-            check(&mut |n| n.depth(&DepthEvent { t, depth: DEPTH0, sigma: -1.0 }), &|e| matches!(e, NavError::NotPositive { .. }));
+            check(&mut |n| n.depth(&DepthEvent { t, depth: DEPTH0, sigma: -1.0 }), &|e| matches!(e, NavError::Negative { .. }));
             check(&mut |n| n.tick(f64::INFINITY), &|e| matches!(e, NavError::NonFinite { .. }));
         }
     }
