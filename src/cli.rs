@@ -22,9 +22,10 @@ pub enum Command {
     /// Decode a Teledyne RDI PD0 file: one CSV row per checksum-valid ensemble on stdout, the
     /// file's accounting (data types, skipped bytes, rejections, truncation) on stderr.
     Pd0(commands::pd0::Pd0Args),
-    /// Navigate from recorded or live data: `CONFIG.toml` runs IMU + DVL CSV logs through the
-    /// SINS/DVL filter; `--pd0 FILE` dead-reckons a DVL with its own compass against the file's
-    /// GPS; `--waterlinked HOST:PORT` / `--waterlinked-file FILE` a Water Linked DVL.
+    /// Navigate from recorded or live data: `process logs CONFIG.toml` runs IMU + DVL (+ depth)
+    /// CSV logs through the SINS/DVL engine; `process pd0 FILE` dead-reckons a DVL with its own
+    /// compass against the file's GPS; `process waterlinked --file F | --tcp HOST:PORT` a Water
+    /// Linked DVL.
     Process(commands::process::ProcessArgs),
     /// Full nonlinear SINS/DVL simulation of a scenario file: truth trajectory, IMU/DVL/depth
     /// errors, strapdown mechanization, closed-loop filter, Monte Carlo.
