@@ -54,5 +54,6 @@ fn processing_the_example_logs_is_consistent_with_its_own_covariance() {
         count += 1;
     }
     let mean = sum / count as f64;
+    eprintln!("mean position NEES over {runs} draws: {mean:.3}");
     assert!((1.10..=3.21).contains(&mean), "mean position NEES {mean:.2} over {runs} draws");
 }
