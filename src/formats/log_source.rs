@@ -29,7 +29,7 @@ use crate::ins::imu_model::{AccelErrors, GyroErrors, ImuModel};
 use crate::ins::{dcm_from_euler, NavState};
 use crate::math::units::{Angle, Dimensionless, Frequency, Length, Qty, Time, Velocity};
 use crate::nav::{DepthEvent, DvlEvent, FilterSpec, ImuEvent, Initial, NavConfig, NavError, Navigator, Start, UpdateRecord};
-use anyhow::{bail, Context, Result};
+use crate::error::{invalid, Error, Result, ResultExt};
 use nalgebra::Vector3;
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
@@ -173,15 +173,16 @@ const SIMULATION_KEYS: [(&str, &str); 8] = [
 impl LogsConfig {
     /// Parse a configuration's text (`name` for messages), refusing keys of the simulation.
     pub fn from_str(text: &str, name: &str) -> Result<LogsConfig> {
-        let value: toml::Value = toml::from_str(text).with_context(|| format!("in configuration {name}"))?;
+        let value: toml::Value = toml::from_str(text).map_err(|e| Error::toml(name, text, &e).context(format!("in configuration {name}")))?;
         for (table, key) in SIMULATION_KEYS {
             if value.get(table).and_then(|t| t.get(key)).is_some() {
-                bail!(
+                invalid!(
+                    format!("{table}.{key}"),
                     "in configuration {name}: `{table}.{key}` describes a simulated sensor's truth and does not apply to recorded data; remove it"
                 );
             }
         }
-        toml::from_str(text).with_context(|| format!("in configuration {name}"))
+        toml::from_str(text).map_err(|e| Error::toml(name, text, &e).context(format!("in configuration {name}")))
     }
 }
 
@@ -206,10 +207,16 @@ pub struct LogsSetup {
     pub max_gap: Option<f64>,
 }
 
+/// An [`Error::Parse`] of log `path`; `message` is the whole sentence, naming the file and
+/// the line.
+fn log_error(path: &Path, line: Option<u64>, message: String) -> Error {
+    Error::Parse { what: path.display().to_string(), line, message }
+}
+
 fn resolve_path(path: &Path, base: &Path, key: &str) -> Result<PathBuf> {
     let p = if path.is_absolute() { path.to_path_buf() } else { base.join(path) };
     if !p.exists() {
-        bail!("`logs.{key}` = {}: no such file ({})", path.display(), p.display());
+        invalid!(format!("logs.{key}"), "`logs.{key}` = {}: no such file ({})", path.display(), p.display());
     }
     Ok(p)
 }
@@ -222,7 +229,7 @@ impl LogsConfig {
             Some(g) => crate::ins::imu_model::grade(g).context("in `imu.grade`")?,
             None => {
                 if s.gyro.is_none() || s.accel.is_none() {
-                    bail!("`imu` needs a `grade` or both `[imu.gyro]` and `[imu.accel]` tables");
+                    invalid!("imu", "`imu` needs a `grade` or both `[imu.gyro]` and `[imu.accel]` tables");
                 }
                 ImuModel::PERFECT
             }
@@ -236,13 +243,13 @@ impl LogsConfig {
         let rate = s.rate.map(|q| q.si);
         if let Some(r) = rate {
             if !(r > 0.0 && r.is_finite()) {
-                bail!("`imu.rate` must be a positive frequency, got {r} Hz");
+                invalid!("imu.rate", "`imu.rate` must be a positive frequency, got {r} Hz");
             }
         }
         let max_gap = s.max_gap.map(|q| q.si);
         if let Some(g) = max_gap {
             if !(g > 0.0 && g.is_finite()) {
-                bail!("`imu.max_gap` must be a positive time, got {g} s");
+                invalid!("imu.max_gap", "`imu.max_gap` must be a positive time, got {g} s");
             }
         }
         let d = &self.dvl;
@@ -265,20 +272,20 @@ impl LogsConfig {
         };
         let dvl = spec.model()?;
         if !(dvl.noise_sigma > 0.0) {
-            bail!("`dvl.noise_sigma` must be positive: a noiseless DVL leaves the filter nothing to weigh");
+            invalid!("dvl.noise_sigma", "`dvl.noise_sigma` must be positive: a noiseless DVL leaves the filter nothing to weigh");
         }
         let depth = match &self.depth_sensor {
             Some(ds) => {
                 let interval = ds.interval.map(|q| q.si).unwrap_or(1.0);
                 let tc = ds.loop_time_constant.map(|q| q.si).unwrap_or(20.0);
                 if !(ds.noise.si >= 0.0 && ds.noise.si.is_finite()) {
-                    bail!("`depth_sensor.noise` is a standard deviation and must not be negative");
+                    invalid!("depth_sensor.noise", "`depth_sensor.noise` is a standard deviation and must not be negative");
                 }
                 if !(interval > 0.0 && interval.is_finite()) {
-                    bail!("`depth_sensor.interval` must be positive");
+                    invalid!("depth_sensor.interval", "`depth_sensor.interval` must be positive");
                 }
                 if !(tc > 2.0 * interval && tc.is_finite()) {
-                    bail!("`depth_sensor.loop_time_constant` must exceed twice `depth_sensor.interval`");
+                    invalid!("depth_sensor.loop_time_constant", "`depth_sensor.loop_time_constant` must exceed twice `depth_sensor.interval`");
                 }
                 DepthModel { bias_sigma: 0.0, noise_sigma: ds.noise.si, interval, loop_time_constant: tc }
             }
@@ -298,20 +305,20 @@ impl LogsConfig {
         let st = &self.start;
         let (lat, lon) = (st.latitude.si, st.longitude.si);
         if !(lat.abs() <= std::f64::consts::FRAC_PI_2 && lon.abs() <= 2.0 * std::f64::consts::PI) {
-            bail!("`start.latitude`/`start.longitude` out of range");
+            invalid!("start.latitude", "`start.latitude`/`start.longitude` out of range");
         }
         let attitude = match (st.alignment, st.heading, st.pitch, st.roll) {
             (Some(_), h, p, r) if h.is_some() || p.is_some() || r.is_some() => {
-                bail!("give either `start.alignment` or `start.heading`/`pitch`/`roll`, not both")
+                invalid!("start.alignment", "give either `start.alignment` or `start.heading`/`pitch`/`roll`, not both")
             }
             (Some(a), ..) => {
                 if !(a.si > 0.0 && a.si.is_finite()) {
-                    bail!("`start.alignment` must be a positive time, got {} s", a.si);
+                    invalid!("start.alignment", "`start.alignment` must be a positive time, got {} s", a.si);
                 }
                 Err(a.si)
             }
             (None, Some(h), Some(p), Some(r)) => Ok((h.si, p.si, r.si)),
-            _ => bail!("give `start.alignment` or all of `start.heading`, `pitch`, `roll`"),
+            _ => invalid!("start", "give `start.alignment` or all of `start.heading`, `pitch`, `roll`"),
         };
         Ok(LogsSetup {
             nav,
@@ -363,7 +370,7 @@ pub fn run_logs(setup: &LogsSetup, mut epoch: impl FnMut(Option<&UpdateRecord>, 
         None => (Vec::new(), None),
     };
     if imu_rows.len() < 4 {
-        bail!("{}: fewer than 4 usable IMU rows", setup.imu.display());
+        return Err(log_error(&setup.imu, None, format!("{}: fewer than 4 usable IMU rows", setup.imu.display())));
     }
     // The IMU clock.
     let (imu_events, bridged, dt_nominal) = imu_clock(&imu_rows, &mut imu_st, setup.rate, &setup.imu)?;
@@ -378,14 +385,14 @@ pub fn run_logs(setup: &LogsSetup, mut epoch: impl FnMut(Option<&UpdateRecord>, 
         Ok((h, p, r)) => {
             let t0 = imu_events[0].0.t - imu_events[0].0.dt;
             let nav0 = NavState { lat, lon, h: -depth0, vel: Vector3::zeros(), c_bn: dcm_from_euler(h, p, r) };
-            (Navigator::new(&cfg, Start::Given { t: t0, nav: nav0 }).map_err(anyhow::Error::new)?, t0)
+            (Navigator::new(&cfg, Start::Given { t: t0, nav: nav0 })?, t0)
         }
         Err(window) => {
             let t_first = imu_events[0].0.t - imu_events[0].0.dt;
             if window >= imu_events.last().unwrap().0.t - t_first {
-                bail!("`start.alignment` = {window} s needs between 2 IMU rows and the whole log");
+                invalid!("start.alignment", "`start.alignment` = {window} s needs between 2 IMU rows and the whole log");
             }
-            (Navigator::new(&cfg, Start::Align { lat, lon, depth: depth0, window }).map_err(anyhow::Error::new)?, f64::NAN)
+            (Navigator::new(&cfg, Start::Align { lat, lon, depth: depth0, window })?, f64::NAN)
         }
     };
     let mut t_start = t_start;
@@ -420,10 +427,12 @@ pub fn run_logs(setup: &LogsSetup, mut epoch: impl FnMut(Option<&UpdateRecord>, 
             i += 1;
             match nav.imu(&ev) {
                 Ok(()) => {}
-                Err(NavError::Gap { gap, .. }) => bail!(
-                    "{imu_name} line {line}: gap of {gap:.3} s before this row exceeds `imu.max_gap` = {max_gap} s: the strapdown cannot bridge it"
-                ),
-                Err(e @ (NavError::Alignment(_) | NavError::Config(_))) => bail!("{imu_name} line {line}: {e}"),
+                Err(NavError::Gap { gap, .. }) => return Err(log_error(
+                    &setup.imu,
+                    Some(line),
+                    format!("{imu_name} line {line}: gap of {gap:.3} s before this row exceeds `imu.max_gap` = {max_gap} s: the strapdown cannot bridge it"),
+                )),
+                Err(e @ (NavError::Alignment(_) | NavError::Config(_))) => return Err(log_error(&setup.imu, Some(line), format!("{imu_name} line {line}: {e}"))),
                 Err(e) => {
                     imu_st.unuse(At::Line(line), "refused by the navigator", e.to_string());
                     continue;
@@ -494,7 +503,7 @@ pub fn run_logs(setup: &LogsSetup, mut epoch: impl FnMut(Option<&UpdateRecord>, 
         dvl_st.unuse(At::Line(line), "after the end of the IMU log", "no IMU row reached its time");
     }
     if !nav.is_aligned() {
-        bail!("{}: the IMU log ends inside the alignment window", setup.imu.display());
+        return Err(log_error(&setup.imu, None, format!("{}: the IMU log ends inside the alignment window", setup.imu.display())));
     }
     nav.flush();
     epoch(None, &nav, "end-of-imu-log");
@@ -534,7 +543,8 @@ fn imu_clock(rows: &[ImuRow], st: &mut LogStats, rate: Option<f64>, path: &Path)
             if off as f64 > 0.05 * rows.len() as f64 {
                 let mut d: Vec<f64> = rows.windows(2).map(|w| w[1].t - w[0].t).collect();
                 d.sort_by(f64::total_cmp);
-                bail!(
+                invalid!(
+                    "imu.rate",
                     "{}: {off} of {} IMU rows are off the grid of `imu.rate` = {rate} Hz (the rows' median interval is {:.6} s, {:.3} Hz): give the log's rate, or omit `imu.rate` to use the rows' own times",
                     path.display(),
                     rows.len(),

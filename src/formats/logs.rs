@@ -21,7 +21,7 @@
 
 use super::accounting::At;
 use crate::math::units::{parse_quantity, Dim};
-use anyhow::{bail, Context, Result};
+use crate::error::{Error, Result};
 use nalgebra::Vector3;
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -103,16 +103,22 @@ struct Opened {
     name: String,
 }
 
+/// An [`Error::Parse`] of file `name`; `message` is the whole sentence, naming the file and
+/// the line.
+fn bad(name: &str, line: Option<u64>, message: String) -> Error {
+    Error::Parse { what: name.to_string(), line, message }
+}
+
 fn read(path: &Path) -> Result<(String, Vec<u8>)> {
     let name = path.display().to_string();
-    let bytes = std::fs::read(path).with_context(|| format!("cannot read {name}"))?;
+    let bytes = std::fs::read(path).map_err(|e| Error::io("read", path, e))?;
     Ok((name, bytes))
 }
 
 fn open(name: &str, bytes: &[u8], expect: &[&str]) -> Result<Opened> {
     let name = name.to_string();
     if bytes.is_empty() {
-        bail!("{name}: empty file");
+        return Err(bad(&name, None, format!("{name}: empty file")));
     }
     // Directives: leading lines starting with '#'.
     let mut directives = BTreeMap::new();
@@ -126,24 +132,24 @@ fn open(name: &str, bytes: &[u8], expect: &[&str]) -> Result<Opened> {
             let k = k.trim().to_ascii_lowercase();
             let v = v.trim().trim_matches('"').to_string();
             if directives.insert(k.clone(), (v, line_no)).is_some() {
-                bail!("{name} line {line_no}: `{k}` declared twice");
+                return Err(bad(&name, Some(line_no), format!("{name} line {line_no}: `{k}` declared twice")));
             }
         }
         pos = end + 1;
     }
     if pos >= bytes.len() {
-        bail!("{name}: no header row after the `#` directives (expected `{}`)", expect.join(","));
+        return Err(bad(&name, None, format!("{name}: no header row after the `#` directives (expected `{}`)", expect.join(","))));
     }
     let mut rdr = csv::ReaderBuilder::new().has_headers(false).flexible(true).quoting(false).trim(csv::Trim::All).from_reader(&bytes[pos..]);
     let mut it = rdr.records();
     let header: Vec<String> = match it.next() {
         Some(Ok(h)) => h.iter().map(|s| s.to_ascii_lowercase()).collect(),
-        Some(Err(e)) => bail!("{name} line {}: unreadable header row: {e}", line_no + 1),
-        None => bail!("{name}: no header row"),
+        Some(Err(e)) => return Err(bad(&name, Some(line_no + 1), format!("{name} line {}: unreadable header row: {e}", line_no + 1))),
+        None => return Err(bad(&name, None, format!("{name}: no header row"))),
     };
     let header_line = line_no + 1;
     if header.len() < expect.len() || header[..expect.len()] != *expect {
-        bail!("{name} line {header_line}: header is `{}`, expected it to start with `{}`", header.join(","), expect.join(","));
+        return Err(bad(&name, Some(header_line), format!("{name} line {header_line}: header is `{}`, expected it to start with `{}`", header.join(","), expect.join(","))));
     }
     let mut rows = Vec::new();
     for r in it {
@@ -159,7 +165,7 @@ fn open(name: &str, bytes: &[u8], expect: &[&str]) -> Result<Opened> {
         }
     }
     if rows.is_empty() {
-        bail!("{name}: header but no data rows");
+        return Err(bad(&name, None, format!("{name}: header but no data rows")));
     }
     Ok(Opened { directives, header, rows, name })
 }
@@ -169,16 +175,16 @@ impl Opened {
         self.directives
             .get(key)
             .map(|(v, l)| (v.as_str(), *l))
-            .ok_or_else(|| anyhow::anyhow!("{}: missing directive `# {key} = …` before the header row (docs/formats.md)", self.name))
+            .ok_or_else(|| bad(&self.name, None, format!("{}: missing directive `# {key} = …` before the header row (docs/formats.md)", self.name)))
     }
     fn unit(&self, key: &str, dim: Dim) -> Result<f64> {
         let (v, l) = self.directive(key)?;
-        let f = parse_quantity(&format!("1 {v}"), dim).map_err(|e| anyhow::anyhow!("{} line {l}: `{key}`: {e}", self.name))?;
+        let f = parse_quantity(&format!("1 {v}"), dim).map_err(|e| bad(&self.name, Some(l), format!("{} line {l}: `{key}`: {e}", self.name)))?;
         Ok(f)
     }
     fn frame(&self) -> Result<Frame> {
         let (v, l) = self.directive("frame")?;
-        Frame::parse(v).ok_or_else(|| anyhow::anyhow!("{} line {l}: `frame = {v}`: expected rfu, frd or flu", self.name))
+        Frame::parse(v).ok_or_else(|| bad(&self.name, Some(l), format!("{} line {l}: `frame = {v}`: expected rfu, frd or flu", self.name)))
     }
 }
 
@@ -286,7 +292,7 @@ pub fn parse_dvl(name: &str, bytes: &[u8]) -> Result<(Vec<DvlRow>, LogStats)> {
     let n_beams = o.header.len() - head.len();
     for (i, h) in o.header[head.len()..].iter().enumerate() {
         if *h != format!("beam{}", i + 1) {
-            bail!("{}: extra column `{h}`: columns after `valid` must be beam1, beam2, …", o.name);
+            return Err(bad(&o.name, None, format!("{}: extra column `{h}`: columns after `valid` must be beam1, beam2, …", o.name)));
         }
     }
     let ncol = o.header.len();

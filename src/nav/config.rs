@@ -15,7 +15,7 @@ use crate::ins::imu_model::ImuModel;
 use crate::math::discretize::Discretisation;
 use crate::math::units::{Dimensionless, Qty, Time};
 use crate::ins::error_model::Jacobians;
-use anyhow::{bail, Context, Result};
+use crate::error::{invalid, Error, Result, ResultExt};
 use serde::Deserialize;
 
 pub use crate::earth::EarthChoice;
@@ -43,7 +43,7 @@ impl Initial {
             ("initial.heading", self.heading),
         ] {
             if !(v >= 0.0 && v.is_finite()) {
-                bail!("`{k}` is a standard deviation and must be finite and not negative, got {v}");
+                invalid!(k, "`{k}` is a standard deviation and must be finite and not negative, got {v}");
             }
         }
         Ok(())
@@ -146,7 +146,7 @@ pub const DEFAULT_MAX_REJECTIONS: u32 = 10;
 
 /// A filter name of `--filter` / `filter.kind`.
 pub fn parse_filter_kind(name: &str) -> Result<FilterKind> {
-    name.parse::<FilterKind>().map_err(|e| anyhow::anyhow!("{e}"))
+    name.parse::<FilterKind>().map_err(|e| Error::invalid("filter.kind", e))
 }
 
 impl FilterSpec {
@@ -156,17 +156,17 @@ impl FilterSpec {
         let discretisation = match self.discretisation.as_deref().unwrap_or("van-loan") {
             "seed" => Discretisation::Seed,
             "van-loan" => Discretisation::VanLoan,
-            other => bail!("`filter.discretisation` must be `seed` or `van-loan`, got `{other}`"),
+            other => invalid!("filter.discretisation", "`filter.discretisation` must be `seed` or `van-loan`, got `{other}`"),
         };
         let probability = match (self.gate.map(|q| q.si), self.gate_probability) {
-            (Some(_), Some(_)) => bail!("give `filter.gate` (a NIS threshold) or `filter.gate_probability`, not both"),
+            (Some(_), Some(_)) => invalid!("filter.gate", "give `filter.gate` (a NIS threshold) or `filter.gate_probability`, not both"),
             (None, None) => Some(DEFAULT_GATE_PROBABILITY),
             (Some(g), None) if g == 0.0 => None,
             // χ²(2): P(NIS ≤ g) = 1 − e^{−g/2}.
             (Some(g), None) if g > 0.0 && g.is_finite() => Some(-(-0.5 * g).exp_m1()),
-            (Some(g), None) => bail!("`filter.gate` must be a positive NIS threshold (or 0 to disable), got {g}"),
+            (Some(g), None) => invalid!("filter.gate", "`filter.gate` must be a positive NIS threshold (or 0 to disable), got {g}"),
             (None, Some(p)) if p > 0.0 && p < 1.0 => Some(p),
-            (None, Some(p)) => bail!("`filter.gate_probability` must be strictly between 0 and 1, got {p}"),
+            (None, Some(p)) => invalid!("filter.gate_probability", "`filter.gate_probability` must be strictly between 0 and 1, got {p}"),
         };
         let max_rejections = match self.gate_max_rejections.unwrap_or(DEFAULT_MAX_REJECTIONS) {
             0 => None,
@@ -175,17 +175,17 @@ impl FilterSpec {
         let states = match self.states.unwrap_or(13) {
             13 => 13,
             16 => 16,
-            n => bail!("`filter.states` must be 13 (the seed's model) or 16 (with accelerometer biases), got {n}"),
+            n => invalid!("filter.states", "`filter.states` must be 13 (the seed's model) or 16 (with accelerometer biases), got {n}"),
         };
         let jacobians = Jacobians::parse(self.jacobians.as_deref().unwrap_or("oc")).context("in `filter.jacobians`")?;
         let max_step = self.max_step.map(|q| q.si).unwrap_or(10.0);
         if !(max_step > 0.0 && max_step.is_finite()) {
-            bail!("`filter.max_step` must be a positive time, got {max_step} s");
+            invalid!("filter.max_step", "`filter.max_step` must be a positive time, got {max_step} s");
         }
         let mut tuning = Tuning::default();
         if let Some(s) = &self.sage_husa {
             if kind != FilterKind::SageHusa {
-                bail!("`[filter.sage_husa]` applies only to `filter.kind = \"sage-husa\"` (kind is `{}`)", kind.name());
+                invalid!("filter.sage_husa", "`[filter.sage_husa]` applies only to `filter.kind = \"sage-husa\"` (kind is `{}`)", kind.name());
             }
             let d = SageHusaTuning::default();
             tuning.sage_husa = SageHusaTuning {
@@ -197,12 +197,12 @@ impl FilterSpec {
         }
         if let Some(v) = &self.vb {
             if kind != FilterKind::Vb {
-                bail!("`[filter.vb]` applies only to `filter.kind = \"vb\"` (kind is `{}`)", kind.name());
+                invalid!("filter.vb", "`[filter.vb]` applies only to `filter.kind = \"vb\"` (kind is `{}`)", kind.name());
             }
             let d = VbTuning::default();
             tuning.vb = VbTuning { tau: v.tau.unwrap_or(d.tau), rho: v.rho.unwrap_or(d.rho), iterations: v.iterations.unwrap_or(d.iterations) };
         }
-        tuning.validate().map_err(|e| anyhow::anyhow!("in `[filter]` tuning: {e}"))?;
+        tuning.validate().map_err(|e| Error::invalid("filter", format!("in `[filter]` tuning: {e}")))?;
         Ok(FilterOptions { kind, tuning, discretisation, jacobians, states, gate: GateOptions { probability, max_rejections }, max_step })
     }
 }
@@ -248,13 +248,13 @@ impl NavConfig {
         self.initial.validate()?;
         self.imu.validate("imu")?;
         if !(self.max_imu_gap > 0.0 && self.max_imu_gap.is_finite()) {
-            bail!("the maximum IMU gap must be a positive time, got {} s", self.max_imu_gap);
+            invalid!("max_imu_gap", "the maximum IMU gap must be a positive time, got {} s", self.max_imu_gap);
         }
         if !(self.max_lag >= 0.0 && self.max_lag.is_finite()) {
-            bail!("the maximum measurement lag must be a non-negative time, got {} s", self.max_lag);
+            invalid!("max_lag", "the maximum measurement lag must be a non-negative time, got {} s", self.max_lag);
         }
         if !(self.dvl.interval > 0.0 && self.dvl.interval.is_finite()) {
-            bail!("`dvl.interval` must be positive");
+            invalid!("dvl.interval", "`dvl.interval` must be positive");
         }
         Ok(())
     }

@@ -18,7 +18,7 @@ use crate::sim::imu::ImuSim;
 use crate::ins::{euler_from_dcm, rot_exp, NavState};
 use crate::sim::scenario::Scenario;
 use crate::sim::trajectory::Truth;
-use anyhow::Result;
+use crate::error::Result;
 use nalgebra::{Matrix2, Vector2, Vector3};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;

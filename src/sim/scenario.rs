@@ -166,10 +166,8 @@ impl ScenarioFile {
             tilt: self.initial.attitude.si,
             heading: self.initial.heading.map(|q| q.si).unwrap_or(self.initial.attitude.si),
         };
-        // `Initial` and `FilterSpec` (nav::config) still return anyhow errors: passed through
-        // with their chain until they return `crate::error::Error`.
-        initial.validate().map_err(Error::other)?;
-        let filter = self.filter.resolve().map_err(Error::other)?;
+        initial.validate()?;
+        let filter = self.filter.resolve()?;
         let epoch_samples = samples_in("dvl.interval", dvl.interval, dt)?;
         let depth_samples = samples_in("depth_sensor.interval", depth.interval, dt)?;
         let epochs = (profile.duration / dvl.interval + 1e-9).floor() as usize;
