@@ -35,7 +35,9 @@ impl std::fmt::Display for At {
 pub struct Accounting {
     /// The file or stream, as named in the messages.
     pub source: String,
+    /// Records read (lines, ensembles, reports).
     pub records_read: usize,
+    /// Records used.
     pub records_used: usize,
     /// Rejections by reason (short category).
     pub rejected: BTreeMap<String, usize>,
@@ -44,6 +46,7 @@ pub struct Accounting {
 }
 
 impl Accounting {
+    /// An empty accounting of `source`.
     pub fn new(source: impl Into<String>) -> Accounting {
         Accounting { source: source.into(), ..Accounting::default() }
     }
@@ -79,6 +82,7 @@ impl Accounting {
         self.reject(at, reason, detail);
     }
 
+    /// Records rejected, all reasons.
     pub fn rejected_total(&self) -> usize {
         self.rejected.values().sum()
     }

@@ -40,12 +40,16 @@ pub const DEPTH_RANGE: (f64, f64) = (-10.0, 11_000.0);
 /// Axis convention of a log.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Frame {
+    /// x right, y forward, z up (the crate's body frame).
     Rfu,
+    /// x forward, y right, z down.
     Frd,
+    /// x forward, y left, z up (ROS REP 103).
     Flu,
 }
 
 impl Frame {
+    /// The frame named `s` (`rfu`, `frd` or `flu`, any case).
     pub fn parse(s: &str) -> Option<Frame> {
         match s.trim().to_ascii_lowercase().as_str() {
             "rfu" => Some(Frame::Rfu),
@@ -69,29 +73,39 @@ impl Frame {
 pub type LogStats = super::accounting::Accounting;
 
 #[derive(Debug, Clone, Copy, PartialEq)]
+/// An IMU row, in SI and rfu.
 pub struct ImuRow {
+    /// Time at the end of the interval, s.
     pub t: f64,
     /// ω_ib^b, rad/s, rfu.
     pub w: Vector3<f64>,
     /// f^b, m/s², rfu.
     pub f: Vector3<f64>,
+    /// Line in the file.
     pub line: u64,
 }
 
 #[derive(Debug, Clone, PartialEq)]
+/// A DVL row, in SI and rfu.
 pub struct DvlRow {
+    /// Time, s.
     pub t: f64,
     /// Body velocity, m/s, rfu (None: the row says invalid).
     pub v: Option<Vector3<f64>>,
     /// Per-beam velocities as given (None where empty), m/s.
     pub beams: Vec<Option<f64>>,
+    /// Line in the file.
     pub line: u64,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
+/// A depth row, in SI.
 pub struct DepthRow {
+    /// Time, s.
     pub t: f64,
+    /// Depth, positive down, m.
     pub depth: f64,
+    /// Line in the file.
     pub line: u64,
 }
 
@@ -247,6 +261,7 @@ fn check_time(t: f64, last: Option<f64>) -> Result<(), (&'static str, String)> {
     }
 }
 
+/// Read an IMU log: the rows accepted and the accounting of the rest.
 pub fn read_imu(path: &Path) -> Result<(Vec<ImuRow>, LogStats)> {
     let (name, bytes) = read(path)?;
     parse_imu(&name, &bytes)
@@ -278,6 +293,7 @@ pub fn parse_imu(name: &str, bytes: &[u8]) -> Result<(Vec<ImuRow>, LogStats)> {
     Ok((out, st))
 }
 
+/// Read a DVL log: the rows accepted and the accounting of the rest.
 pub fn read_dvl(path: &Path) -> Result<(Vec<DvlRow>, LogStats)> {
     let (name, bytes) = read(path)?;
     parse_dvl(&name, &bytes)
@@ -369,6 +385,7 @@ pub fn parse_dvl(name: &str, bytes: &[u8]) -> Result<(Vec<DvlRow>, LogStats)> {
     Ok((out, st))
 }
 
+/// Read a depth log: the rows accepted and the accounting of the rest.
 pub fn read_depth(path: &Path) -> Result<(Vec<DepthRow>, LogStats)> {
     let (name, bytes) = read(path)?;
     parse_depth(&name, &bytes)

@@ -30,14 +30,18 @@ pub struct DrConfig {
     pub pos0_sigma: f64,
     /// Initial velocity 1σ, m/s (large: the first valid ping sets the velocity).
     pub vel0_sigma: f64,
+    /// The Kalman filter variant.
     pub filter: FilterKind,
 }
 
 /// One filter epoch.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DrEpoch {
+    /// Time, s.
     pub t: f64,
+    /// Position east, north, m.
     pub pos: Vector2<f64>,
+    /// Velocity east, north, m/s.
     pub vel: Vector2<f64>,
     /// 1σ of p_E, p_N.
     pub pos_sigma: Vector2<f64>,

@@ -31,11 +31,13 @@ pub enum Velocity {
 pub struct Measurement {
     /// Time on the source's clock, s.
     pub t: f64,
+    /// The velocity of the ping.
     pub velocity: Velocity,
     /// Heading used to resolve the velocity (declination included), degrees; NaN if unknown.
     pub heading_deg: f64,
     /// Pitch, roll of the ping, degrees (NaN if unknown).
     pub pitch_deg: f64,
+    /// Roll of the ping, degrees (NaN if unknown).
     pub roll_deg: f64,
     /// Depth, positive down, m (NaN if unknown).
     pub depth_m: f64,
@@ -57,7 +59,10 @@ pub enum Outcome {
     /// (`updated`) or not (`no-bottom-lock`, `rejected`, `failed`).
     Row(TrackRow),
     /// The ping's time is not after the previous epoch's: not used, no row.
-    TimeNotIncreasing { last: f64 },
+    TimeNotIncreasing {
+        /// The previous epoch's time, s.
+        last: f64,
+    },
     /// No usable velocity before the first epoch (see [`DrDriver::wait_for_velocity`]): no row.
     NotStarted,
 }
@@ -73,6 +78,7 @@ pub struct DrDriver {
 }
 
 impl DrDriver {
+    /// A driver with no epoch yet, in `frame`.
     pub fn new(cfg: DrConfig, frame: LocalFrame) -> DrDriver {
         DrDriver { dr: DeadReckoning::new(cfg, Vector2::zeros()), frame, wait_for_velocity: false, last: None, epochs: 0 }
     }

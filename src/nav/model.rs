@@ -89,11 +89,15 @@ pub fn oc_transition<const N: usize>(
 /// Correlation times and noise of the filter's model, derived from the sensor models.
 #[derive(Debug, Clone, Copy)]
 pub struct FilterModel {
+    /// Correlation times of the Markov states.
     pub tau: CorrelationTimes,
+    /// Initial variances (the diagonal of P₀).
     pub p0: StateVector,
     /// Continuous noise density (for Van Loan) and the seed-style discrete Q_k diagonal.
     pub qc: StateVector,
+    /// The seed-style discrete Q_k diagonal at the nominal step.
     pub qk: StateVector,
+    /// Variance of one DVL velocity component, (m/s)².
     pub r: f64,
     /// The nominal filter step (the DVL interval), s.
     pub step: f64,
@@ -175,6 +179,7 @@ impl FilterModel {
         qk
     }
 
+    /// Transition matrix Φ and process noise Q_k of one step of `a` at the nominal step, by `how`.
     pub fn discretise(&self, a: &StateMatrix, how: Discretisation) -> (StateMatrix, StateMatrix) {
         match how {
             Discretisation::Seed => (transition_series(a, self.step).phi, StateMatrix::from_diagonal(&self.qk)),
@@ -262,6 +267,7 @@ impl AccelStates {
         a
     }
 
+    /// An `N`-state diagonal: the 13 of `d13`, then `v` for each extra (accelerometer-bias) state.
     pub fn embed_diag<const N: usize>(&self, d13: &StateVector, v: f64) -> SVector<f64, N> {
         let mut d = SVector::<f64, N>::zeros();
         d.fixed_rows_mut::<13>(0).copy_from(d13);

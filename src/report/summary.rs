@@ -19,15 +19,20 @@ use std::collections::BTreeMap;
 /// Running statistics of a track, one row at a time.
 #[derive(Debug, Clone, Default)]
 pub struct TrackStats {
+    /// Rows seen.
     pub epochs: usize,
+    /// The first row.
     pub first: Option<TrackRow>,
+    /// The last row.
     pub last: Option<TrackRow>,
     /// Path length in the local frame, m.
     pub distance_m: f64,
+    /// Rows by their `status` column.
     pub by_status: BTreeMap<String, usize>,
 }
 
 impl TrackStats {
+    /// Add a row.
     pub fn push(&mut self, r: &TrackRow) {
         if let Some(l) = &self.last {
             let d = (r.east_m - l.east_m).hypot(r.north_m - l.north_m);
@@ -43,6 +48,7 @@ impl TrackStats {
         self.last = Some(r.clone());
     }
 
+    /// The statistics of a whole track.
     pub fn of(rows: &[TrackRow]) -> TrackStats {
         let mut s = TrackStats::default();
         for r in rows {

@@ -31,15 +31,20 @@ const CHUNK: usize = 4;
 /// What happened to the DVL ping of an epoch.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Status {
+    /// The ping updated the filter.
     Updated,
+    /// The innovation gate rejected the ping (or the update failed).
     Rejected,
+    /// The DVL had no bottom lock (the ping carries no velocity).
     NoBottomLock,
+    /// The ping was lost (no report at all).
     Dropout,
     /// A valid ping that a free-inertial (diagnostic) run does not use.
     Unused,
 }
 
 impl Status {
+    /// The name written in nav.csv and the summaries.
     pub fn name(self) -> &'static str {
         match self {
             Status::Updated => "updated",
@@ -54,28 +59,38 @@ impl Status {
 /// One epoch of one run, after the update.
 #[derive(Debug, Clone, Copy)]
 pub struct EpochOut {
+    /// Time, s.
     pub t: f64,
     /// Position error (computed − true), north and east, m.
     pub err_n: f64,
+    /// Position error (computed − true), east, m.
     pub err_e: f64,
     /// Filter variance of the north and east position error, m².
     pub var_n: f64,
+    /// Filter variance of the east position error, m².
     pub var_e: f64,
     /// Horizontal position NEES (2 d.o.f.).
     pub nees: f64,
     /// NIS of the ping (NaN without a ping).
     pub nis: f64,
+    /// What happened to the epoch's ping.
     pub status: Status,
 }
 
 /// A row of nav.csv.
 #[derive(Debug, Clone, Copy)]
 pub struct NavRow {
+    /// The epoch's errors, variances and status.
     pub out: EpochOut,
+    /// The estimated navigation state.
     pub est: NavState,
+    /// The true navigation state.
     pub truth: NavState,
+    /// Estimated heading, pitch, roll, rad.
     pub est_euler: (f64, f64, f64),
+    /// True heading, pitch, roll, rad.
     pub true_euler: (f64, f64, f64),
+    /// Filter variance of the heading error, rad².
     pub var_heading: f64,
 }
 
@@ -84,14 +99,23 @@ pub struct NavRow {
 /// among the rejected).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
 pub struct Counts {
+    /// DVL pings, all outcomes.
     pub pings: u64,
+    /// Pings that updated the filter.
     pub updates: u64,
+    /// Pings the gate rejected (and failed updates).
     pub rejected: u64,
+    /// Pings without bottom lock.
     pub no_bottom_lock: u64,
+    /// Pings lost (dropouts and outages).
     pub dropouts: u64,
+    /// Outliers the simulation injected.
     pub outliers_injected: u64,
+    /// Injected outliers the gate rejected.
     pub outliers_rejected: u64,
+    /// Depth updates applied.
     pub depth_updates: u64,
+    /// Updates that failed in the filter (counted among the rejected too).
     pub failed_updates: u64,
     /// Valid pings a free-inertial run ignores.
     pub unused: u64,
@@ -115,15 +139,20 @@ impl Counts {
 /// Errors to impose instead of drawing them (for tests of sign and observability).
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Injection {
+    /// Initial attitude error φ, rad (instead of the drawn one).
     pub phi: Option<Vector3<f64>>,
+    /// Gyro bias, rad/s (instead of the drawn one).
     pub gyro_bias: Option<Vector3<f64>>,
+    /// Accelerometer bias, m/s² (instead of the drawn one).
     pub accel_bias: Option<Vector3<f64>>,
 }
 
 /// Options of one run.
 #[derive(Debug, Clone, Default)]
 pub struct RunOptions {
+    /// Keep every epoch's [`NavRow`] (for nav.csv).
     pub keep_rows: bool,
+    /// Errors to impose instead of drawing them.
     pub inject: Injection,
     /// Run the INS without the filter (no DVL updates, no feedback).
     pub free_inertial: bool,
@@ -136,17 +165,24 @@ pub struct RunOptions {
     /// Simulate the sensors with these models instead of the scenario's (the filter keeps
     /// the scenario's): for tests with known errors.
     pub truth_imu: Option<crate::ins::imu_model::ImuModel>,
+    /// Simulate the DVL with this model instead of the scenario's.
     pub truth_dvl: Option<crate::aiding::dvl::DvlModel>,
 }
 
 #[derive(Debug, Clone)]
+/// What one closed-loop run produced.
 pub struct RunResult {
+    /// Every epoch's errors and status.
     pub epochs: Vec<EpochOut>,
+    /// The nav.csv rows (empty unless [`RunOptions::keep_rows`]).
     pub rows: Vec<NavRow>,
+    /// What became of the pings.
     pub counts: Counts,
+    /// The filter's accumulated corrections.
     pub corrections: Corrections,
     /// The run's true gyro drift at the end (b + m), and true DVL errors.
     pub true_gyro_drift: Vector3<f64>,
+    /// The run's true DVL errors at the end.
     pub true_dvl: (f64, f64, f64),
 }
 
@@ -353,22 +389,36 @@ pub fn run_once(sc: &Scenario, truth: &Truth, kind: FilterKind, seed: u64, run: 
 /// Mergeable per-epoch statistics over runs: sums and sums of squares.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct EpochStats {
+    /// Epochs summed.
     pub n: u64,
+    /// Σ north error, m.
     pub sum_en: f64,
+    /// Σ north error², m².
     pub sum_en2: f64,
+    /// Σ east error, m.
     pub sum_ee: f64,
+    /// Σ east error², m².
     pub sum_ee2: f64,
+    /// Σ filter north variance, m².
     pub sum_var_n: f64,
+    /// Σ filter east variance, m².
     pub sum_var_e: f64,
+    /// Σ finite NEES.
     pub sum_nees: f64,
+    /// Epochs with a finite NEES.
     pub n_nees: u64,
+    /// Σ finite NIS.
     pub sum_nis: f64,
+    /// Epochs with a finite NIS.
     pub n_nis: u64,
+    /// Epochs whose ping updated the filter.
     pub updates: u64,
+    /// Epochs without bottom lock.
     pub no_lock: u64,
 }
 
 impl EpochStats {
+    /// Add one run's epoch.
     pub fn add(&mut self, e: &EpochOut) {
         self.n += 1;
         self.sum_en += e.err_n;
@@ -392,6 +442,7 @@ impl EpochStats {
             self.no_lock += 1;
         }
     }
+    /// Merge the sums of another set of runs.
     pub fn merge(&mut self, o: &EpochStats) {
         self.n += o.n;
         self.sum_en += o.sum_en;
@@ -414,9 +465,11 @@ impl EpochStats {
     pub fn rms_h(&self) -> f64 {
         ((self.sum_en2 + self.sum_ee2) / self.nf()).sqrt()
     }
+    /// RMS over runs of the north position error, m.
     pub fn rms_n(&self) -> f64 {
         (self.sum_en2 / self.nf()).sqrt()
     }
+    /// RMS over runs of the east position error, m.
     pub fn rms_e(&self) -> f64 {
         (self.sum_ee2 / self.nf()).sqrt()
     }
@@ -424,12 +477,15 @@ impl EpochStats {
     pub fn sigma_h(&self) -> f64 {
         ((self.sum_var_n + self.sum_var_e) / self.nf()).sqrt()
     }
+    /// Filter σ of the north position error, m.
     pub fn sigma_n(&self) -> f64 {
         (self.sum_var_n / self.nf()).sqrt()
     }
+    /// Filter σ of the east position error, m.
     pub fn sigma_e(&self) -> f64 {
         (self.sum_var_e / self.nf()).sqrt()
     }
+    /// Mean NEES over the epochs with one (NaN if none).
     pub fn nees(&self) -> f64 {
         if self.n_nees == 0 {
             f64::NAN
@@ -437,6 +493,7 @@ impl EpochStats {
             self.sum_nees / self.n_nees as f64
         }
     }
+    /// Mean NIS over the epochs with one (NaN if none).
     pub fn nis(&self) -> f64 {
         if self.n_nis == 0 {
             f64::NAN
@@ -449,11 +506,15 @@ impl EpochStats {
 /// The Monte Carlo of a scenario.
 #[derive(Debug, Clone)]
 pub struct McResult {
+    /// The epochs' times, s.
     pub times: Vec<f64>,
+    /// Statistics over runs, per epoch.
     pub stats: Vec<EpochStats>,
     /// Run 0's nav rows and its epochs.
     pub run0: RunResult,
+    /// Counts summed over runs.
     pub counts: Counts,
+    /// Runs made.
     pub runs: usize,
     /// Each run's (time, NIS) of its accepted DVL updates, in run order, for the consistency
     /// monitor.

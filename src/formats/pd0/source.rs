@@ -79,6 +79,7 @@ pub struct Pd0Run {
     /// One row per filter epoch, in a local frame at 0°N 0°E with the track starting at its
     /// origin (see [`place_track`]).
     pub track: Vec<TrackRow>,
+    /// What became of the ensembles.
     pub accounting: Accounting,
     /// Time steps longer than `max_gap`: (from, to), s.
     pub gaps: Vec<(f64, f64)>,
@@ -137,7 +138,9 @@ pub fn dead_reckon(p: &Pd0, source: &str, cfg: DrConfig, opt: &Pd0Options) -> Pd
 pub struct RefFix {
     /// Instrument-clock time of the fix, s since 1970.
     pub t: f64,
+    /// Latitude, degrees.
     pub lat_deg: f64,
+    /// Longitude, degrees.
     pub lon_deg: f64,
     /// UTC time of day minus instrument time of day, s (the two clocks' offset).
     pub clock_offset_s: f64,
@@ -169,6 +172,7 @@ pub fn reference_fixes(p: &Pd0) -> Vec<RefFix> {
 /// Where the track was placed.
 #[derive(Debug, Clone)]
 pub struct Placement {
+    /// The local frame whose origin the track starts at.
     pub frame: LocalFrame,
     /// What the origin is: `first GPS fix`, `--start-lat/--start-lon` or `none (0°N 0°E)`.
     pub origin_source: &'static str,
@@ -207,6 +211,7 @@ pub struct Comparison {
 }
 
 impl Comparison {
+    /// Horizontal distance between each fix and the estimate at its time, m.
     pub fn errors(&self) -> Vec<f64> {
         self.pairs.iter().map(|(_, g, e)| (e - g).norm()).collect()
     }

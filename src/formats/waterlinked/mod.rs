@@ -27,12 +27,19 @@ use serde_json::{Map, Value};
 pub const DEFAULT_PORT: u16 = 16171;
 
 #[derive(Debug, Clone, PartialEq)]
+/// One transducer (beam) of a velocity report.
 pub struct Transducer {
+    /// Beam number.
     pub id: i64,
+    /// Velocity along the beam, m/s.
     pub velocity: f64,
+    /// Distance to the bottom along the beam, m.
     pub distance: f64,
+    /// Received signal strength, dBm.
     pub rssi: f64,
+    /// Noise spectral density, dBm.
     pub nsd: f64,
+    /// Whether the beam has bottom lock.
     pub beam_valid: bool,
 }
 
@@ -43,15 +50,23 @@ pub struct VelocityReport {
     pub time_ms: f64,
     /// Velocity in the DVL frame (x forward, y right, z down), m/s.
     pub v: [f64; 3],
+    /// Figure of merit: an estimate of the velocity's standard deviation, m/s.
     pub fom: f64,
+    /// Covariance of the velocity, (m/s)², where given.
     pub covariance: Option<[[f64; 3]; 3]>,
+    /// Altitude above the bottom, m.
     pub altitude: f64,
+    /// Whether the velocity is valid (enough beams locked).
     pub velocity_valid: bool,
+    /// Status: 0 normal, 1 operational issue.
     pub status: i64,
+    /// Format of the report, e.g. `json_v3.1`.
     pub format: String,
+    /// The transducers (beams).
     pub transducers: Vec<Transducer>,
     /// Centre of the ping, Unix µs (json_v3 and later).
     pub time_of_validity_us: Option<i64>,
+    /// Transmission of the report, Unix µs (json_v3 and later).
     pub time_of_transmission_us: Option<i64>,
     /// Attitude in the report itself (degrees), where a firmware adds `roll`, `pitch`, `yaw`.
     pub attitude_deg: Option<[f64; 3]>,
@@ -62,20 +77,32 @@ pub struct VelocityReport {
 pub struct PositionReport {
     /// Unix time, s.
     pub ts: f64,
+    /// Dead-reckoned position, x (forward at the reset), m.
     pub x: f64,
+    /// Dead-reckoned position, y (right at the reset), m.
     pub y: f64,
+    /// Dead-reckoned position, z (down), m.
     pub z: f64,
+    /// Standard deviation of the position, m.
     pub std: f64,
+    /// Roll, degrees.
     pub roll_deg: f64,
+    /// Pitch, degrees.
     pub pitch_deg: f64,
+    /// Yaw (heading), degrees.
     pub yaw_deg: f64,
+    /// Status: 0 normal, 1 operational issue.
     pub status: i64,
+    /// Format of the report, e.g. `json_v3.1`.
     pub format: String,
 }
 
 #[derive(Debug, Clone, PartialEq)]
+/// One decoded line.
 pub enum Report {
+    /// A `velocity` report.
     Velocity(VelocityReport),
+    /// A `position_local` report.
     Position(PositionReport),
     /// A reply to a command (`get_config`, …): valid, but carries no navigation data.
     Response,
@@ -84,7 +111,9 @@ pub enum Report {
 /// Why a line was not decoded.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LineError {
+    /// The short category a summary counts.
     pub reason: &'static str,
+    /// The message for a human.
     pub detail: String,
 }
 

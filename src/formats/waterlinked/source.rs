@@ -40,10 +40,13 @@ pub struct WlSource {
     t_from_intervals: Option<f64>,
     /// Velocity reports since the latest attitude (for attitudes on another clock).
     vel_since_att: usize,
+    /// What became of the lines.
     pub accounting: Accounting,
     /// Reports by their `format` field.
     pub formats: BTreeMap<String, usize>,
+    /// `position_local` reports decoded.
     pub position_reports: usize,
+    /// `velocity` reports decoded.
     pub velocity_reports: usize,
     /// The DVL's own dead-reckoned position (x, y, z) of its last position_local report.
     pub dvl_position: Option<(f64, f64, f64)>,
@@ -205,13 +208,18 @@ impl WlSource {
 /// How a stream ended.
 #[derive(Debug, Clone, PartialEq)]
 pub enum End {
+    /// The stream ended (EOF).
     EndOfStream,
+    /// The connection dropped, with the error.
     Dropped(String),
+    /// The `--duration` elapsed.
     Duration,
+    /// No data for `--idle-timeout`.
     Idle,
 }
 
 impl End {
+    /// The reason as a phrase for the summary, e.g. `end of stream`.
     pub fn describe(&self) -> String {
         match self {
             End::EndOfStream => "end of stream".into(),
