@@ -6,13 +6,13 @@ use clap::{Parser, Subcommand};
 
 #[derive(Debug, Parser)]
 #[command(name = "auvnav", version, about = "SINS/DVL integrated navigation for long-range AUVs")]
-pub struct Cli {
+pub(crate) struct Cli {
     #[command(subcommand)]
     pub command: Command,
 }
 
 #[derive(Debug, Subcommand)]
-pub enum Command {
+pub(crate) enum Command {
     /// Reproduce the seed paper's simulation (its Figs. 2 and 3): covariance analysis and Monte
     /// Carlo of the 13-state SINS/DVL error model.
     Paper(commands::paper::PaperArgs),

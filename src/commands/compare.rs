@@ -32,7 +32,7 @@ use std::time::Instant;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, serde::Serialize)]
 #[serde(rename_all = "kebab-case")]
-pub enum CompareCase {
+pub(crate) enum CompareCase {
     /// The seed's matched and mis-modelled cases, one after the other.
     Seed,
     /// The seed's model with the filter's noise model right (seed Fig. 2).
@@ -44,7 +44,7 @@ pub enum CompareCase {
 }
 
 #[derive(Debug, Clone, Args)]
-pub struct CompareArgs {
+pub(crate) struct CompareArgs {
     #[arg(long, value_enum, default_value_t = CompareCase::Seed)]
     pub case: CompareCase,
     /// Parameter set of the seed cases: `printed`, `nominal`, or a TOML file.
@@ -82,27 +82,37 @@ pub struct CompareArgs {
 /// One filter's line of the comparison.
 #[derive(Debug, Clone)]
 pub struct Row {
+    /// The filter's name.
     pub filter: String,
     /// (t, RMS, σ) of horizontal position at the checkpoints (seed cases).
     pub checkpoints: Vec<(f64, f64, f64)>,
     /// Position ARMSE, m, and velocity ARMSE, m/s (Huang case: the paper's metric).
     pub armse_pos: f64,
+    /// Velocity ARMSE, m/s (Huang case; None otherwise).
     pub armse_vel: Option<f64>,
+    /// Mean NEES over the epochs.
     pub nees_mean: f64,
+    /// Mean NIS over the updates.
     pub nis_mean: f64,
+    /// Whether the consistency monitor raised an alarm.
     pub alarm: bool,
+    /// Runs in which the monitor alarmed.
     pub alarmed_runs: usize,
+    /// Median over alarmed runs of the first alarm time, s.
     pub first_alarm_s: Option<f64>,
+    /// Worst-case covariance diagnostics (asymmetry, correlation eigenvalues) over the epochs.
     pub pd: PdSummary,
+    /// Updates that failed in the filter, all runs.
     pub failed_updates: usize,
     /// Wall time of one predict + update, µs (single thread).
     pub us_per_step: f64,
     /// Curve for the plot.
     pub t: Vec<f64>,
+    /// RMS of horizontal position at the times `t`, m.
     pub rms: Vec<f64>,
 }
 
-pub fn run(a: &CompareArgs) -> Result<()> {
+pub(crate) fn run(a: &CompareArgs) -> Result<()> {
     if a.runs == 0 {
         bail!("--runs must be at least 1");
     }

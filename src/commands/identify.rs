@@ -16,7 +16,7 @@ use serde_json::{json, Map, Value};
 use std::path::PathBuf;
 
 #[derive(Debug, Clone, Args)]
-pub struct IdentifyArgs {
+pub(crate) struct IdentifyArgs {
     /// Parameter set: `printed`, `nominal`, or a TOML file with one set.
     #[arg(long, default_value = "printed")]
     pub params: String,
@@ -106,7 +106,7 @@ pub fn identify_seed(m: &SeedModel, truth: &NoiseScale, how: Discretisation) -> 
     analyse(&model, &nominal, &|p| p[(idx::LAT, idx::LAT)] * a * a + p[(idx::LON, idx::LON)] * b * b)
 }
 
-pub fn run(a: &IdentifyArgs) -> Result<()> {
+pub(crate) fn run(a: &IdentifyArgs) -> Result<()> {
     if !(a.mismatch_factor.is_finite() && a.mismatch_factor > 0.0) {
         bail!("--mismatch-factor must be a positive number, got {}", a.mismatch_factor);
     }

@@ -35,6 +35,7 @@ pub struct TuningArgs {
 }
 
 impl TuningArgs {
+    /// The adaptive filters' tuning, validated.
     pub fn tuning(&self) -> Result<Tuning> {
         let t = Tuning {
             sage_husa: SageHusaTuning {
@@ -77,6 +78,7 @@ pub struct MonitorArgs {
 }
 
 impl MonitorArgs {
+    /// The consistency monitor's configuration, validated.
     pub fn config(&self) -> Result<MonitorConfig> {
         let c = MonitorConfig { window: self.monitor_window, false_alarm: self.monitor_false_alarm, tail: self.monitor_tail };
         c.validate().map_err(|e| anyhow!(e))?;

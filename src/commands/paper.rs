@@ -17,7 +17,7 @@ use std::path::PathBuf;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, serde::Serialize)]
 #[serde(rename_all = "kebab-case")]
-pub enum NoiseCase {
+pub(crate) enum NoiseCase {
     /// The filter's noise model is the truth's (seed Fig. 2).
     Matched,
     /// The truth's system noise is larger than modelled (seed Fig. 3).
@@ -48,13 +48,13 @@ pub fn ill_conditioned(mut p: crate::paper::params::ParamSet) -> crate::paper::p
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, serde::Serialize)]
-pub enum Precision {
+pub(crate) enum Precision {
     F64,
     F32,
 }
 
 #[derive(Debug, Clone, Args)]
-pub struct PaperArgs {
+pub(crate) struct PaperArgs {
     /// Scenario: the seed's, or the deliberately ill-conditioned variant of it.
     #[arg(long, value_enum, default_value_t = Case::Seed)]
     pub case: Case,
@@ -103,7 +103,7 @@ pub struct PaperArgs {
 /// The checkpoint times of summary.json, s.
 pub const CHECKPOINTS: [f64; 5] = [3000.0, 6000.0, 9000.0, 12000.0, 15000.0];
 
-pub fn run(a: &PaperArgs) -> Result<()> {
+pub(crate) fn run(a: &PaperArgs) -> Result<()> {
     if a.runs == 0 {
         bail!("--runs must be at least 1");
     }

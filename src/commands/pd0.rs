@@ -7,7 +7,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 #[derive(Debug, Args)]
-pub struct Pd0Args {
+pub(crate) struct Pd0Args {
     /// A Teledyne RDI PD0 file (DVL/ADCP binary ensembles, e.g. *.PD0, *.000, *.ENR).
     pub file: PathBuf,
 }
@@ -63,13 +63,14 @@ fn opt(x: Option<f64>, digits: usize) -> String {
     x.map(|v| format!("{v:.digits$}")).unwrap_or_default()
 }
 
+/// The columns of the ensemble table `auvnav pd0` writes.
 pub const COLUMNS: [&str; 20] = [
     "ensemble", "time", "heading_deg", "pitch_deg", "roll_deg", "frame", "bt_v1_mps", "bt_v2_mps", "bt_v3_mps",
     "bt_v4_mps", "bt_r1_m", "bt_r2_m", "bt_r3_m", "bt_r4_m", "depth_m", "temperature_c", "sound_speed_mps",
     "gps_fixes", "byte_offset", "serial",
 ];
 
-pub fn run(a: &Pd0Args) -> Result<()> {
+pub(crate) fn run(a: &Pd0Args) -> Result<()> {
     let p = read_file(&a.file)?;
     match write_rows(&p) {
         Ok(()) => {}

@@ -36,7 +36,7 @@ use std::path::PathBuf;
 
 #[derive(Debug, Args)]
 #[command(args_conflicts_with_subcommands = true)]
-pub struct ProcessArgs {
+pub(crate) struct ProcessArgs {
     #[command(subcommand)]
     pub mode: Option<Mode>,
     /// Shorthand of `auvnav process logs CONFIG.toml`.
@@ -50,7 +50,7 @@ pub struct ProcessArgs {
 }
 
 #[derive(Debug, Subcommand)]
-pub enum Mode {
+pub(crate) enum Mode {
     /// IMU + DVL (+ depth) CSV logs described by a configuration file (docs/formats.md):
     /// coarse alignment or given attitude, then the closed-loop SINS/DVL filter.
     Logs(LogsArgs),
@@ -63,7 +63,7 @@ pub enum Mode {
 }
 
 #[derive(Debug, Args)]
-pub struct LogsArgs {
+pub(crate) struct LogsArgs {
     /// The configuration file (docs/formats.md, "CSV logs").
     #[arg(value_name = "CONFIG.toml")]
     pub config: PathBuf,
@@ -100,7 +100,7 @@ pub struct DrArgs {
 }
 
 #[derive(Debug, Args)]
-pub struct Pd0ProcessArgs {
+pub(crate) struct Pd0ProcessArgs {
     /// A Teledyne RDI PD0 file (e.g. *.PD0, *.000, *.ENR).
     pub file: PathBuf,
     #[command(flatten)]
@@ -117,7 +117,7 @@ pub struct Pd0ProcessArgs {
 }
 
 #[derive(Debug, Args)]
-pub struct WaterlinkedArgs {
+pub(crate) struct WaterlinkedArgs {
     /// A recording of a Water Linked DVL's JSON stream (one report per line).
     #[arg(long, value_name = "FILE", required_unless_present = "tcp", conflicts_with = "tcp")]
     pub file: Option<PathBuf>,
@@ -146,7 +146,7 @@ pub struct WaterlinkedArgs {
 /// The options of the old single-command spelling (hidden): recognised so that the old command
 /// line can be rewritten to the new one and parsed again.
 #[derive(Debug, Default, Args)]
-pub struct LegacyArgs {
+pub(crate) struct LegacyArgs {
     #[arg(long, hide = true)]
     pub pd0: Option<PathBuf>,
     #[arg(long, hide = true)]
@@ -181,7 +181,7 @@ pub struct LegacyArgs {
 
 /// The new command line of an old-spelling `process` invocation (without `auvnav process`),
 /// and the note naming the new spelling (None for the `CONFIG.toml` shorthand).
-pub fn rewrite_legacy(a: &ProcessArgs) -> Result<(Vec<OsString>, Option<String>)> {
+pub(crate) fn rewrite_legacy(a: &ProcessArgs) -> Result<(Vec<OsString>, Option<String>)> {
     let l = &a.legacy;
     let given = [a.config.is_some(), l.pd0.is_some(), l.waterlinked.is_some(), l.waterlinked_file.is_some()];
     if given.iter().filter(|&&g| g).count() > 1 {
@@ -242,7 +242,7 @@ struct Reparse {
 
 /// Parse the new-spelling command line `argv` (after `auvnav process`); a clap error becomes
 /// this command's error with clap's message.
-pub fn parse_mode(argv: &[OsString]) -> Result<Mode> {
+pub(crate) fn parse_mode(argv: &[OsString]) -> Result<Mode> {
     let full = std::iter::once(OsString::from("auvnav process")).chain(argv.iter().cloned());
     match Reparse::try_parse_from(full) {
         Ok(r) => Ok(r.mode),
@@ -253,7 +253,7 @@ pub fn parse_mode(argv: &[OsString]) -> Result<Mode> {
     }
 }
 
-pub fn run(a: &ProcessArgs) -> Result<()> {
+pub(crate) fn run(a: &ProcessArgs) -> Result<()> {
     let rewritten;
     let mode = match &a.mode {
         Some(m) => m,
@@ -330,7 +330,7 @@ impl DrArgs {
 }
 
 /// `process pd0 FILE`: decode, dead-reckon, place on the first GPS fix, compare, write.
-pub fn run_pd0(a: &Pd0ProcessArgs) -> Result<()> {
+pub(crate) fn run_pd0(a: &Pd0ProcessArgs) -> Result<()> {
     let cfg = a.dr.config()?;
     let opt = Pd0Options {
         declination: a.dr.declination.to_radians(),

@@ -12,7 +12,7 @@ use serde_json::json;
 use std::path::{Path, PathBuf};
 
 #[derive(Debug, Clone, Args)]
-pub struct SimulateArgs {
+pub(crate) struct SimulateArgs {
     /// Scenario file (see scenarios/ and docs/simulation.md).
     pub scenario: PathBuf,
     /// Monte Carlo runs.
@@ -37,10 +37,13 @@ pub struct SimulateArgs {
 
 /// The consistency monitor's verdict over a Monte Carlo of the closed loop.
 pub struct MonitorOutcome {
+    /// Whether the monitor raised an alarm in any run.
     pub alarm: bool,
+    /// Runs in which the monitor alarmed.
     pub alarmed_runs: usize,
     /// Median over alarmed runs of the first alarm time, s.
     pub first_alarm_s: Option<f64>,
+    /// The earliest first alarm over the alarmed runs, s.
     pub earliest_alarm_s: Option<f64>,
 }
 
@@ -81,7 +84,7 @@ fn monitor_summary(cfg: crate::analysis::consistency::MonitorConfig, mc: &McResu
     })
 }
 
-pub fn run(a: &SimulateArgs) -> Result<()> {
+pub(crate) fn run(a: &SimulateArgs) -> Result<()> {
     if a.runs == 0 {
         bail!("--runs must be at least 1");
     }

@@ -39,7 +39,7 @@ fn connect(h: &str) -> Result<TcpStream> {
 }
 
 /// `process waterlinked`.
-pub fn run(a: &WaterlinkedArgs) -> Result<()> {
+pub(crate) fn run(a: &WaterlinkedArgs) -> Result<()> {
     let cfg = a.dr.config()?;
     let (lat0, lon0) = a.dr.start().unwrap_or((0.0, 0.0));
     let max_att = qty(&a.max_attitude_age, Dim::Time, "max-attitude-age")?;
