@@ -7,7 +7,7 @@
 //! r with stream r of ChaCha8(`--seed`) independently of the filter.
 //!
 //! Extension point: a further scenario (e.g. the full nonlinear simulation from a scenario
-//! file) adds a variant to [`CompareCase`] and a function returning `Vec<Row>`; the tables,
+//! file) adds a variant to `CompareCase` and a function returning `Vec<Row>`; the tables,
 //! the plot and summary.json are built from rows only.
 
 use crate::analysis::consistency::{Monitor, MonitorConfig};

@@ -17,7 +17,7 @@ use std::path::Path;
 /// Extra columns of the logs mode's track.csv.
 pub const EXTRAS: [&str; 2] = ["sigma_tilt_east_deg", "sigma_tilt_north_deg"];
 
-/// Run a process configuration; outputs in `out` (default ./auvnav-out/process-<stem>).
+/// Run a process configuration; outputs in `out` (default `./auvnav-out/process-<stem>`).
 pub fn run(config: &Path, out: Option<&Path>) -> Result<()> {
     let text = std::fs::read_to_string(config).with_context(|| format!("cannot read configuration {}", config.display()))?;
     let cfg = LogsConfig::from_str(&text, &config.display().to_string())?;

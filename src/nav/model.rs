@@ -66,7 +66,7 @@ pub fn fej_transition<const N: usize>(
 /// Observability-constrained transition: with N_{k−1}, N_k the heading-rotation directions
 /// ([`heading_direction`]) at the predicted states where H_{k−1} and H_k are evaluated (so
 /// H_{k−1}N_{k−1} = 0 = H_k N_k), change only the δV_E, δV_N, δL, δλ entries of Φ_k's φ_U
-/// column (N[φ_U] = 1) so that those rows of Φ_k N_{k−1} equal N_k — the minimal change of
+/// column (N\[φ_U\] = 1) so that those rows of Φ_k N_{k−1} equal N_k — the minimal change of
 /// Hesch et al. (2014, eq. 33) for a one-column constraint. The attitude and sensor rows are
 /// left alone: there the Earth rate (gyrocompassing) really does make heading observable,
 /// which is the information the linear analysis has and the filter must keep.
