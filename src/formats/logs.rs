@@ -72,8 +72,8 @@ impl Frame {
 /// ([`crate::formats::Accounting`]), its messages naming the file and line.
 pub type LogStats = super::accounting::Accounting;
 
-#[derive(Debug, Clone, Copy, PartialEq)]
 /// An IMU row, in SI and rfu.
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ImuRow {
     /// Time at the end of the interval, s.
     pub t: f64,
@@ -85,8 +85,8 @@ pub struct ImuRow {
     pub line: u64,
 }
 
-#[derive(Debug, Clone, PartialEq)]
 /// A DVL row, in SI and rfu.
+#[derive(Debug, Clone, PartialEq)]
 pub struct DvlRow {
     /// Time, s.
     pub t: f64,
@@ -98,8 +98,8 @@ pub struct DvlRow {
     pub line: u64,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq)]
 /// A depth row, in SI.
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DepthRow {
     /// Time, s.
     pub t: f64,

@@ -169,8 +169,8 @@ pub struct RunOptions {
     pub truth_dvl: Option<crate::aiding::dvl::DvlModel>,
 }
 
-#[derive(Debug, Clone)]
 /// What one closed-loop run produced.
+#[derive(Debug, Clone)]
 pub struct RunResult {
     /// Every epoch's errors and status.
     pub epochs: Vec<EpochOut>,

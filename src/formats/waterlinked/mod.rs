@@ -26,8 +26,8 @@ use serde_json::{Map, Value};
 /// Port of the DVL's JSON TCP server.
 pub const DEFAULT_PORT: u16 = 16171;
 
-#[derive(Debug, Clone, PartialEq)]
 /// One transducer (beam) of a velocity report.
+#[derive(Debug, Clone, PartialEq)]
 pub struct Transducer {
     /// Beam number.
     pub id: i64,
@@ -97,8 +97,8 @@ pub struct PositionReport {
     pub format: String,
 }
 
-#[derive(Debug, Clone, PartialEq)]
 /// One decoded line.
+#[derive(Debug, Clone, PartialEq)]
 pub enum Report {
     /// A `velocity` report.
     Velocity(VelocityReport),
