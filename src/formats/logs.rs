@@ -21,7 +21,7 @@
 
 use super::accounting::At;
 use crate::math::units::{parse_quantity, Dim};
-use anyhow::{bail, Context, Result};
+use crate::error::{Error, Result};
 use nalgebra::Vector3;
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -40,12 +40,16 @@ pub const DEPTH_RANGE: (f64, f64) = (-10.0, 11_000.0);
 /// Axis convention of a log.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Frame {
+    /// x right, y forward, z up (the crate's body frame).
     Rfu,
+    /// x forward, y right, z down.
     Frd,
+    /// x forward, y left, z up (ROS REP 103).
     Flu,
 }
 
 impl Frame {
+    /// The frame named `s` (`rfu`, `frd` or `flu`, any case).
     pub fn parse(s: &str) -> Option<Frame> {
         match s.trim().to_ascii_lowercase().as_str() {
             "rfu" => Some(Frame::Rfu),
@@ -68,30 +72,40 @@ impl Frame {
 /// ([`crate::formats::Accounting`]), its messages naming the file and line.
 pub type LogStats = super::accounting::Accounting;
 
+/// An IMU row, in SI and rfu.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ImuRow {
+    /// Time at the end of the interval, s.
     pub t: f64,
     /// ω_ib^b, rad/s, rfu.
     pub w: Vector3<f64>,
     /// f^b, m/s², rfu.
     pub f: Vector3<f64>,
+    /// Line in the file.
     pub line: u64,
 }
 
+/// A DVL row, in SI and rfu.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DvlRow {
+    /// Time, s.
     pub t: f64,
     /// Body velocity, m/s, rfu (None: the row says invalid).
     pub v: Option<Vector3<f64>>,
     /// Per-beam velocities as given (None where empty), m/s.
     pub beams: Vec<Option<f64>>,
+    /// Line in the file.
     pub line: u64,
 }
 
+/// A depth row, in SI.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DepthRow {
+    /// Time, s.
     pub t: f64,
+    /// Depth, positive down, m.
     pub depth: f64,
+    /// Line in the file.
     pub line: u64,
 }
 
@@ -103,16 +117,22 @@ struct Opened {
     name: String,
 }
 
+/// An [`Error::Parse`] of file `name`; `message` is the whole sentence, naming the file and
+/// the line.
+fn bad(name: &str, line: Option<u64>, message: String) -> Error {
+    Error::Parse { what: name.to_string(), line, message }
+}
+
 fn read(path: &Path) -> Result<(String, Vec<u8>)> {
     let name = path.display().to_string();
-    let bytes = std::fs::read(path).with_context(|| format!("cannot read {name}"))?;
+    let bytes = std::fs::read(path).map_err(|e| Error::io("read", path, e))?;
     Ok((name, bytes))
 }
 
 fn open(name: &str, bytes: &[u8], expect: &[&str]) -> Result<Opened> {
     let name = name.to_string();
     if bytes.is_empty() {
-        bail!("{name}: empty file");
+        return Err(bad(&name, None, format!("{name}: empty file")));
     }
     // Directives: leading lines starting with '#'.
     let mut directives = BTreeMap::new();
@@ -126,24 +146,24 @@ fn open(name: &str, bytes: &[u8], expect: &[&str]) -> Result<Opened> {
             let k = k.trim().to_ascii_lowercase();
             let v = v.trim().trim_matches('"').to_string();
             if directives.insert(k.clone(), (v, line_no)).is_some() {
-                bail!("{name} line {line_no}: `{k}` declared twice");
+                return Err(bad(&name, Some(line_no), format!("{name} line {line_no}: `{k}` declared twice")));
             }
         }
         pos = end + 1;
     }
     if pos >= bytes.len() {
-        bail!("{name}: no header row after the `#` directives (expected `{}`)", expect.join(","));
+        return Err(bad(&name, None, format!("{name}: no header row after the `#` directives (expected `{}`)", expect.join(","))));
     }
     let mut rdr = csv::ReaderBuilder::new().has_headers(false).flexible(true).quoting(false).trim(csv::Trim::All).from_reader(&bytes[pos..]);
     let mut it = rdr.records();
     let header: Vec<String> = match it.next() {
         Some(Ok(h)) => h.iter().map(|s| s.to_ascii_lowercase()).collect(),
-        Some(Err(e)) => bail!("{name} line {}: unreadable header row: {e}", line_no + 1),
-        None => bail!("{name}: no header row"),
+        Some(Err(e)) => return Err(bad(&name, Some(line_no + 1), format!("{name} line {}: unreadable header row: {e}", line_no + 1))),
+        None => return Err(bad(&name, None, format!("{name}: no header row"))),
     };
     let header_line = line_no + 1;
     if header.len() < expect.len() || header[..expect.len()] != *expect {
-        bail!("{name} line {header_line}: header is `{}`, expected it to start with `{}`", header.join(","), expect.join(","));
+        return Err(bad(&name, Some(header_line), format!("{name} line {header_line}: header is `{}`, expected it to start with `{}`", header.join(","), expect.join(","))));
     }
     let mut rows = Vec::new();
     for r in it {
@@ -159,7 +179,7 @@ fn open(name: &str, bytes: &[u8], expect: &[&str]) -> Result<Opened> {
         }
     }
     if rows.is_empty() {
-        bail!("{name}: header but no data rows");
+        return Err(bad(&name, None, format!("{name}: header but no data rows")));
     }
     Ok(Opened { directives, header, rows, name })
 }
@@ -169,16 +189,16 @@ impl Opened {
         self.directives
             .get(key)
             .map(|(v, l)| (v.as_str(), *l))
-            .ok_or_else(|| anyhow::anyhow!("{}: missing directive `# {key} = …` before the header row (docs/formats.md)", self.name))
+            .ok_or_else(|| bad(&self.name, None, format!("{}: missing directive `# {key} = …` before the header row (docs/formats.md)", self.name)))
     }
     fn unit(&self, key: &str, dim: Dim) -> Result<f64> {
         let (v, l) = self.directive(key)?;
-        let f = parse_quantity(&format!("1 {v}"), dim).map_err(|e| anyhow::anyhow!("{} line {l}: `{key}`: {e}", self.name))?;
+        let f = parse_quantity(&format!("1 {v}"), dim).map_err(|e| bad(&self.name, Some(l), format!("{} line {l}: `{key}`: {e}", self.name)))?;
         Ok(f)
     }
     fn frame(&self) -> Result<Frame> {
         let (v, l) = self.directive("frame")?;
-        Frame::parse(v).ok_or_else(|| anyhow::anyhow!("{} line {l}: `frame = {v}`: expected rfu, frd or flu", self.name))
+        Frame::parse(v).ok_or_else(|| bad(&self.name, Some(l), format!("{} line {l}: `frame = {v}`: expected rfu, frd or flu", self.name)))
     }
 }
 
@@ -241,6 +261,7 @@ fn check_time(t: f64, last: Option<f64>) -> Result<(), (&'static str, String)> {
     }
 }
 
+/// Read an IMU log: the rows accepted and the accounting of the rest.
 pub fn read_imu(path: &Path) -> Result<(Vec<ImuRow>, LogStats)> {
     let (name, bytes) = read(path)?;
     parse_imu(&name, &bytes)
@@ -272,6 +293,7 @@ pub fn parse_imu(name: &str, bytes: &[u8]) -> Result<(Vec<ImuRow>, LogStats)> {
     Ok((out, st))
 }
 
+/// Read a DVL log: the rows accepted and the accounting of the rest.
 pub fn read_dvl(path: &Path) -> Result<(Vec<DvlRow>, LogStats)> {
     let (name, bytes) = read(path)?;
     parse_dvl(&name, &bytes)
@@ -286,7 +308,7 @@ pub fn parse_dvl(name: &str, bytes: &[u8]) -> Result<(Vec<DvlRow>, LogStats)> {
     let n_beams = o.header.len() - head.len();
     for (i, h) in o.header[head.len()..].iter().enumerate() {
         if *h != format!("beam{}", i + 1) {
-            bail!("{}: extra column `{h}`: columns after `valid` must be beam1, beam2, …", o.name);
+            return Err(bad(&o.name, None, format!("{}: extra column `{h}`: columns after `valid` must be beam1, beam2, …", o.name)));
         }
     }
     let ncol = o.header.len();
@@ -363,6 +385,7 @@ pub fn parse_dvl(name: &str, bytes: &[u8]) -> Result<(Vec<DvlRow>, LogStats)> {
     Ok((out, st))
 }
 
+/// Read a depth log: the rows accepted and the accounting of the rest.
 pub fn read_depth(path: &Path) -> Result<(Vec<DepthRow>, LogStats)> {
     let (name, bytes) = read(path)?;
     parse_depth(&name, &bytes)

@@ -66,7 +66,7 @@ pub fn fej_transition<const N: usize>(
 /// Observability-constrained transition: with N_{k−1}, N_k the heading-rotation directions
 /// ([`heading_direction`]) at the predicted states where H_{k−1} and H_k are evaluated (so
 /// H_{k−1}N_{k−1} = 0 = H_k N_k), change only the δV_E, δV_N, δL, δλ entries of Φ_k's φ_U
-/// column (N[φ_U] = 1) so that those rows of Φ_k N_{k−1} equal N_k — the minimal change of
+/// column (N\[φ_U\] = 1) so that those rows of Φ_k N_{k−1} equal N_k — the minimal change of
 /// Hesch et al. (2014, eq. 33) for a one-column constraint. The attitude and sensor rows are
 /// left alone: there the Earth rate (gyrocompassing) really does make heading observable,
 /// which is the information the linear analysis has and the filter must keep.
@@ -89,11 +89,15 @@ pub fn oc_transition<const N: usize>(
 /// Correlation times and noise of the filter's model, derived from the sensor models.
 #[derive(Debug, Clone, Copy)]
 pub struct FilterModel {
+    /// Correlation times of the Markov states.
     pub tau: CorrelationTimes,
+    /// Initial variances (the diagonal of P₀).
     pub p0: StateVector,
     /// Continuous noise density (for Van Loan) and the seed-style discrete Q_k diagonal.
     pub qc: StateVector,
+    /// The seed-style discrete Q_k diagonal at the nominal step.
     pub qk: StateVector,
+    /// Variance of one DVL velocity component, (m/s)².
     pub r: f64,
     /// The nominal filter step (the DVL interval), s.
     pub step: f64,
@@ -175,6 +179,7 @@ impl FilterModel {
         qk
     }
 
+    /// Transition matrix Φ and process noise Q_k of one step of `a` at the nominal step, by `how`.
     pub fn discretise(&self, a: &StateMatrix, how: Discretisation) -> (StateMatrix, StateMatrix) {
         match how {
             Discretisation::Seed => (transition_series(a, self.step).phi, StateMatrix::from_diagonal(&self.qk)),
@@ -262,6 +267,7 @@ impl AccelStates {
         a
     }
 
+    /// An `N`-state diagonal: the 13 of `d13`, then `v` for each extra (accelerometer-bias) state.
     pub fn embed_diag<const N: usize>(&self, d13: &StateVector, v: f64) -> SVector<f64, N> {
         let mut d = SVector::<f64, N>::zeros();
         d.fixed_rows_mut::<13>(0).copy_from(d13);
