@@ -25,11 +25,11 @@ use super::logs::{read_depth, read_dvl, read_imu, DepthRow, DvlRow, ImuRow, LogS
 use crate::aiding::depth::DepthModel;
 use crate::aiding::dvl::DvlSpec;
 use crate::earth::EarthChoice;
-use crate::ins::imu_model::{AccelErrors, GyroErrors, ImuModel};
+use crate::ins::imu_model::{AccelErrors, GyroErrors};
 use crate::ins::{dcm_from_euler, NavState};
 use crate::math::units::{Angle, Dimensionless, Frequency, Length, Qty, Time, Velocity};
 use crate::nav::{DepthEvent, DvlEvent, FilterSpec, ImuEvent, Initial, NavConfig, NavError, Navigator, Start, UpdateRecord};
-use crate::error::{invalid, Error, Result, ResultExt};
+use crate::error::{invalid, Error, Result};
 use nalgebra::Vector3;
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
@@ -225,21 +225,7 @@ impl LogsConfig {
     /// Validate and resolve (paths relative to `base`).
     pub fn resolve(&self, base: &Path) -> Result<LogsSetup> {
         let s = &self.imu;
-        let mut imu = match &s.grade {
-            Some(g) => crate::ins::imu_model::grade(g).context("in `imu.grade`")?,
-            None => {
-                if s.gyro.is_none() || s.accel.is_none() {
-                    invalid!("imu", "`imu` needs a `grade` or both `[imu.gyro]` and `[imu.accel]` tables");
-                }
-                ImuModel::PERFECT
-            }
-        };
-        if let Some(g) = &s.gyro {
-            imu.gyro = g.si();
-        }
-        if let Some(a) = &s.accel {
-            imu.accel = a.si();
-        }
+        let imu = crate::ins::imu_model::model_from(s.grade.as_deref(), s.gyro.as_ref(), s.accel.as_ref())?;
         let rate = s.rate.map(|q| q.si);
         if let Some(r) = rate {
             if !(r > 0.0 && r.is_finite()) {

@@ -181,6 +181,29 @@ pub fn grade(name: &str) -> Result<ImuModel> {
     Ok(m)
 }
 
+/// The IMU model of an `[imu]` table (scenario or process configuration): a named grade, its
+/// triads overridden by the `gyro` / `accel` tables given, or both triads without a grade;
+/// validated.
+pub fn model_from(grade_name: Option<&str>, gyro: Option<&GyroErrors>, accel: Option<&AccelErrors>) -> Result<ImuModel> {
+    let mut imu = match grade_name {
+        Some(g) => grade(g).context("in `imu.grade`")?,
+        None => {
+            if gyro.is_none() || accel.is_none() {
+                return Err(Error::invalid("imu", "`imu` needs a `grade` or both `[imu.gyro]` and `[imu.accel]` tables"));
+            }
+            ImuModel::PERFECT
+        }
+    };
+    if let Some(g) = gyro {
+        imu.gyro = g.si();
+    }
+    if let Some(a) = accel {
+        imu.accel = a.si();
+    }
+    imu.validate("imu")?;
+    Ok(imu)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -139,22 +139,7 @@ impl ScenarioFile {
             invalid!("imu.rate", "`imu.rate` must be positive, got {rate} Hz");
         }
         let dt = 1.0 / rate;
-        let mut imu = match &self.imu.grade {
-            Some(g) => crate::ins::imu_model::grade(g).context("in `imu.grade`")?,
-            None => {
-                if self.imu.gyro.is_none() || self.imu.accel.is_none() {
-                    invalid!("imu", "`imu` needs a `grade` or both `[imu.gyro]` and `[imu.accel]` tables");
-                }
-                ImuModel::PERFECT
-            }
-        };
-        if let Some(g) = &self.imu.gyro {
-            imu.gyro = g.si();
-        }
-        if let Some(a) = &self.imu.accel {
-            imu.accel = a.si();
-        }
-        imu.validate("imu")?;
+        let imu = crate::ins::imu_model::model_from(self.imu.grade.as_deref(), self.imu.gyro.as_ref(), self.imu.accel.as_ref())?;
         let dvl = self.dvl.model()?;
         let depth = match &self.depth_sensor {
             Some(d) => d.model()?,
