@@ -8,7 +8,7 @@ use auvnav::formats::pd0::source::{dead_reckon, Pd0Options, Pd0Run};
 use auvnav::nav::dead_reckoning::DrConfig;
 use auvnav::filters::FilterKind;
 use auvnav::formats::pd0::{self, Pd0};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::Command;
 
 fn data(name: &str) -> Vec<u8> {
@@ -286,5 +286,7 @@ fn the_cli_decodes_what_survives_and_reports_the_damage() {
     assert_eq!(s["rejected"]["bad checksum"], 1);
     assert_eq!(s["rejected"]["truncated last ensemble"], 1);
     assert_eq!(s["records_used"], 69);
-    let _ = std::fs::remove_dir_all(Path::new(&dir).parent().unwrap());
+    // Only this test's own output: the folder is shared with the other tests of this file,
+    // which may still be writing in it.
+    let _ = std::fs::remove_dir_all(&dir);
 }
