@@ -101,3 +101,20 @@ fn an_odd_number_of_imu_samples_per_ping_runs_and_matches_the_even_neighbour() {
     // The filter's σ depends on the interval smoothly: 1 ‰ apart, so within 1 %.
     assert!((sigma[0] - sigma[1]).abs() < 0.01 * sigma[1], "{sigma:?}");
 }
+
+/// A Monte Carlo too large for memory is refused before anything is allocated, with exit 2 and
+/// a message saying what it would need and what fits (issue: `--runs 1000000000000` aborted).
+#[test]
+fn an_impossible_run_count_is_refused_with_what_it_needs() {
+    for args in [
+        vec!["paper", "--runs", "1000000000000"],
+        vec!["simulate", "scenarios/seed-straight.toml", "--runs", "1000000000000"],
+        vec!["compare", "--runs", "1000000000000"],
+        vec!["compare", "--scenario", "scenarios/lawnmower.toml", "--runs", "1000000000000"],
+    ] {
+        let (code, _, err) = auvnav(&args);
+        assert_eq!(code, 2, "{args:?}: {err}");
+        assert!(err.contains("--runs 1000000000000") && err.contains("GB") && err.contains("at most"), "{args:?}: {err}");
+        assert!(!err.contains("panicked") && !err.contains("memory allocation"), "{err}");
+    }
+}

@@ -124,6 +124,8 @@ pub(crate) fn run(a: &CompareArgs) -> Result<()> {
     if let Some(path) = &a.scenario {
         return run_scenario(a, path, &monitor);
     }
+    // The seed's cases have 1500 filter epochs, Huang et al.'s 1000.
+    crate::commands::options::check_runs(a.runs, 1500)?;
     let case_name = a.case.to_possible_value().map(|v| v.get_name().to_string()).unwrap_or_default();
     let prec = match a.precision {
         Precision::F64 => "f64",
@@ -191,6 +193,7 @@ fn run_scenario(a: &CompareArgs, path: &Path, mon: &MonitorConfig) -> Result<()>
     use crate::sim::closed_loop;
     use crate::sim::scenario::Scenario;
     let sc = Scenario::from_file(path)?;
+    crate::commands::options::check_runs(a.runs, sc.epochs)?;
     let dir = output_dir(a.out.as_deref(), &format!("compare-{}", sc.name))?;
     let truth = closed_loop::truth(&sc);
     let mut rows = Vec::new();

@@ -3,7 +3,7 @@
 
 use crate::analysis::consistency::{MonitorConfig, Tail};
 use crate::filters::{SageHusaTuning, Tuning, VbTuning};
-use anyhow::{anyhow, Result};
+use anyhow::{anyhow, bail, Result};
 use clap::Args;
 
 /// Tuning of the adaptive filters (ignored by the others).
@@ -85,3 +85,24 @@ impl MonitorArgs {
         Ok(c)
     }
 }
+
+/// Memory a Monte Carlo may use for what it keeps per run, bytes (8 GiB of this machine's 24).
+pub const MC_MEMORY_LIMIT: f64 = 8.0 * 1024.0 * 1024.0 * 1024.0;
+
+/// Refuse a `--runs` whose per-run records cannot fit: a Monte Carlo keeps each run's NIS at
+/// every filter epoch (for the consistency monitor; 16 bytes an epoch with its time) and a few
+/// values per run. The message says what the request needs and the largest that fits.
+pub fn check_runs(runs: usize, epochs: usize) -> Result<()> {
+    let per_run = 16.0 * epochs as f64 + 64.0;
+    let need = runs as f64 * per_run;
+    if need > MC_MEMORY_LIMIT {
+        let max = (MC_MEMORY_LIMIT / per_run).floor();
+        bail!(
+            "--runs {runs}: the Monte Carlo keeps each run's NIS at its {epochs} filter epochs, {:.3} GB in all, above the {:.0} GiB limit; at most {max:.0} runs fit",
+            need / 1e9,
+            MC_MEMORY_LIMIT / (1024.0 * 1024.0 * 1024.0)
+        );
+    }
+    Ok(())
+}
+

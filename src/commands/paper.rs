@@ -127,6 +127,7 @@ pub(crate) fn run(a: &PaperArgs) -> Result<()> {
         params = ill_conditioned(params);
     }
     let model = SeedModel::new(params);
+    crate::commands::options::check_runs(a.runs, model.epochs)?;
     let truth = match a.noise {
         NoiseCase::Matched => NoiseScale::ONE,
         NoiseCase::Mismatched => NoiseScale::mismatched(a.mismatch_factor),

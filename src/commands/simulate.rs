@@ -90,6 +90,7 @@ pub(crate) fn run(a: &SimulateArgs) -> Result<()> {
     }
     let monitor_cfg = a.monitor.config()?;
     let mut sc = Scenario::from_file(&a.scenario)?;
+    crate::commands::options::check_runs(a.runs, sc.epochs)?;
     if let Some(j) = &a.jacobians {
         sc.filter.jacobians = crate::ins::error_model::Jacobians::parse(j)?;
     }
