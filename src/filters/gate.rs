@@ -374,9 +374,6 @@ pub fn chi2_quantile(p: f64, k: usize) -> f64 {
     x
 }
 
-/// χ²(2) at 1 − 1e-4: a consistent filter rejects one good ping in 10 000.
-pub const DEFAULT_GATE: f64 = 18.420_680_743_952_367;
-
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -4,12 +4,11 @@
 //! the actual filter interval, and the closed-loop feedback of an estimate into the
 //! mechanization.
 
-use crate::math::discretize::{markov_q, transition_series, van_loan};
+use crate::math::discretize::{markov_q, transition_series};
 use crate::earth::EarthModel;
 use crate::ins::error_model::{idx, CorrelationTimes, StateMatrix, StateVector};
 use crate::ins::imu_model::ImuModel;
 use crate::ins::NavState;
-use crate::math::discretize::Discretisation;
 use crate::ins::strapdown::Strapdown;
 use super::config::Initial;
 pub use crate::ins::corrections::Corrections;
@@ -178,14 +177,6 @@ impl FilterModel {
         qk[idx::DRIFT_ANGLE] = markov_q(self.drift_sigma, self.tau.drift_angle, step);
         qk
     }
-
-    /// Transition matrix Φ and process noise Q_k of one step of `a` at the nominal step, by `how`.
-    pub fn discretise(&self, a: &StateMatrix, how: Discretisation) -> (StateMatrix, StateMatrix) {
-        match how {
-            Discretisation::Seed => (transition_series(a, self.step).phi, StateMatrix::from_diagonal(&self.qk)),
-            Discretisation::VanLoan => van_loan(a, &StateMatrix::from_diagonal(&self.qc), self.step),
-        }
-    }
 }
 
 /// Φ = e^{AT} and Q_k = ∫₀ᵀ e^{As} Q_c e^{Aᵀs} ds for diagonal Q_c, by their power series
@@ -292,3 +283,123 @@ pub fn feedback<E: EarthModel>(sd: &mut Strapdown<E>, corr: &mut Corrections, x:
     corr.scale += x[idx::SCALE];
 }
 
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::aiding::dvl::dvl_innovation;
+    use crate::earth::SphericalEarth;
+    use crate::ins::error_model::system_matrix;
+    use crate::math::discretize::van_loan;
+
+    fn nav_at(lat: f64, lon: f64, ve: f64, vn: f64, psi: f64) -> NavState {
+        NavState { lat, lon, h: -50.0, vel: Vector3::new(ve, vn, 0.02), c_bn: crate::ins::dcm_from_euler(psi, 0.01, -0.02) }
+    }
+
+    fn transition(earth: &SphericalEarth, nav: &NavState) -> StateMatrix {
+        let tau = CorrelationTimes { gyro: [3600.0; 3], dvl_offset: 300.0, drift_angle: 300.0 };
+        let f = Vector3::new(2e-3, -1e-3, 9.79);
+        transition_series(&system_matrix(earth, nav, &f, &tau), 10.0).phi
+    }
+
+    /// H (as the closed loop builds it, lever arm and v_U terms included) annihilates the
+    /// heading-rotation direction at the state where it is evaluated, whatever the velocity.
+    #[test]
+    fn h_annihilates_the_heading_direction() {
+        let earth = SphericalEarth::SEED;
+        for (ve, vn) in [(0.0, 4.1), (0.07, 4.1), (-3.0, 1.2), (2.0, -2.0)] {
+            let nav = nav_at(0.44, 2.1, ve, vn, 0.3);
+            let corr = Corrections { dvl_offset: 0.01, drift_angle: 1e-3, scale: 1e-3, ..Default::default() };
+            let (_, h) = dvl_innovation(&earth, &nav, &Vector3::new(0.1, 4.0, 0.0), &corr, &Vector3::new(0.0, 0.0, 0.01), &Vector3::new(0.1, 0.5, -0.2));
+            let n = heading_direction(&earth, &nav, 0.43, 2.09);
+            assert!((h * n).norm() < 1e-12, "{:?}", h * n);
+        }
+    }
+
+    /// The OC transition maps N(prev) exactly onto N(next) in the velocity and position rows,
+    /// and changes nothing but those four entries of the φ_U column.
+    #[test]
+    fn oc_transition_maps_the_heading_direction_between_linearisation_points() {
+        let earth = SphericalEarth::SEED;
+        let (lat0, lon0) = (0.43, 2.09);
+        let prev = nav_at(0.44, 2.1, 0.05, 4.1, 0.01);
+        let next = nav_at(0.44 + 6e-6, 2.1 + 1e-7, 0.062, 4.097, 0.012);
+        let phi0 = transition(&earth, &prev);
+        let mut phi = phi0;
+        oc_transition(&mut phi, &earth, &prev, &next, lat0, lon0);
+        let (n0, n1) = (heading_direction(&earth, &prev, lat0, lon0), heading_direction(&earth, &next, lat0, lon0));
+        let u = phi * n0;
+        for r in [idx::LAT, idx::LON, idx::VE, idx::VN] {
+            assert!((u[r] - n1[r]).abs() <= 1e-12 * n1[r].abs().max(1e-6), "row {r}: {} vs {}", u[r], n1[r]);
+        }
+        let mut d = phi - phi0;
+        for r in [idx::LAT, idx::LON, idx::VE, idx::VN] {
+            d[(r, idx::PHI_U)] = 0.0;
+        }
+        assert_eq!(d, StateMatrix::zeros());
+        // The plain Φ misses N(next) by the velocity change it does not know of (here 12 mm/s).
+        assert!(((phi0 * n0)[idx::VN] - n1[idx::VN]).abs() > 1e-2);
+    }
+
+    /// The FEJ transition at x̂⁺ applied to N(x̂⁻) gives what the plain one gives for N(x̂⁺):
+    /// it carries the feedback jump x̂⁺ − x̂⁻ (to first order in the jump, through R_N cos L).
+    #[test]
+    fn fej_transition_carries_the_feedback_jump() {
+        let earth = SphericalEarth::SEED;
+        let (lat0, lon0) = (0.43, 2.09);
+        let post = nav_at(0.44, 2.1, 0.05, 4.1, 0.01);
+        let (jv, jlat, jlon) = (Vector2::new(-3e-3, 2e-3), 4e-7, -2e-7);
+        let pre = NavState { lat: post.lat - jlat, lon: post.lon - jlon, vel: post.vel - Vector3::new(jv.x, jv.y, 0.0), ..post };
+        let phi0 = transition(&earth, &post);
+        let mut phi = phi0;
+        fej_transition(&mut phi, &earth, &post, &jv, jlat, jlon);
+        let (n_pre, n_post) = (heading_direction(&earth, &pre, lat0, lon0), heading_direction(&earth, &post, lat0, lon0));
+        // The jump is carried through the identity part of Φ; what (Φ − I) does to the jump over
+        // one step (Coriolis, Schuler: ~1e-6 here) is second order and stays.
+        let a = phi * n_pre + (phi0 - StateMatrix::identity()) * (n_post - n_pre);
+        let b = phi0 * n_post;
+        // N's position rows carry the metric R_N cos L, which the latitude jump changes by the
+        // relative amount jlat·tan L ≈ 2e-7: the residual allowed is 50× that.
+        let tol = 50.0 * jlat * post.lat.tan();
+        for r in 0..13 {
+            assert!((a[r] - b[r]).abs() <= tol * b[r].abs() + 1e-15, "row {r}: {} vs {}", a[r], b[r]);
+        }
+        // Without the term the velocity rows miss by the jump itself.
+        assert!(((phi0 * n_pre)[idx::VN] - b[idx::VN]).abs() > 0.5 * jv.x.abs());
+    }
+
+    /// The series discretisation equals Van Loan's block exponential (Padé, a second method)
+    /// on the 16-state model along the seed's path.
+    #[test]
+    fn series_discretisation_equals_van_loan() {
+        let earth = SphericalEarth::SEED;
+        let nav = NavState {
+            lat: 0.44,
+            lon: 2.1,
+            h: -100.0,
+            vel: Vector3::new(1.0, 4.0, 0.01),
+            c_bn: crate::ins::dcm_from_euler(0.3, 0.01, -0.02),
+        };
+        let tau = CorrelationTimes { gyro: [3600.0; 3], dvl_offset: 300.0, drift_angle: 300.0 };
+        let f = Vector3::new(0.01, -0.02, 9.8);
+        let a13 = system_matrix(&earth, &nav, &f, &tau);
+        let ext = AccelStates { tau: 600.0, p0: 1e-8, qc: 2e-10, qk: 0.0, markov_sigma: 0.0, step: 10.0 };
+        let a = ext.embed_a::<16>(&a13, &nav.c_bn);
+        let mut qc = SVector::<f64, 16>::zeros();
+        for (i, v) in [(2, 1e-9), (3, 1e-9), (4, 1e-12), (5, 1e-12), (6, 1e-12), (7, 1e-14), (10, 1e-5), (11, 1e-8), (14, 2e-10)] {
+            qc[i] = v;
+        }
+        for t in [1.0, 10.0] {
+            let (phi, q) = exact_discretisation(&a, &qc, t);
+            let (phi_v, q_v) = van_loan(&a, &SMatrix::from_diagonal(&qc), t);
+            assert!((phi - phi_v).norm() < 1e-12 * phi_v.norm());
+            for i in 0..16 {
+                for j in 0..16 {
+                    // Relative to the entry's correlation scale, with a floor at Van Loan's own
+                    // rounding (it leaves ~1e-33 where the exact value is 0).
+                    let scale = (q_v[(i, i)] * q_v[(j, j)]).sqrt();
+                    assert!((q[(i, j)] - q_v[(i, j)]).abs() <= 1e-9 * scale + 1e-14 * q_v.amax(), "Q[{i},{j}] {} vs {}", q[(i, j)], q_v[(i, j)]);
+                }
+            }
+        }
+    }
+}
