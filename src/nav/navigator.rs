@@ -702,6 +702,20 @@ impl<E: EarthModel + Copy, const N: usize> Core<E, N> {
 
     // ---- filter epochs ----
 
+    /// Φ and Q_k over `step` of A at `nav` with specific force `f`, by the configured
+    /// discretisation (no FEJ/OC modification).
+    fn discretise(&self, nav: &NavState, f: &Vector3<f64>, step: f64) -> (SMatrix<f64, N, N>, SMatrix<f64, N, N>) {
+        let a = system_matrix(&self.earth, nav, f, &self.fm.tau);
+        let a_n = self.ext.embed_a::<N>(&a, &nav.c_bn);
+        match self.discretisation {
+            Discretisation::Seed => {
+                let qk = self.ext.embed_diag::<N>(&self.fm.qk_for(step), self.ext.qk_for(step));
+                (transition_series(&a_n, step).phi, SMatrix::from_diagonal(&qk))
+            }
+            Discretisation::VanLoan => exact_discretisation(&a_n, &self.qc_n, step),
+        }
+    }
+
     /// Propagate the covariance to `t` (the state is there).
     fn propagate_to(&mut self, t: f64) {
         let step = t - self.t_filter;
@@ -713,15 +727,7 @@ impl<E: EarthModel + Copy, const N: usize> Core<E, N> {
             Some(o) => (o.nav, o.force, true),
             None => (self.lin_nav, self.lin_f, false),
         };
-        let a = system_matrix(&self.earth, &lin_nav, &lin_f, &self.fm.tau);
-        let a_n = self.ext.embed_a::<N>(&a, &lin_nav.c_bn);
-        let (mut phi, q) = match self.discretisation {
-            Discretisation::Seed => {
-                let qk = self.ext.embed_diag::<N>(&self.fm.qk_for(step), self.ext.qk_for(step));
-                (transition_series(&a_n, step).phi, SMatrix::from_diagonal(&qk))
-            }
-            Discretisation::VanLoan => exact_discretisation(&a_n, &self.qc_n, step),
-        };
+        let (mut phi, q) = self.discretise(&lin_nav, &lin_f, step);
         if self.jacobians == Jacobians::Fej && !oracle {
             fej_transition(&mut phi, &self.earth, &lin_nav, &self.jump_vel, self.jump_lat, self.jump_lon);
         }
@@ -917,15 +923,7 @@ impl<E: EarthModel + Copy, const N: usize> Core<E, N> {
         // Preview the propagation to the state's time (the configured discretisation, no
         // FEJ/OC modification — they only move the unobservable heading direction —, nothing
         // committed).
-        let a = system_matrix(&self.earth, &self.lin_nav, &self.lin_f, &self.fm.tau);
-        let a_n = self.ext.embed_a::<N>(&a, &self.lin_nav.c_bn);
-        let (phi, q) = match self.discretisation {
-            Discretisation::Seed => {
-                let qk = self.ext.embed_diag::<N>(&self.fm.qk_for(step), self.ext.qk_for(step));
-                (transition_series(&a_n, step).phi, SMatrix::from_diagonal(&qk))
-            }
-            Discretisation::VanLoan => exact_discretisation(&a_n, &self.qc_n, step),
-        };
+        let (phi, q) = self.discretise(&self.lin_nav, &self.lin_f, step);
         phi * p * phi.transpose() + q
     }
 
