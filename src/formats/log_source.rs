@@ -22,13 +22,14 @@
 
 use super::accounting::At;
 use super::logs::{read_depth, read_dvl, read_imu, DepthRow, DvlRow, ImuRow, LogStats};
-use crate::aiding::depth::DepthModel;
+use crate::aiding::depth::{DepthModel, DepthSpec};
 use crate::aiding::dvl::DvlSpec;
 use crate::earth::EarthChoice;
 use crate::ins::imu_model::{AccelErrors, GyroErrors};
 use crate::ins::{dcm_from_euler, NavState};
-use crate::math::units::{Angle, Dimensionless, Frequency, Length, Qty, Time, Velocity};
-use crate::nav::{DepthEvent, DvlEvent, FilterSpec, ImuEvent, Initial, NavConfig, NavError, Navigator, Start, UpdateRecord};
+use crate::math::units::{Angle, Frequency, Length, Qty, Time};
+use crate::nav::config::InitialSpec;
+use crate::nav::{DepthEvent, DvlEvent, FilterSpec, ImuEvent, NavConfig, NavError, Navigator, Start, UpdateRecord};
 use crate::error::{invalid, Error, Result};
 use nalgebra::Vector3;
 use serde::Deserialize;
@@ -83,54 +84,6 @@ pub struct ImuLogSpec {
     pub max_gap: Option<Qty<Time>>,
 }
 
-/// The `[dvl]` table of a process configuration: the DVL's errors as the filter assumes them.
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct DvlLogSpec {
-    /// Nominal ping interval (the seed discretisation's Q_k refers to it; default 1 s).
-    pub interval: Option<Qty<Time>>,
-    /// Velocity offset σ.
-    pub offset_sigma: Qty<Velocity>,
-    /// Its correlation time.
-    pub offset_correlation_time: Qty<Time>,
-    /// Drift angle σ.
-    pub drift_angle_sigma: Qty<Angle>,
-    /// Its correlation time.
-    pub drift_angle_correlation_time: Qty<Time>,
-    /// Scale factor σ.
-    pub scale_factor_sigma: Qty<Dimensionless>,
-    /// White noise σ per axis (used when a row gives no covariance).
-    pub noise_sigma: Qty<Velocity>,
-    /// Transducer position in the body frame (right, forward, up).
-    pub lever_arm: Option<[Qty<Length>; 3]>,
-}
-
-/// The `[depth_sensor]` table of a process configuration.
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct DepthLogSpec {
-    /// 1σ of a reading (recorded with each update).
-    pub noise: Qty<Length>,
-    /// Nominal interval between readings (default 1 s).
-    pub interval: Option<Qty<Time>>,
-    /// Time constant of the vertical damping loop (default 20 s).
-    pub loop_time_constant: Option<Qty<Time>>,
-}
-
-/// The `[initial]` table.
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct InitialLogSpec {
-    /// 1σ horizontal position per axis.
-    pub position: Qty<Length>,
-    /// 1σ horizontal velocity per axis.
-    pub velocity: Qty<Velocity>,
-    /// 1σ tilt (and heading, unless `heading` is given).
-    pub attitude: Qty<Angle>,
-    /// 1σ heading.
-    pub heading: Option<Qty<Angle>>,
-}
-
 /// A process configuration (`process logs CONFIG.toml`).
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -147,12 +100,13 @@ pub struct LogsConfig {
     pub start: StartSpec,
     /// The IMU.
     pub imu: ImuLogSpec,
-    /// The DVL.
-    pub dvl: DvlLogSpec,
+    /// The DVL's errors as the filter assumes them (a scenario's `[dvl]` table without the
+    /// simulated truth's keys, which [`LogsConfig::from_str`] refuses).
+    pub dvl: DvlSpec,
     /// The depth sensor.
-    pub depth_sensor: Option<DepthLogSpec>,
+    pub depth_sensor: Option<DepthSpec>,
     /// Initial uncertainty.
-    pub initial: InitialLogSpec,
+    pub initial: InitialSpec,
     /// The filter (the same table as a scenario file's).
     #[serde(default)]
     pub filter: FilterSpec,
@@ -238,52 +192,21 @@ impl LogsConfig {
                 invalid!("imu.max_gap", "`imu.max_gap` must be a positive time, got {g} s");
             }
         }
-        let d = &self.dvl;
-        let spec = DvlSpec {
-            interval: d.interval.unwrap_or(Qty::new(1.0)),
-            offset_sigma: d.offset_sigma,
-            offset_correlation_time: d.offset_correlation_time,
-            drift_angle_sigma: d.drift_angle_sigma,
-            drift_angle_correlation_time: d.drift_angle_correlation_time,
-            scale_factor_sigma: d.scale_factor_sigma,
-            noise_sigma: d.noise_sigma,
-            lever_arm: d.lever_arm,
-            misalignment: None,
-            max_altitude: None,
-            seabed_depth: None,
-            outages: Vec::new(),
-            dropout_probability: None,
-            outlier_probability: None,
-            outlier_sigma: None,
-        };
-        let dvl = spec.model()?;
+        let dvl = self.dvl.model()?;
         if !(dvl.noise_sigma > 0.0) {
             invalid!("dvl.noise_sigma", "`dvl.noise_sigma` must be positive: a noiseless DVL leaves the filter nothing to weigh");
         }
         let depth = match &self.depth_sensor {
             Some(ds) => {
-                let interval = ds.interval.map(|q| q.si).unwrap_or(1.0);
-                let tc = ds.loop_time_constant.map(|q| q.si).unwrap_or(20.0);
-                if !(ds.noise.si >= 0.0 && ds.noise.si.is_finite()) {
-                    invalid!("depth_sensor.noise", "`depth_sensor.noise` is a standard deviation and must not be negative");
+                let m = ds.model()?;
+                if !(m.noise_sigma.is_finite() && m.interval.is_finite() && m.loop_time_constant.is_finite()) {
+                    invalid!("depth_sensor", "`depth_sensor.noise`, `interval` and `loop_time_constant` must be finite");
                 }
-                if !(interval > 0.0 && interval.is_finite()) {
-                    invalid!("depth_sensor.interval", "`depth_sensor.interval` must be positive");
-                }
-                if !(tc > 2.0 * interval && tc.is_finite()) {
-                    invalid!("depth_sensor.loop_time_constant", "`depth_sensor.loop_time_constant` must exceed twice `depth_sensor.interval`");
-                }
-                DepthModel { bias_sigma: 0.0, noise_sigma: ds.noise.si, interval, loop_time_constant: tc }
+                m
             }
             None => DepthModel::DEFAULT,
         };
-        let i = &self.initial;
-        let initial = Initial {
-            position: i.position.si,
-            velocity: i.velocity.si,
-            tilt: i.attitude.si,
-            heading: i.heading.map(|q| q.si).unwrap_or(i.attitude.si),
-        };
+        let initial = self.initial.si();
         let mut nav = NavConfig::new(self.earth, imu, dvl, depth, initial);
         nav.filter = self.filter.resolve()?;
         nav.max_lag = 0.0;
@@ -527,23 +450,20 @@ fn imu_clock(rows: &[ImuRow], st: &mut LogStats, rate: Option<f64>, path: &Path)
                 k_prev = k;
             }
             if off as f64 > 0.05 * rows.len() as f64 {
-                let mut d: Vec<f64> = rows.windows(2).map(|w| w[1].t - w[0].t).collect();
-                d.sort_by(f64::total_cmp);
+                let median = median_interval(rows);
                 invalid!(
                     "imu.rate",
                     "{}: {off} of {} IMU rows are off the grid of `imu.rate` = {rate} Hz (the rows' median interval is {:.6} s, {:.3} Hz): give the log's rate, or omit `imu.rate` to use the rows' own times",
                     path.display(),
                     rows.len(),
-                    d[d.len() / 2],
-                    1.0 / d[d.len() / 2]
+                    median,
+                    1.0 / median
                 );
             }
             Ok((out, bridged, dt))
         }
         None => {
-            let mut d: Vec<f64> = rows.windows(2).map(|w| w[1].t - w[0].t).collect();
-            d.sort_by(f64::total_cmp);
-            let median = d[d.len() / 2];
+            let median = median_interval(rows);
             let mut prev: Option<f64> = None;
             for r in rows {
                 let dt = match prev {
@@ -560,4 +480,11 @@ fn imu_clock(rows: &[ImuRow], st: &mut LogStats, rate: Option<f64>, path: &Path)
             Ok((out, bridged, median))
         }
     }
+}
+
+/// The median time between consecutive rows (at least 2 rows).
+fn median_interval(rows: &[ImuRow]) -> f64 {
+    let mut d: Vec<f64> = rows.windows(2).map(|w| w[1].t - w[0].t).collect();
+    d.sort_by(f64::total_cmp);
+    d[d.len() / 2]
 }

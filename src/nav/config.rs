@@ -13,7 +13,7 @@ use crate::aiding::{depth::DepthModel, dvl::DvlModel};
 use crate::filters::{FilterKind, SageHusaTuning, Tuning, VbTuning};
 use crate::ins::imu_model::ImuModel;
 use crate::math::discretize::Discretisation;
-use crate::math::units::{Dimensionless, Qty, Time};
+use crate::math::units::{Angle, Dimensionless, Length, Qty, Time, Velocity};
 use crate::ins::error_model::Jacobians;
 use crate::error::{invalid, Error, Result, ResultExt};
 use serde::Deserialize;
@@ -47,6 +47,32 @@ impl Initial {
             }
         }
         Ok(())
+    }
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+/// The `[initial]` table: the filter's initial 1σ errors (also the truth's spread).
+pub struct InitialSpec {
+    /// 1σ horizontal position error per axis.
+    pub position: Qty<Length>,
+    /// 1σ horizontal velocity error per axis.
+    pub velocity: Qty<Velocity>,
+    /// 1σ tilt (and heading, unless `heading` is given) error.
+    pub attitude: Qty<Angle>,
+    /// 1σ heading error (default: `attitude`).
+    pub heading: Option<Qty<Angle>>,
+}
+
+impl InitialSpec {
+    /// The σ in SI (heading defaults to the tilt σ).
+    pub fn si(&self) -> Initial {
+        Initial {
+            position: self.position.si,
+            velocity: self.velocity.si,
+            tilt: self.attitude.si,
+            heading: self.heading.map(|q| q.si).unwrap_or(self.attitude.si),
+        }
     }
 }
 

@@ -7,12 +7,12 @@ use crate::aiding::{depth::{DepthModel, DepthSpec}, dvl::{DvlModel, DvlSpec}};
 use crate::nav::config::FilterOptions;
 use crate::ins::imu_model::{AccelErrors, GyroErrors, ImuModel};
 use crate::sim::trajectory::{Profile, TrajectorySpec};
-use crate::math::units::{Angle, Frequency, Length, Qty, Velocity};
+use crate::math::units::{Frequency, Qty};
 use crate::error::{invalid, Error, Result, ResultExt};
 use serde::Deserialize;
 use std::path::Path;
 
-pub use crate::nav::config::{EarthChoice, FilterSpec, Initial};
+pub use crate::nav::config::{EarthChoice, FilterSpec, Initial, InitialSpec};
 
 fn hundred_hz() -> Qty<Frequency> {
     Qty::new(100.0)
@@ -31,20 +31,6 @@ pub struct ImuSpec {
     pub gyro: Option<GyroErrors>,
     /// `[imu.accel]`: accelerometer errors, overriding the grade's.
     pub accel: Option<AccelErrors>,
-}
-
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-/// The `[initial]` table: the filter's initial 1σ errors (also the truth's spread).
-pub struct InitialSpec {
-    /// 1σ horizontal position error per axis.
-    pub position: Qty<Length>,
-    /// 1σ horizontal velocity error per axis.
-    pub velocity: Qty<Velocity>,
-    /// 1σ tilt (and heading, unless `heading` is given) error.
-    pub attitude: Qty<Angle>,
-    /// 1σ heading error (default: `attitude`).
-    pub heading: Option<Qty<Angle>>,
 }
 
 /// The file as written.
@@ -145,12 +131,7 @@ impl ScenarioFile {
             Some(d) => d.model()?,
             None => DepthModel::DEFAULT,
         };
-        let initial = Initial {
-            position: self.initial.position.si,
-            velocity: self.initial.velocity.si,
-            tilt: self.initial.attitude.si,
-            heading: self.initial.heading.map(|q| q.si).unwrap_or(self.initial.attitude.si),
-        };
+        let initial = self.initial.si();
         initial.validate()?;
         let filter = self.filter.resolve()?;
         let epoch_samples = samples_in("dvl.interval", dvl.interval, dt)?;
