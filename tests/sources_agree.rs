@@ -53,6 +53,7 @@ fn csv_source_and_simulation_source_give_the_same_track() {
     // millimetre (the CSV rounding of the accelerations alone, 5e-7 m/s² uniform, integrates
     // to far less) and their σ to 1e-4 relative (measured: 4e-6; the covariance depends on the
     // state and specific force it is linearised at, which carry the CSV's rounding).
+    eprintln!("tracks differ by up to {max_d:.2e} m, σ by up to {max_sig:.2e} relative");
     assert!(max_d < 1e-3, "tracks differ by up to {max_d} m");
     assert!(max_sig < 1e-4, "σ differ by up to {max_sig} relative");
 }
