@@ -1,8 +1,6 @@
 //! `auvnav pd0 FILE`: the decoded ensembles as CSV on stdout, the file's accounting on stderr.
 
-use crate::formats::pd0::Pd0;
-use crate::report::api::read_pd0_file;
-use crate::report::pd0::{describe, ensemble_row, COLUMNS};
+use crate::report::pd0::{describe, write_table, TableError};
 use anyhow::Result;
 use clap::Args;
 use std::io::Write;
@@ -15,29 +13,16 @@ pub(crate) struct Pd0Args {
 }
 
 pub(crate) fn run(a: &Pd0Args) -> Result<()> {
-    let p = read_pd0_file(&a.file)?;
-    match write_rows(&p) {
-        Ok(()) => {}
-        // A reader that stops early (`| head`) is not an error; the rows it took are right.
-        Err(e) if is_broken_pipe(&e) => return Ok(()),
-        Err(e) => return Err(e.into()),
-    }
-    // stderr may be closed too: the summary is best effort, never a panic.
-    let _ = write!(std::io::stderr(), "{}", describe(&a.file, &p.stats));
-    Ok(())
-}
-
-fn is_broken_pipe(e: &csv::Error) -> bool {
-    matches!(e.kind(), csv::ErrorKind::Io(io) if io.kind() == std::io::ErrorKind::BrokenPipe)
-}
-
-fn write_rows(p: &Pd0) -> Result<(), csv::Error> {
+    // Rows are written as the ensembles are decoded (bounded memory whatever the file's size).
     let stdout = std::io::stdout();
-    let mut w = csv::Writer::from_writer(stdout.lock());
-    w.write_record(COLUMNS)?;
-    for e in &p.ensembles {
-        w.write_record(ensemble_row(e))?;
-    }
-    w.flush()?;
+    let stats = match write_table(&a.file, stdout.lock()) {
+        Ok(s) => s,
+        // A reader that stops early (`| head`) is not an error; the rows it took are right.
+        Err(TableError::Write(e)) if e.kind() == std::io::ErrorKind::BrokenPipe => return Ok(()),
+        Err(TableError::Write(e)) => return Err(e.into()),
+        Err(TableError::Read(e)) => return Err(e.into()),
+    };
+    // stderr may be closed too: the summary is best effort, never a panic.
+    let _ = write!(std::io::stderr(), "{}", describe(&a.file, &stats));
     Ok(())
 }

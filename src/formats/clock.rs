@@ -122,6 +122,181 @@ struct Diff {
 /// Estimate the DVL–IMU clock offset (module docs) from rows already on the configured clocks;
 /// offsets within ±`max_offset` s are searched.
 pub fn estimate_dvl_offset(imu: &[ImuRow], dvl: &[DvlRow], mounting: &Mounting, max_offset: f64) -> ClockEstimate {
+    if imu.len() < 10 || dvl.len() < 10 {
+        return not_estimable(max_offset, 0, "too few IMU or DVL rows");
+    }
+    let ints = Integrals::new(imu, mounting);
+    let span = (ints.t[0], *ints.t.last().unwrap());
+    let costs = |diffs: &[Diff], taus: &[f64]| -> crate::error::Result<Vec<[f64; GROUPS]>> {
+        let n = diffs.len();
+        Ok(taus
+            .iter()
+            .map(|&tau| {
+                let r: Vec<Vector3<f64>> = diffs
+                    .iter()
+                    .map(|d| {
+                        let (f, w) = ints.mean(d.a + tau, d.b + tau).expect("inside the trimmed range");
+                        d.accel + w.cross(&d.v) - f
+                    })
+                    .collect();
+                let mut out = [0.0; GROUPS];
+                let mut ma = MovingAverage::default();
+                for k in 0..n {
+                    ma.finish(k, diffs, |i| &r[i], |g, e| out[g] += e);
+                }
+                out
+            })
+            .collect())
+    };
+    estimate(dvl, mounting, max_offset, span, costs).expect("no I/O")
+}
+
+/// [`estimate_dvl_offset`] without the IMU rows in memory: `imu_pass()` gives the rows (on the
+/// configured clock) from the first again at each call — the log read anew, once for each of
+/// the three grids — and `n_imu`, `t_first`, `t_last` and `median` are their count, the first
+/// and last row's times and the median interval between rows, from an earlier reading. The
+/// running integrals are kept over a sliding window of the rows ([`MAX_OFFSET`] either side of
+/// the DVL intervals being evaluated) and the high-pass of each offset over [`SMOOTHING`] s of
+/// intervals, so the memory does not grow with the logs' length; the arithmetic is the same
+/// operations in the same order, so the estimate is the same bit for bit (tests).
+pub fn estimate_dvl_offset_streamed<I: Iterator<Item = crate::error::Result<ImuRow>>>(
+    n_imu: usize,
+    (t_first, t_last, median): (f64, f64, f64),
+    mut imu_pass: impl FnMut() -> crate::error::Result<I>,
+    dvl: &[DvlRow],
+    mounting: &Mounting,
+    max_offset: f64,
+) -> crate::error::Result<ClockEstimate> {
+    if n_imu < 10 || dvl.len() < 10 {
+        return Ok(not_estimable(max_offset, 0, "too few IMU or DVL rows"));
+    }
+    let t0 = t_first - median;
+    let costs = |diffs: &[Diff], taus: &[f64]| streamed_costs(imu_pass()?, t0, mounting, diffs, taus);
+    estimate(dvl, mounting, max_offset, (t0, t_last), costs)
+}
+
+fn not_estimable(max_offset: f64, used: usize, note: &str) -> ClockEstimate {
+    ClockEstimate { dvl_offset_s: None, sigma_s: None, intervals_used: used, searched_s: max_offset, residual_rms_mps2: None, note: note.to_string() }
+}
+
+/// The centred moving average over [`SMOOTHING`] s of the residuals r_k (two pointers over the
+/// sorted times), finished one interval at a time in order: the pointers depend on the times
+/// only.
+struct MovingAverage {
+    sum: Vector3<f64>,
+    lo: usize,
+    hi: usize,
+}
+
+impl Default for MovingAverage {
+    fn default() -> MovingAverage {
+        MovingAverage { sum: Vector3::zeros(), lo: 0, hi: 0 }
+    }
+}
+
+impl MovingAverage {
+    /// Finish interval `k`: `r(i)` is the residual of interval i (needed for i up to the last
+    /// interval within SMOOTHING/2 after k's time), `add(group, e²)` takes k's squared
+    /// high-passed residual.
+    fn finish<'a>(&mut self, k: usize, diffs: &[Diff], r: impl Fn(usize) -> &'a Vector3<f64>, mut add: impl FnMut(usize, f64)) {
+        let n = diffs.len();
+        while self.hi < n && diffs[self.hi].t <= diffs[k].t + 0.5 * SMOOTHING {
+            self.sum += r(self.hi);
+            self.hi += 1;
+        }
+        while diffs[self.lo].t < diffs[k].t - 0.5 * SMOOTHING {
+            self.sum -= r(self.lo);
+            self.lo += 1;
+        }
+        let e = r(k) - self.sum / (self.hi - self.lo) as f64;
+        add(k * GROUPS / n, e.norm_squared());
+    }
+}
+
+/// The group costs at each offset of `taus`, from one reading of the IMU rows (`t0`: the start
+/// of the first row's interval): the integrals in a window that slides with the intervals, the
+/// residuals of the intervals within the moving average's reach.
+fn streamed_costs<I: Iterator<Item = crate::error::Result<ImuRow>>>(
+    mut rows: I,
+    t0: f64,
+    mounting: &Mounting,
+    diffs: &[Diff],
+    taus: &[f64],
+) -> crate::error::Result<Vec<[f64; GROUPS]>> {
+    let n = diffs.len();
+    let tmin = taus.iter().copied().fold(f64::INFINITY, f64::min);
+    let tmax = taus.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let rot = |x: &Vector3<f64>| match &mounting.imu {
+        Some(c) => c * x,
+        None => *x,
+    };
+    // (t, ∫f, ∫ω) of the rows in the window.
+    let mut win: std::collections::VecDeque<(f64, Vector3<f64>, Vector3<f64>)> = std::collections::VecDeque::new();
+    win.push_back((t0, Vector3::zeros(), Vector3::zeros()));
+    let mut exhausted = false;
+    // Residuals at every offset of the intervals base.. (those the moving average still needs).
+    let mut rs: std::collections::VecDeque<Vec<Vector3<f64>>> = std::collections::VecDeque::new();
+    let mut base = 0usize;
+    let mut ma: Vec<MovingAverage> = (0..taus.len()).map(|_| MovingAverage::default()).collect();
+    let mut out = vec![[0.0; GROUPS]; taus.len()];
+    let mut k_fin = 0usize;
+    for m in 0..n {
+        let d = &diffs[m];
+        while !exhausted && win.back().unwrap().0 < d.b + tmax {
+            match rows.next() {
+                Some(r) => {
+                    let r = r?;
+                    let (t, f, w) = *win.back().unwrap();
+                    let dt = r.t - t;
+                    win.push_back((r.t, f + rot(&r.f) * dt, w + rot(&r.w) * dt));
+                }
+                None => exhausted = true,
+            }
+        }
+        // Keep one row before the earliest time still asked for (Integrals::at's pair).
+        while win.len() > 2 && win[1].0 < d.a + tmin {
+            win.pop_front();
+        }
+        let at = |x: f64| {
+            let i = win.partition_point(|s| s.0 < x).max(1);
+            let (a, b) = (win[i - 1], win[i]);
+            let u = if b.0 > a.0 { (x - a.0) / (b.0 - a.0) } else { 0.0 };
+            (a.1.lerp(&b.1, u), a.2.lerp(&b.2, u))
+        };
+        rs.push_back(
+            taus.iter()
+                .map(|&tau| {
+                    let (x, y) = (d.a + tau, d.b + tau);
+                    let ((fa, wa), (fb, wb)) = (at(x), at(y));
+                    let (f, w) = ((fb - fa) / (y - x), (wb - wa) / (y - x));
+                    d.accel + w.cross(&d.v) - f
+                })
+                .collect(),
+        );
+        // Finish the intervals whose moving average is complete.
+        while k_fin <= m && (m + 1 == n || diffs[m].t > diffs[k_fin].t + 0.5 * SMOOTHING) {
+            for (j, (ma, o)) in ma.iter_mut().zip(out.iter_mut()).enumerate() {
+                ma.finish(k_fin, diffs, |i| &rs[i - base][j], |g, e| o[g] += e);
+            }
+            k_fin += 1;
+            while base < ma[0].lo {
+                rs.pop_front();
+                base += 1;
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// The estimate from the DVL rows and the group costs of a grid of offsets (`costs(diffs,
+/// grid)`); `span` is the IMU integrals' time range.
+fn estimate(
+    dvl: &[DvlRow],
+    mounting: &Mounting,
+    max_offset: f64,
+    span: (f64, f64),
+    mut costs: impl FnMut(&[Diff], &[f64]) -> crate::error::Result<Vec<[f64; GROUPS]>>,
+) -> crate::error::Result<ClockEstimate> {
     let none = |used: usize, note: &str| ClockEstimate {
         dvl_offset_s: None,
         sigma_s: None,
@@ -130,10 +305,6 @@ pub fn estimate_dvl_offset(imu: &[ImuRow], dvl: &[DvlRow], mounting: &Mounting, 
         residual_rms_mps2: None,
         note: note.to_string(),
     };
-    if imu.len() < 10 || dvl.len() < 10 {
-        return none(0, "too few IMU or DVL rows");
-    }
-    let ints = Integrals::new(imu, mounting);
     let mut gaps: Vec<f64> = dvl.windows(2).map(|w| w[1].t - w[0].t).collect();
     gaps.sort_by(f64::total_cmp);
     let nominal = gaps[gaps.len() / 2];
@@ -141,7 +312,7 @@ pub fn estimate_dvl_offset(imu: &[ImuRow], dvl: &[DvlRow], mounting: &Mounting, 
         Some(c) => c * v,
         None => v,
     };
-    let (t_lo, t_hi) = (ints.t[0] + max_offset, *ints.t.last().unwrap() - max_offset);
+    let (t_lo, t_hi) = (span.0 + max_offset, span.1 - max_offset);
     let diffs: Vec<Diff> = dvl
         .windows(3)
         .filter_map(|w| {
@@ -155,36 +326,8 @@ pub fn estimate_dvl_offset(imu: &[ImuRow], dvl: &[DvlRow], mounting: &Mounting, 
         .collect();
     let n = diffs.len();
     if n < 4 * GROUPS || diffs[n - 1].t - diffs[0].t < 4.0 * SMOOTHING {
-        return none(n, "too few valid DVL intervals inside the IMU log (after trimming the search range at both ends)");
+        return Ok(none(n, "too few valid DVL intervals inside the IMU log (after trimming the search range at both ends)"));
     }
-    // Per-difference squared high-passed residual at offset τ, and each group's sum.
-    let group_of: Vec<usize> = (0..n).map(|k| k * GROUPS / n).collect();
-    let cost = |tau: f64| -> [f64; GROUPS] {
-        let r: Vec<Vector3<f64>> = diffs
-            .iter()
-            .map(|d| {
-                let (f, w) = ints.mean(d.a + tau, d.b + tau).expect("inside the trimmed range");
-                d.accel + w.cross(&d.v) - f
-            })
-            .collect();
-        // Centred moving average over SMOOTHING s (two pointers over the sorted times).
-        let mut out = [0.0; GROUPS];
-        let mut sum = Vector3::zeros();
-        let (mut lo, mut hi) = (0usize, 0usize);
-        for k in 0..n {
-            while hi < n && diffs[hi].t <= diffs[k].t + 0.5 * SMOOTHING {
-                sum += r[hi];
-                hi += 1;
-            }
-            while diffs[lo].t < diffs[k].t - 0.5 * SMOOTHING {
-                sum -= r[lo];
-                lo += 1;
-            }
-            let e = r[k] - sum / (hi - lo) as f64;
-            out[group_of[k]] += e.norm_squared();
-        }
-        out
-    };
     let minimise = |grid: &[f64], costs: &[[f64; GROUPS]], skip: Option<usize>| -> f64 {
         let j: Vec<f64> = costs.iter().map(|c| c.iter().enumerate().filter(|(g, _)| Some(*g) != skip).map(|(_, x)| x).sum()).collect();
         let i = (0..j.len()).min_by(|&a, &b| j[a].total_cmp(&j[b])).unwrap();
@@ -204,34 +347,34 @@ pub fn estimate_dvl_offset(imu: &[ImuRow], dvl: &[DvlRow], mounting: &Mounting, 
     let coarse_step = (0.1 * nominal).max(1e-3);
     let m = (max_offset / coarse_step).ceil() as i64;
     let coarse: Vec<f64> = (-m..=m).map(|i| i as f64 * coarse_step).filter(|x| x.abs() <= max_offset).collect();
-    let cc: Vec<[f64; GROUPS]> = coarse.iter().map(|&t| cost(t)).collect();
+    let cc: Vec<[f64; GROUPS]> = costs(&diffs, &coarse)?;
     let t0 = minimise(&coarse, &cc, None);
     let fine_step = coarse_step / 20.0;
     let fine: Vec<f64> = (-60..=60).map(|i| t0 + i as f64 * fine_step).filter(|x| x.abs() <= max_offset).collect();
-    let fc: Vec<[f64; GROUPS]> = fine.iter().map(|&t| cost(t)).collect();
+    let fc: Vec<[f64; GROUPS]> = costs(&diffs, &fine)?;
     let tau = minimise(&fine, &fc, None);
     let jack: Vec<f64> = (0..GROUPS).map(|g| minimise(&fine, &fc, Some(g))).collect();
     let mean = jack.iter().sum::<f64>() / GROUPS as f64;
     let gf = GROUPS as f64;
     let sigma = ((gf - 1.0) / gf * jack.iter().map(|x| (x - mean).powi(2)).sum::<f64>()).sqrt();
-    let j_min: f64 = cost(tau).iter().sum();
+    let j_min: f64 = costs(&diffs, &[tau])?[0].iter().sum();
     // Information check: the cost must rise clearly away from τ̂ (a steady run is flat).
     let j_far: f64 = cc.iter().map(|c| c.iter().sum::<f64>()).fold(0.0, f64::max);
     let mut note = String::from("add to the DVL times to put them on the IMU clock; σ by jackknife over 8 groups");
     if !(j_far > 1.5 * j_min) {
-        return ClockEstimate { note: "the logs hold too little acceleration or turning for an estimate (J flat)".into(), ..none(n, "") };
+        return Ok(ClockEstimate { note: "the logs hold too little acceleration or turning for an estimate (J flat)".into(), ..none(n, "") });
     }
     if sigma > fine_step * 40.0 {
         note.push_str("; σ is beyond the fine search range: the estimate is weak");
     }
-    ClockEstimate {
+    Ok(ClockEstimate {
         dvl_offset_s: Some(tau),
         sigma_s: Some(sigma),
         intervals_used: n,
         searched_s: max_offset,
         residual_rms_mps2: Some((j_min / n as f64).sqrt()),
         note,
-    }
+    })
 }
 
 #[cfg(test)]
@@ -266,6 +409,28 @@ mod tests {
             let e = estimate_dvl_offset(&imu, &dvl, &Mounting::default(), MAX_OFFSET);
             let tau = e.dvl_offset_s.unwrap_or(f64::NAN);
             assert!((tau + late).abs() < 0.02, "late {late}: {e:?}");
+        }
+    }
+
+    /// The streamed estimate (rows read again for each grid, a sliding window) against the
+    /// estimate from the rows in memory: the same bits, with a mounting rotation and offsets.
+    #[test]
+    fn the_streamed_estimate_is_the_in_memory_one_bit_for_bit() {
+        let mut mounting = Mounting::default();
+        mounting.imu = Some(crate::ins::dcm_from_euler(0.02, -0.01, 0.03));
+        for (late, m) in [(0.0, Mounting::default()), (2.3, mounting.clone()), (-4.75, Mounting::default()), (0.37, mounting)] {
+            let (imu, dvl) = logs(late);
+            let a = estimate_dvl_offset(&imu, &dvl, &m, MAX_OFFSET);
+            let mut d: Vec<f64> = imu.windows(2).map(|w| w[1].t - w[0].t).collect();
+            d.sort_by(f64::total_cmp);
+            let span = (imu[0].t, imu.last().unwrap().t, d[d.len() / 2]);
+            let mut passes = 0;
+            let b = estimate_dvl_offset_streamed(imu.len(), span, || { passes += 1; Ok(imu.iter().map(|r| Ok(*r))) }, &dvl, &m, MAX_OFFSET).unwrap();
+            assert!(a.dvl_offset_s.is_some(), "{a:?}");
+            assert_eq!(format!("{a:?}"), format!("{b:?}"), "late {late}");
+            assert_eq!(a.dvl_offset_s.map(f64::to_bits), b.dvl_offset_s.map(f64::to_bits));
+            assert_eq!(a.residual_rms_mps2.map(f64::to_bits), b.residual_rms_mps2.map(f64::to_bits));
+            assert_eq!(passes, 3);
         }
     }
 

@@ -56,13 +56,23 @@
 //! `dvl.beams.count` is refused, naming the file. Without `[dvl.beams]` the beam columns are
 //! checked and counted but not used.
 //!
+//! Memory. The IMU log, by far the longest, is never held in memory: it is read row by row
+//! (crate::formats::logs::ImuReader, one line in memory) five times — its reader's accounting,
+//! count, first and last times and median interval; the three grids of the DVL clock estimate
+//! (crate::formats::clock::estimate_dvl_offset_streamed, a sliding window of the rows); and
+//! the IMU clock's accounting — and a sixth time by the run, which turns each row into its
+//! event as the merge asks for it. A log that is not a regular file (a FIFO, a device) cannot
+//! be read twice: its rows are kept from the first reading. The DVL, depth, fix, range and
+//! heading logs (a few rows a second) are read whole, each row a few dozen bytes; the track
+//! keeps one row per DVL epoch.
+//!
 //! Keys that do not apply to recorded data are refused with the key named: the simulation's
 //! `[dvl]` error injections (`misalignment`, `outages`, `dropout_probability`,
 //! `outlier_probability`, `outlier_sigma`, `max_altitude`, `seabed_depth`) and the depth
 //! sensor's `bias` (a per-run draw of the simulation; the engine has no depth-bias state).
 
 use super::accounting::At;
-use super::logs::{read_depth, read_dvl, read_fixes, read_headings, read_imu, read_ranges, DepthRow, DvlRow, ImuRow, LogStats};
+use super::logs::{read_depth, read_dvl, read_fixes, read_headings, read_ranges, DepthRow, DvlRow, ImuReader, ImuRow, LogStats};
 use crate::aiding::range::Beacon;
 use crate::aiding::depth::{DepthModel, DepthSpec};
 use crate::aiding::dvl::DvlSpec;
@@ -636,7 +646,12 @@ pub struct AidRecord {
 /// `epoch` after each DVL row's update with the record and the navigator (for the track) and
 /// once at the start with no record.
 pub fn run_logs(setup: &LogsSetup, mut epoch: impl FnMut(Option<&UpdateRecord>, &Navigator, &str)) -> Result<LogsRun> {
-    let (mut imu_rows, mut imu_st) = read_imu(&setup.imu)?;
+    // The IMU log is read row by row, several times (module docs, "Memory"): here its reader's
+    // accounting, count, first and last times and median interval.
+    let off = setup.time_offsets;
+    let imu = ImuSource::open(&setup.imu, off.imu)?;
+    let mut imu_st = imu.st.clone();
+    let (n_imu, t_first_row, t_last_row, median) = (imu.n, imu.t_first, imu.t_last, imu.median);
     let (mut dvl_rows, mut dvl_st) = read_dvl(&setup.dvl)?;
     let (mut depth_rows, mut depth_st) = match &setup.depth {
         Some(p) => {
@@ -646,17 +661,20 @@ pub fn run_logs(setup: &LogsSetup, mut epoch: impl FnMut(Option<&UpdateRecord>, 
         None => (Vec::new(), None),
     };
     // The clocks: every row onto the common clock (a zero offset leaves the times as read).
-    let off = setup.time_offsets;
-    if off.imu != 0.0 {
-        imu_rows.iter_mut().for_each(|r| r.t += off.imu);
-    }
     if off.dvl != 0.0 {
         dvl_rows.iter_mut().for_each(|r| r.t += off.dvl);
     }
     if off.depth != 0.0 {
         depth_rows.iter_mut().for_each(|r| r.t += off.depth);
     }
-    let dvl_clock = super::clock::estimate_dvl_offset(&imu_rows, &dvl_rows, &setup.nav.mounting, super::clock::MAX_OFFSET);
+    let dvl_clock = super::clock::estimate_dvl_offset_streamed(
+        n_imu,
+        (t_first_row, t_last_row, median),
+        || imu.rows(),
+        &dvl_rows,
+        &setup.nav.mounting,
+        super::clock::MAX_OFFSET,
+    )?;
     let (aid_rows, mut aid_st) = aid_events(setup)?;
     if let Some((b, r)) = setup.nav.beams.as_ref().and_then(|b| dvl_rows.iter().find(|r| r.beams.len() > b.directions.len()).map(|r| (b, r))) {
         return Err(log_error(
@@ -666,11 +684,12 @@ pub fn run_logs(setup: &LogsSetup, mut epoch: impl FnMut(Option<&UpdateRecord>, 
         ));
     }
     let mut dvl_per_beam = 0u64;
-    if imu_rows.len() < 4 {
+    if n_imu < 4 {
         return Err(log_error(&setup.imu, None, format!("{}: fewer than 4 usable IMU rows", setup.imu.display())));
     }
     // The IMU clock.
-    let (imu_events, bridged, dt_nominal) = imu_clock(&imu_rows, &mut imu_st, setup.rate, &setup.imu)?;
+    let ImuClockSummary { clock: mut imu_clock, first: imu_first, last: imu_last, bridged, dt_nominal } =
+        imu_clock_check(imu.rows()?, (n_imu, t_first_row, median), &mut imu_st, setup.rate, &setup.imu)?;
     let max_gap = setup.max_gap.unwrap_or(if setup.rate.is_some() { 5.0 * dt_nominal } else { 0.5f64.max(5.0 * dt_nominal) });
     let mut cfg = setup.nav.clone();
     // The engine bridges up to the configured gap (a gap is the missing rows' time plus the
@@ -678,9 +697,9 @@ pub fn run_logs(setup: &LogsSetup, mut epoch: impl FnMut(Option<&UpdateRecord>, 
     cfg.max_imu_gap = max_gap + dt_nominal * (1.0 + 1e-6);
     let (lat, lon, depth0) = setup.position;
     let depth0 = if depth0.is_finite() { depth0 } else { depth_rows.first().map(|d| d.depth).unwrap_or(0.0) };
-    let t_first = imu_events[0].0.t - imu_events[0].0.dt;
+    let t_first = imu_first.t - imu_first.dt;
     if let Some(window) = setup.attitude.window() {
-        if window >= imu_events.last().unwrap().0.t - t_first {
+        if window >= imu_last.t - t_first {
             invalid!("start.alignment", "`start.alignment` = {window} s needs between 2 IMU rows and the whole log");
         }
     }
@@ -715,15 +734,27 @@ pub fn run_logs(setup: &LogsSetup, mut epoch: impl FnMut(Option<&UpdateRecord>, 
     let mut dvl_gaps = Vec::new();
     let mut last_dvl_t: Option<f64> = None;
     let nominal = cfg.dvl.interval;
-    let (mut i, mut j, mut k, mut a) = (0usize, 0usize, 0usize, 0usize);
+    let (mut j, mut k, mut a) = (0usize, 0usize, 0usize);
     // Lines of the DVL rows that wait in the engine's queue, in order.
     let mut dvl_lines: std::collections::VecDeque<(u64, bool)> = std::collections::VecDeque::new();
     // The same for the fixes and ranges.
     let mut aid_lines: std::collections::VecDeque<(AidSource, u64, Option<Event>)> = std::collections::VecDeque::new();
     let mut aid_records = Vec::new();
-    let t_imu_end = imu_events.last().unwrap().0.t;
+    let t_imu_end = imu_last.t;
+    // The IMU rows through the clock, one event ahead (the rows it does not use were counted).
+    let mut imu_iter = imu.rows()?;
+    let mut next_imu = move || -> Result<Option<(ImuEvent, u64)>> {
+        for r in imu_iter.by_ref() {
+            let r = r?;
+            if let Ok(e) = imu_clock.event(&r) {
+                return Ok(Some((e, r.line)));
+            }
+        }
+        Ok(None)
+    };
+    let mut imu_next = next_imu()?;
     loop {
-        let ti = imu_events.get(i).map(|e| e.0.t).unwrap_or(f64::INFINITY);
+        let ti = imu_next.map(|e| e.0.t).unwrap_or(f64::INFINITY);
         let tk = depth_rows.get(k).map(|d| d.t).unwrap_or(f64::INFINITY);
         let tj = dvl_rows.get(j).map(|d| d.t).unwrap_or(f64::INFINITY);
         let ta = aid_rows.get(a).map(|e| e.0).unwrap_or(f64::INFINITY);
@@ -745,8 +776,8 @@ pub fn run_logs(setup: &LogsSetup, mut epoch: impl FnMut(Option<&UpdateRecord>, 
                 }
             }
         } else if ti <= tk && ti <= tj {
-            let (ev, line) = imu_events[i];
-            i += 1;
+            let (ev, line) = imu_next.expect("an IMU event is next");
+            imu_next = next_imu()?;
             match nav.imu(&ev) {
                 Ok(()) => {}
                 Err(NavError::Gap { gap, .. }) => return Err(log_error(
@@ -1041,72 +1072,226 @@ impl FixResiduals {
     }
 }
 
-/// IMU rows as engine events (with each row's line), by the configured clock; returns the
-/// events, the rows bridged after gaps and the nominal interval.
-fn imu_clock(rows: &[ImuRow], st: &mut LogStats, rate: Option<f64>, path: &Path) -> Result<(Vec<(ImuEvent, u64)>, usize, f64)> {
-    let mut out = Vec::with_capacity(rows.len());
-    let mut bridged = 0usize;
-    match rate {
-        Some(rate) => {
-            let dt = 1.0 / rate;
-            let t0 = rows[0].t;
-            // Grid times as whole multiples of dt where the grid is aligned with t = 0 (they
-            // then match the other logs' printed times exactly), else offsets from t0.
-            let k0 = (t0 / dt).round();
-            let aligned = ((t0 / dt) - k0).abs() < 1e-6;
-            let grid = |k: i64| if aligned { (k0 + k as f64) * dt } else { t0 + k as f64 * dt };
-            let mut k_prev: i64 = -1;
-            let mut off = 0usize;
-            for r in rows {
-                let kf = (r.t - t0) / dt;
+/// The IMU clock (module docs, "IMU clock") as a state machine over the rows in order: each
+/// row becomes its engine event, or the reason it is not used. The accounting pass
+/// ([`imu_clock_check`]) and the run each drive their own copy over the same rows, so the run
+/// needs no list of events.
+#[derive(Debug, Clone)]
+struct ImuClock {
+    /// `imu.rate` (None: the rows' own times).
+    rate: Option<f64>,
+    /// 1/rate, or the rows' median interval (the first row's without a rate).
+    dt: f64,
+    /// Grid origin: the first row's time; its index on the t = 0 grid; whether it is on it.
+    t0: f64,
+    k0: f64,
+    aligned: bool,
+    /// The previous used row's grid index (−1 before the first), or its time.
+    k_prev: i64,
+    prev: Option<f64>,
+    /// Rows on the grid whose predecessors were missing.
+    bridged: usize,
+}
+
+impl ImuClock {
+    fn new(rate: Option<f64>, t_first_row: f64, median: f64) -> ImuClock {
+        let dt = rate.map(|r| 1.0 / r).unwrap_or(median);
+        // Grid times as whole multiples of dt where the grid is aligned with t = 0 (they then
+        // match the other logs' printed times exactly), else offsets from t0.
+        let k0 = (t_first_row / dt).round();
+        let aligned = ((t_first_row / dt) - k0).abs() < 1e-6;
+        ImuClock { rate, dt, t0: t_first_row, k0, aligned, k_prev: -1, prev: None, bridged: 0 }
+    }
+
+    /// The event of row `r`, or why it is not used (reason, detail).
+    fn event(&mut self, r: &ImuRow) -> std::result::Result<ImuEvent, (&'static str, String)> {
+        match self.rate {
+            Some(rate) => {
+                let dt = self.dt;
+                let kf = (r.t - self.t0) / dt;
                 let k = kf.round() as i64;
-                if (kf - k as f64).abs() > 0.5 - 1e-9 || k <= k_prev {
-                    st.unuse(At::Line(r.line), "off the sample grid", format!("time {} s is not on the {rate} Hz grid after the previous row", r.t));
-                    off += 1;
-                    continue;
+                if (kf - k as f64).abs() > 0.5 - 1e-9 || k <= self.k_prev {
+                    return Err(("off the sample grid", format!("time {} s is not on the {rate} Hz grid after the previous row", r.t)));
                 }
-                if k_prev >= 0 && k - k_prev > 1 {
-                    bridged += 1;
+                if self.k_prev >= 0 && k - self.k_prev > 1 {
+                    self.bridged += 1;
                 }
-                out.push((ImuEvent::from_rates(grid(k), dt, &r.w, &r.f), r.line));
-                k_prev = k;
+                self.k_prev = k;
+                let t = if self.aligned { (self.k0 + k as f64) * dt } else { self.t0 + k as f64 * dt };
+                Ok(ImuEvent::from_rates(t, dt, &r.w, &r.f))
             }
-            if off as f64 > 0.05 * rows.len() as f64 {
-                let median = median_interval(rows);
-                invalid!(
-                    "imu.rate",
-                    "{}: {off} of {} IMU rows are off the grid of `imu.rate` = {rate} Hz (the rows' median interval is {:.6} s, {:.3} Hz): give the log's rate, or omit `imu.rate` to use the rows' own times",
-                    path.display(),
-                    rows.len(),
-                    median,
-                    1.0 / median
-                );
-            }
-            Ok((out, bridged, dt))
-        }
-        None => {
-            let median = median_interval(rows);
-            let mut prev: Option<f64> = None;
-            for r in rows {
-                let dt = match prev {
-                    None => median,
+            None => {
+                let dt = match self.prev {
+                    None => self.dt,
                     Some(p) => r.t - p,
                 };
                 if !(dt > 0.0) {
-                    st.unuse(At::Line(r.line), "time not increasing", format!("time {} s is not after the previous row", r.t));
-                    continue;
+                    return Err(("time not increasing", format!("time {} s is not after the previous row", r.t)));
                 }
-                out.push((ImuEvent::from_rates(r.t, dt, &r.w, &r.f), r.line));
-                prev = Some(r.t);
+                self.prev = Some(r.t);
+                Ok(ImuEvent::from_rates(r.t, dt, &r.w, &r.f))
             }
-            Ok((out, bridged, median))
         }
     }
 }
 
-/// The median time between consecutive rows (at least 2 rows).
-fn median_interval(rows: &[ImuRow]) -> f64 {
-    let mut d: Vec<f64> = rows.windows(2).map(|w| w[1].t - w[0].t).collect();
-    d.sort_by(f64::total_cmp);
-    d[d.len() / 2]
+/// What the IMU clock makes of a log, found before the run.
+struct ImuClockSummary {
+    /// The clock at the first row (the run drives it).
+    clock: ImuClock,
+    /// The first and the last event.
+    first: ImuEvent,
+    last: ImuEvent,
+    /// Rows bridged after gaps.
+    bridged: usize,
+    /// The nominal interval, s.
+    dt_nominal: f64,
+}
+
+/// Run the IMU clock over the rows once, counting each row it does not use (in `st`, in row
+/// order), and refuse a rate that does not match the log (more than 5 % of the rows off its
+/// grid). At least 2 rows.
+fn imu_clock_check(
+    rows: impl Iterator<Item = Result<ImuRow>>,
+    (n, t_first_row, median): (usize, f64, f64),
+    st: &mut LogStats,
+    rate: Option<f64>,
+    path: &Path,
+) -> Result<ImuClockSummary> {
+    let clock = ImuClock::new(rate, t_first_row, median);
+    let mut c = clock.clone();
+    let (mut first, mut last, mut off) = (None, None, 0usize);
+    for r in rows {
+        let r = r?;
+        match c.event(&r) {
+            Ok(e) => {
+                first.get_or_insert(e);
+                last = Some(e);
+            }
+            Err((reason, detail)) => {
+                st.unuse(At::Line(r.line), reason, detail);
+                off += 1;
+            }
+        }
+    }
+    if let Some(rate) = rate {
+        if off as f64 > 0.05 * n as f64 {
+            invalid!(
+                "imu.rate",
+                "{}: {off} of {} IMU rows are off the grid of `imu.rate` = {rate} Hz (the rows' median interval is {:.6} s, {:.3} Hz): give the log's rate, or omit `imu.rate` to use the rows' own times",
+                path.display(),
+                n,
+                median,
+                1.0 / median
+            );
+        }
+    }
+    // The first row is used (on the grid at k = 0, or with the median interval) unless the
+    // offset made the times equal.
+    let (Some(first), Some(last)) = (first, last) else {
+        return Err(log_error(path, None, format!("{}: no IMU row with an increasing time", path.display())));
+    };
+    Ok(ImuClockSummary { dt_nominal: clock.dt, clock, first, last, bridged: c.bridged })
+}
+
+/// The IMU log as the run reads it: a regular file is read again from its start for each
+/// pass (its rows are never all in memory); anything else (a FIFO, a device) cannot be read
+/// twice, so its rows are kept from the first reading.
+struct ImuSource<'a> {
+    path: &'a Path,
+    /// `imu.time_offset`, s, added to each row's time (not when 0: the times as read).
+    offset: f64,
+    /// The rows, when the log is not a regular file.
+    memory: Option<Vec<ImuRow>>,
+    /// From the first reading: the reader's accounting, the rows, the first and last row's
+    /// times and the median interval between rows (NaN with fewer than 2 rows).
+    st: LogStats,
+    n: usize,
+    t_first: f64,
+    t_last: f64,
+    median: f64,
+}
+
+impl<'a> ImuSource<'a> {
+    /// Read the log once (the reader's errors and accounting, [`crate::formats::logs::read_imu`]).
+    fn open(path: &'a Path, offset: f64) -> Result<ImuSource<'a>> {
+        let regular = std::fs::metadata(path).map(|m| m.is_file()).unwrap_or(false);
+        let mut rdr = ImuReader::open_path(path)?;
+        let mut memory = (!regular).then(Vec::new);
+        let (mut n, mut t_first, mut t_last) = (0usize, f64::NAN, f64::NAN);
+        let mut intervals = MedianOfIntervals::default();
+        while let Some(mut r) = rdr.next_row()? {
+            if offset != 0.0 {
+                r.t += offset;
+            }
+            if n == 0 {
+                t_first = r.t;
+            } else {
+                intervals.push(r.t - t_last);
+            }
+            t_last = r.t;
+            n += 1;
+            if let Some(m) = memory.as_mut() {
+                m.push(r);
+            }
+        }
+        let median = intervals.median();
+        Ok(ImuSource { path, offset, memory, st: rdr.st, n, t_first, t_last, median })
+    }
+
+    /// The rows from the first, again (the reader's rejections are not counted again).
+    fn rows(&self) -> Result<Box<dyn Iterator<Item = Result<ImuRow>> + '_>> {
+        if let Some(m) = &self.memory {
+            return Ok(Box::new(m.iter().map(|r| Ok(*r))));
+        }
+        let mut rdr = ImuReader::open_path(self.path)?;
+        let offset = self.offset;
+        Ok(Box::new(std::iter::from_fn(move || rdr.next_row().transpose()).map(move |r| {
+            r.map(|mut r| {
+                if offset != 0.0 {
+                    r.t += offset;
+                }
+                r
+            })
+        })))
+    }
+}
+
+/// The median of the intervals between rows, as `sort` then the element at n/2 gives it, from
+/// the count of each distinct interval (a log on a clock has few distinct intervals; a
+/// jittered one as many as rows: then this holds them all, 2 × 8 bytes and a tree node each).
+#[derive(Default)]
+struct MedianOfIntervals {
+    counts: std::collections::BTreeMap<u64, u64>,
+    n: u64,
+}
+
+impl MedianOfIntervals {
+    /// The key ordering like f64::total_cmp.
+    fn key(x: f64) -> u64 {
+        let b = x.to_bits();
+        if b >> 63 == 1 {
+            !b
+        } else {
+            b | 1 << 63
+        }
+    }
+
+    fn push(&mut self, x: f64) {
+        *self.counts.entry(Self::key(x)).or_default() += 1;
+        self.n += 1;
+    }
+
+    /// The element at n/2 of the sorted intervals (NaN when there is none).
+    fn median(&self) -> f64 {
+        let mut rank = self.n / 2;
+        for (&k, &c) in &self.counts {
+            if rank < c {
+                let b = if k >> 63 == 1 { k & !(1 << 63) } else { !k };
+                return f64::from_bits(b);
+            }
+            rank -= c;
+        }
+        f64::NAN
+    }
 }

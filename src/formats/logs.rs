@@ -168,10 +168,10 @@ pub struct HeadingRow {
 }
 
 /// The directives, the header and the CSV reader positioned at the first data row.
-struct Opened {
+struct Opened<R: std::io::BufRead> {
     directives: BTreeMap<String, (String, u64)>,
     header: Vec<String>,
-    rows: Vec<(u64, Result<csv::StringRecord, String>)>,
+    rows: Rows<R>,
     name: String,
 }
 
@@ -181,27 +181,145 @@ fn bad(name: &str, line: Option<u64>, message: String) -> Error {
     Error::Parse { what: name.to_string(), line, message }
 }
 
-fn read(path: &Path) -> Result<(String, Vec<u8>)> {
-    let name = path.display().to_string();
-    let bytes = super::bounded::read_text_bytes(path, super::bounded::MAX_LINE, super::bounded::MAX_TEXT_FILE)?;
-    Ok((name, bytes))
+/// A log's bytes one line at a time, as [`std::io::Read`] for the CSV reader: never more than
+/// one line (≤ [`super::bounded::MAX_LINE`]) held, whatever the file's length. With `checks`
+/// (a file: [`read`]) each line passes the checks of [`super::bounded::read_text_bytes`] as it
+/// is read — not longer than the line limit, no NUL byte, the file within
+/// [`super::bounded::MAX_TEXT_FILE`] — with the same messages (file, line, byte offset), and a
+/// byte-order mark at the start is dropped; the first failure is kept in `err` and the CSV
+/// reader sees an I/O error. Without (the bytes given to a `parse_*` function) the lines are
+/// passed on as they are.
+struct Lines<R> {
+    src: R,
+    name: String,
+    /// The current line and how much of it the CSV reader took.
+    line: Vec<u8>,
+    pos: usize,
+    line_no: u64,
+    offset: u64,
+    checks: bool,
+    eof: bool,
+    err: Option<Error>,
 }
 
-fn open(name: &str, bytes: &[u8], expect: &[&str]) -> Result<Opened> {
+impl<R: std::io::BufRead> Lines<R> {
+    fn new(src: R, name: &str, checks: bool) -> Lines<R> {
+        Lines { src, name: name.to_string(), line: Vec::new(), pos: 0, line_no: 0, offset: 0, checks, eof: false, err: None }
+    }
+
+    /// Replace the current line by the next (empty at the end of the stream).
+    fn next_line(&mut self) -> Result<()> {
+        use super::bounded::{read_line_bounded, MAX_LINE, MAX_TEXT_FILE};
+        self.line.clear();
+        self.pos = 0;
+        if self.eof {
+            return Ok(());
+        }
+        let name = &self.name;
+        let max = if self.checks { MAX_LINE } else { usize::MAX };
+        let mut over = false;
+        let io = |e: std::io::Error| Error::Parse { what: name.clone(), line: None, message: format!("{name}: read error: {e}") };
+        let (n, _) = read_line_bounded(&mut self.src, &mut self.line, max, &mut over).map_err(io)?;
+        if n == 0 {
+            self.eof = true;
+            return Ok(());
+        }
+        self.line_no += 1;
+        if !self.checks {
+            return Ok(());
+        }
+        let line_no = self.line_no;
+        if over {
+            return Err(bad(name, Some(line_no), format!("{name} line {line_no} (byte {}): longer than {MAX_LINE} bytes: not a text log", self.offset)));
+        }
+        if self.offset == 0 && self.line.starts_with(b"\xEF\xBB\xBF") {
+            self.line.drain(..3);
+            self.offset += 3;
+        }
+        if let Some(i) = self.line.iter().position(|&c| c == 0) {
+            return Err(bad(name, Some(line_no), format!("{name} line {line_no} (byte {}): a NUL byte: binary data, not a text log", self.offset + i as u64)));
+        }
+        self.offset += self.line.len() as u64;
+        if self.offset > MAX_TEXT_FILE {
+            return Err(bad(name, Some(line_no), format!("{name}: more than {MAX_TEXT_FILE} bytes (at line {line_no}): larger than a log this reader holds in memory")));
+        }
+        Ok(())
+    }
+}
+
+impl<R: std::io::BufRead> std::io::Read for Lines<R> {
+    fn read(&mut self, out: &mut [u8]) -> std::io::Result<usize> {
+        if self.err.is_some() {
+            return Err(std::io::Error::other("log read stopped"));
+        }
+        if self.pos == self.line.len() {
+            if let Err(e) = self.next_line() {
+                self.err = Some(e);
+                return Err(std::io::Error::other("log read stopped"));
+            }
+        }
+        let n = out.len().min(self.line.len() - self.pos);
+        out[..n].copy_from_slice(&self.line[self.pos..self.pos + n]);
+        self.pos += n;
+        Ok(n)
+    }
+}
+
+/// The data rows of an opened log, read as they are asked for: (line, the record or why it is
+/// unreadable); an error when the file fails the line checks ([`Lines`]).
+struct Rows<R> {
+    it: csv::StringRecordsIntoIter<Lines<R>>,
+    /// Lines before the CSV reader's first (the directives).
+    line_no: u64,
+    peeked: Option<(u64, std::result::Result<csv::StringRecord, String>)>,
+}
+
+impl<R: std::io::BufRead> Iterator for Rows<R> {
+    type Item = Result<(u64, std::result::Result<csv::StringRecord, String>)>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        if let Some(p) = self.peeked.take() {
+            return Some(Ok(p));
+        }
+        let r = self.it.next()?;
+        if let Some(e) = self.it.reader_mut().get_mut().err.take() {
+            return Some(Err(e));
+        }
+        Some(Ok(match r {
+            Ok(rec) => (rec.position().map(|p| p.line() + self.line_no).unwrap_or(0), Ok(rec)),
+            Err(e) => (e.position().map(|p| p.line() + self.line_no).unwrap_or(0), Err(e.to_string())),
+        }))
+    }
+}
+
+fn read(path: &Path) -> Result<(String, Lines<std::io::BufReader<std::fs::File>>)> {
+    let name = path.display().to_string();
+    let f = std::fs::File::open(path).map_err(|e| Error::io("read", path, e))?;
+    Ok((name.clone(), Lines::new(std::io::BufReader::with_capacity(64 << 10, f), &name, true)))
+}
+
+/// Open a log given as bytes (the `parse_*` functions): no line checks.
+fn lines_of<'a>(name: &str, bytes: &'a [u8]) -> Lines<&'a [u8]> {
+    Lines::new(bytes, name, false)
+}
+
+fn open<R: std::io::BufRead>(name: &str, mut src: Lines<R>, expect: &[&str]) -> Result<Opened<R>> {
     let name = name.to_string();
+    src.next_line()?;
     // A UTF-8 byte-order mark (spreadsheet exports) is not part of the first directive.
-    let bytes = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes);
-    if bytes.is_empty() {
+    if src.line.starts_with(b"\xEF\xBB\xBF") {
+        src.line.drain(..3);
+    }
+    if src.line.is_empty() {
         return Err(bad(&name, None, format!("{name}: empty file")));
     }
     // Directives: leading lines starting with '#'.
     let mut directives = BTreeMap::new();
-    let mut pos = 0usize;
     let mut line_no = 0u64;
-    while pos < bytes.len() && bytes[pos] == b'#' {
-        let end = bytes[pos..].iter().position(|&b| b == b'\n').map(|e| pos + e).unwrap_or(bytes.len());
+    while src.line.first() == Some(&b'#') {
         line_no += 1;
-        let text = String::from_utf8_lossy(&bytes[pos + 1..end]).trim().to_string();
+        let end = src.line.iter().position(|&b| b == b'\n').unwrap_or(src.line.len());
+        let text = String::from_utf8_lossy(&src.line[1..end]).trim().to_string();
         if let Some((k, v)) = text.split_once('=') {
             let k = k.trim().to_ascii_lowercase();
             let v = v.trim().trim_matches('"').to_string();
@@ -209,14 +327,18 @@ fn open(name: &str, bytes: &[u8], expect: &[&str]) -> Result<Opened> {
                 return Err(bad(&name, Some(line_no), format!("{name} line {line_no}: `{k}` declared twice")));
             }
         }
-        pos = end + 1;
+        src.next_line()?;
     }
-    if pos >= bytes.len() {
+    if src.line.is_empty() {
         return Err(bad(&name, None, format!("{name}: no header row after the `#` directives (expected `{}`)", expect.join(","))));
     }
-    let mut rdr = csv::ReaderBuilder::new().has_headers(false).flexible(true).quoting(false).trim(csv::Trim::All).from_reader(&bytes[pos..]);
-    let mut it = rdr.records();
-    let header: Vec<String> = match it.next() {
+    let rdr = csv::ReaderBuilder::new().has_headers(false).flexible(true).quoting(false).trim(csv::Trim::All).from_reader(src);
+    let mut it = rdr.into_records();
+    let first = it.next();
+    if let Some(e) = it.reader_mut().get_mut().err.take() {
+        return Err(e);
+    }
+    let header: Vec<String> = match first {
         Some(Ok(h)) => h.iter().map(|s| s.to_ascii_lowercase()).collect(),
         Some(Err(e)) => return Err(bad(&name, Some(line_no + 1), format!("{name} line {}: unreadable header row: {e}", line_no + 1))),
         None => return Err(bad(&name, None, format!("{name}: no header row"))),
@@ -225,26 +347,15 @@ fn open(name: &str, bytes: &[u8], expect: &[&str]) -> Result<Opened> {
     if header.len() < expect.len() || header[..expect.len()] != *expect {
         return Err(bad(&name, Some(header_line), format!("{name} line {header_line}: header is `{}`, expected it to start with `{}`", header.join(","), expect.join(","))));
     }
-    let mut rows = Vec::new();
-    for r in it {
-        match r {
-            Ok(rec) => {
-                let l = rec.position().map(|p| p.line() + line_no).unwrap_or(0);
-                rows.push((l, Ok(rec)));
-            }
-            Err(e) => {
-                let l = e.position().map(|p| p.line() + line_no).unwrap_or(0);
-                rows.push((l, Err(e.to_string())));
-            }
-        }
-    }
-    if rows.is_empty() {
-        return Err(bad(&name, None, format!("{name}: header but no data rows")));
+    let mut rows = Rows { it, line_no, peeked: None };
+    match rows.next() {
+        None => return Err(bad(&name, None, format!("{name}: header but no data rows"))),
+        Some(r) => rows.peeked = Some(r?),
     }
     Ok(Opened { directives, header, rows, name })
 }
 
-impl Opened {
+impl<R: std::io::BufRead> Opened<R> {
     fn directive(&self, key: &str) -> Result<(&str, u64)> {
         self.directives
             .get(key)
@@ -323,46 +434,93 @@ fn check_time(t: f64, last: Option<f64>) -> Result<(), (&'static str, String)> {
 
 /// Read an IMU log: the rows accepted and the accounting of the rest.
 pub fn read_imu(path: &Path) -> Result<(Vec<ImuRow>, LogStats)> {
-    let (name, bytes) = read(path)?;
-    parse_imu(&name, &bytes)
+    let (name, lines) = read(path)?;
+    imu_rows(&name, lines)
 }
 
 /// [`read_imu`] of a file's bytes; `name` is used in messages.
 pub fn parse_imu(name: &str, bytes: &[u8]) -> Result<(Vec<ImuRow>, LogStats)> {
-    let head = ["time_s", "wx", "wy", "wz", "fx", "fy", "fz"];
-    let o = open(name, bytes, &head)?;
-    let frame = o.frame()?;
-    let ku = o.unit("angular_rate_unit", Dim::AngularRate)?;
-    let kf = o.unit("specific_force_unit", Dim::Acceleration)?;
-    let mut st = LogStats::new(o.name.clone());
-    let mut out = Vec::with_capacity(o.rows.len());
-    let mut last = None;
-    for (line, r) in &o.rows {
-        st.records_read += 1;
-        let Some(x) = numeric_row(&mut st, *line, r, head.len(), &o.header, last) else { continue };
-        let w = frame.to_rfu([x[1] * ku, x[2] * ku, x[3] * ku]);
-        let f = frame.to_rfu([x[4] * kf, x[5] * kf, x[6] * kf]);
-        if w.norm() > MAX_RATE || f.norm() > MAX_FORCE {
-            st.reject(At::Line(*line), "value out of range", format!("|ω| {:.3} rad/s or |f| {:.1} m/s² beyond {MAX_RATE} rad/s / {MAX_FORCE} m/s²", w.norm(), f.norm()));
-            continue;
-        }
-        last = Some(x[0]);
-        st.records_used += 1;
-        out.push(ImuRow { t: x[0], w, f, line: *line });
+    imu_rows(name, lines_of(name, bytes))
+}
+
+fn imu_rows<R: std::io::BufRead>(name: &str, src: Lines<R>) -> Result<(Vec<ImuRow>, LogStats)> {
+    let mut rdr = ImuReader::open(name, src)?;
+    let mut out = Vec::new();
+    while let Some(r) = rdr.next_row()? {
+        out.push(r);
     }
-    Ok((out, st))
+    Ok((out, rdr.st))
+}
+
+/// An IMU log read one row at a time (the memory does not grow with the log): the rows
+/// [`read_imu`] returns, in order, with the same accounting in `st` when the end is reached.
+pub struct ImuReader<R: std::io::BufRead = std::io::BufReader<std::fs::File>> {
+    o: Opened<R>,
+    frame: Frame,
+    ku: f64,
+    kf: f64,
+    last: Option<f64>,
+    /// The accounting of the rows read so far.
+    pub st: LogStats,
+}
+
+impl ImuReader {
+    /// Open the IMU log at `path` (directives and header checked; errors as [`read_imu`]'s).
+    pub fn open_path(path: &Path) -> Result<ImuReader> {
+        let (name, lines) = read(path)?;
+        ImuReader::open(&name, lines)
+    }
+}
+
+impl<R: std::io::BufRead> ImuReader<R> {
+    fn open(name: &str, src: Lines<R>) -> Result<ImuReader<R>> {
+        let head = ["time_s", "wx", "wy", "wz", "fx", "fy", "fz"];
+        let o = open(name, src, &head)?;
+        let frame = o.frame()?;
+        let ku = o.unit("angular_rate_unit", Dim::AngularRate)?;
+        let kf = o.unit("specific_force_unit", Dim::Acceleration)?;
+        let st = LogStats::new(o.name.clone());
+        Ok(ImuReader { o, frame, ku, kf, last: None, st })
+    }
+
+    /// The next row accepted (the rejected ones are counted in `st` on the way), `None` at the
+    /// end of the log.
+    pub fn next_row(&mut self) -> Result<Option<ImuRow>> {
+        const NCOL: usize = 7;
+        let (frame, ku, kf) = (self.frame, self.ku, self.kf);
+        let st = &mut self.st;
+        while let Some(row) = self.o.rows.next() {
+            let (line, r) = &row?;
+            st.records_read += 1;
+            let Some(x) = numeric_row(st, *line, r, NCOL, &self.o.header, self.last) else { continue };
+            let w = frame.to_rfu([x[1] * ku, x[2] * ku, x[3] * ku]);
+            let f = frame.to_rfu([x[4] * kf, x[5] * kf, x[6] * kf]);
+            if w.norm() > MAX_RATE || f.norm() > MAX_FORCE {
+                st.reject(At::Line(*line), "value out of range", format!("|ω| {:.3} rad/s or |f| {:.1} m/s² beyond {MAX_RATE} rad/s / {MAX_FORCE} m/s²", w.norm(), f.norm()));
+                continue;
+            }
+            self.last = Some(x[0]);
+            st.records_used += 1;
+            return Ok(Some(ImuRow { t: x[0], w, f, line: *line }));
+        }
+        Ok(None)
+    }
 }
 
 /// Read a DVL log: the rows accepted and the accounting of the rest.
 pub fn read_dvl(path: &Path) -> Result<(Vec<DvlRow>, LogStats)> {
-    let (name, bytes) = read(path)?;
-    parse_dvl(&name, &bytes)
+    let (name, lines) = read(path)?;
+    dvl_rows(&name, lines)
 }
 
 /// [`read_dvl`] of a file's bytes; `name` is used in messages.
 pub fn parse_dvl(name: &str, bytes: &[u8]) -> Result<(Vec<DvlRow>, LogStats)> {
+    dvl_rows(name, lines_of(name, bytes))
+}
+
+fn dvl_rows<R: std::io::BufRead>(name: &str, src: Lines<R>) -> Result<(Vec<DvlRow>, LogStats)> {
     let head = ["time_s", "vx", "vy", "vz", "valid"];
-    let o = open(name, bytes, &head)?;
+    let o = open(name, src, &head)?;
     let frame = o.frame()?;
     let kv = o.unit("velocity_unit", Dim::Velocity)?;
     let n_beams = o.header.len() - head.len();
@@ -373,9 +531,10 @@ pub fn parse_dvl(name: &str, bytes: &[u8]) -> Result<(Vec<DvlRow>, LogStats)> {
     }
     let ncol = o.header.len();
     let mut st = LogStats::new(o.name.clone());
-    let mut out = Vec::with_capacity(o.rows.len());
+    let mut out = Vec::new();
     let mut last = None;
-    for (line, r) in &o.rows {
+    for row in o.rows {
+        let (line, r) = &row?;
         st.records_read += 1;
         let rec = match r {
             Ok(r) => r,
@@ -447,19 +606,24 @@ pub fn parse_dvl(name: &str, bytes: &[u8]) -> Result<(Vec<DvlRow>, LogStats)> {
 
 /// Read a depth log: the rows accepted and the accounting of the rest.
 pub fn read_depth(path: &Path) -> Result<(Vec<DepthRow>, LogStats)> {
-    let (name, bytes) = read(path)?;
-    parse_depth(&name, &bytes)
+    let (name, lines) = read(path)?;
+    depth_rows(&name, lines)
 }
 
 /// [`read_depth`] of a file's bytes; `name` is used in messages.
 pub fn parse_depth(name: &str, bytes: &[u8]) -> Result<(Vec<DepthRow>, LogStats)> {
+    depth_rows(name, lines_of(name, bytes))
+}
+
+fn depth_rows<R: std::io::BufRead>(name: &str, src: Lines<R>) -> Result<(Vec<DepthRow>, LogStats)> {
     let head = ["time_s", "depth"];
-    let o = open(name, bytes, &head)?;
+    let o = open(name, src, &head)?;
     let kd = o.unit("depth_unit", Dim::Length)?;
     let mut st = LogStats::new(o.name.clone());
-    let mut out = Vec::with_capacity(o.rows.len());
+    let mut out = Vec::new();
     let mut last = None;
-    for (line, r) in &o.rows {
+    for row in o.rows {
+        let (line, r) = &row?;
         st.records_read += 1;
         let Some(x) = numeric_row(&mut st, *line, r, head.len(), &o.header, last) else { continue };
         let d = x[1] * kd;
@@ -476,8 +640,8 @@ pub fn parse_depth(name: &str, bytes: &[u8]) -> Result<(Vec<DepthRow>, LogStats)
 
 /// Read a position-fix log (USBL or GPS): the rows accepted and the accounting of the rest.
 pub fn read_fixes(path: &Path) -> Result<(Vec<FixRow>, LogStats)> {
-    let (name, bytes) = read(path)?;
-    parse_fixes(&name, &bytes)
+    let (name, lines) = read(path)?;
+    fixes_rows(&name, lines)
 }
 
 /// Latitude within ±90°, σ positive.
@@ -493,14 +657,19 @@ fn check_fix(lat: f64, sigmas: &[f64]) -> Result<(), (&'static str, String)> {
 
 /// [`read_fixes`] of a file's bytes; `name` is used in messages.
 pub fn parse_fixes(name: &str, bytes: &[u8]) -> Result<(Vec<FixRow>, LogStats)> {
+    fixes_rows(name, lines_of(name, bytes))
+}
+
+fn fixes_rows<R: std::io::BufRead>(name: &str, src: Lines<R>) -> Result<(Vec<FixRow>, LogStats)> {
     let head = ["time_s", "lat", "lon", "sigma_north", "sigma_east"];
-    let o = open(name, bytes, &head)?;
+    let o = open(name, src, &head)?;
     let ka = o.unit("angle_unit", Dim::Angle)?;
     let kl = o.unit("length_unit", Dim::Length)?;
     let mut st = LogStats::new(o.name.clone());
-    let mut out = Vec::with_capacity(o.rows.len());
+    let mut out = Vec::new();
     let mut last = None;
-    for (line, r) in &o.rows {
+    for row in o.rows {
+        let (line, r) = &row?;
         st.records_read += 1;
         let Some(x) = numeric_row(&mut st, *line, r, head.len(), &o.header, last) else { continue };
         let row = FixRow { t: x[0], lat: x[1] * ka, lon: x[2] * ka, sigma_north: x[3] * kl, sigma_east: x[4] * kl, line: *line };
@@ -517,14 +686,18 @@ pub fn parse_fixes(name: &str, bytes: &[u8]) -> Result<(Vec<FixRow>, LogStats)> 
 
 /// Read a beacon-range log: the rows accepted and the accounting of the rest.
 pub fn read_ranges(path: &Path) -> Result<(Vec<RangeRow>, LogStats)> {
-    let (name, bytes) = read(path)?;
-    parse_ranges(&name, &bytes)
+    let (name, lines) = read(path)?;
+    ranges_rows(&name, lines)
 }
 
 /// [`read_ranges`] of a file's bytes; `name` is used in messages.
 pub fn parse_ranges(name: &str, bytes: &[u8]) -> Result<(Vec<RangeRow>, LogStats)> {
+    ranges_rows(name, lines_of(name, bytes))
+}
+
+fn ranges_rows<R: std::io::BufRead>(name: &str, src: Lines<R>) -> Result<(Vec<RangeRow>, LogStats)> {
     let head = ["time_s", "beacon_lat", "beacon_lon", "beacon_depth"];
-    let o = open(name, bytes, &head)?;
+    let o = open(name, src, &head)?;
     let tail: Vec<&str> = o.header[head.len()..].iter().map(String::as_str).collect();
     let travel_time = match tail[..] {
         ["range", "sigma"] => false,
@@ -555,9 +728,10 @@ pub fn parse_ranges(name: &str, bytes: &[u8]) -> Result<(Vec<RangeRow>, LogStats
     };
     let ncol = head.len() + 2;
     let mut st = LogStats::new(o.name.clone());
-    let mut out = Vec::with_capacity(o.rows.len());
+    let mut out = Vec::new();
     let mut last = None;
-    for (line, r) in &o.rows {
+    for row in o.rows {
+        let (line, r) = &row?;
         st.records_read += 1;
         let Some(x) = numeric_row(&mut st, *line, r, ncol, &o.header, last) else { continue };
         let row = RangeRow { t: x[0], beacon_lat: x[1] * ka, beacon_lon: x[2] * ka, beacon_depth: x[3] * kl, range: x[4] * k_range, sigma: x[5] * kl, line: *line };
@@ -578,23 +752,28 @@ pub fn parse_ranges(name: &str, bytes: &[u8]) -> Result<(Vec<RangeRow>, LogStats
 
 /// Read a heading log: the rows accepted and the accounting of the rest.
 pub fn read_headings(path: &Path) -> Result<(Vec<HeadingRow>, LogStats)> {
-    let (name, bytes) = read(path)?;
-    parse_headings(&name, &bytes)
+    let (name, lines) = read(path)?;
+    headings_rows(&name, lines)
 }
 
 /// [`read_headings`] of a file's bytes; `name` is used in messages.
 pub fn parse_headings(name: &str, bytes: &[u8]) -> Result<(Vec<HeadingRow>, LogStats)> {
+    headings_rows(name, lines_of(name, bytes))
+}
+
+fn headings_rows<R: std::io::BufRead>(name: &str, src: Lines<R>) -> Result<(Vec<HeadingRow>, LogStats)> {
     let head = ["time_s", "heading_deg"];
-    let o = open(name, bytes, &head)?;
+    let o = open(name, src, &head)?;
     let flag = match o.header[head.len()..].iter().map(String::as_str).collect::<Vec<_>>()[..] {
         [] => false,
         ["magnetic"] => true,
         _ => return Err(bad(&o.name, None, format!("{}: header is `{}`, expected `time_s,heading_deg` or `time_s,heading_deg,magnetic`", o.name, o.header.join(",")))),
     };
     let mut st = LogStats::new(o.name.clone());
-    let mut out = Vec::with_capacity(o.rows.len());
+    let mut out = Vec::new();
     let mut last = None;
-    for (line, r) in &o.rows {
+    for row in o.rows {
+        let (line, r) = &row?;
         st.records_read += 1;
         // The flag column as a number 1/0, or true/false.
         let r2: Result<csv::StringRecord, String>;

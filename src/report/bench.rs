@@ -399,13 +399,18 @@ fn pd0_rows(path: &Path, secs: f64, bandwidth: f64) -> Result<Vec<BenchRow>> {
     );
     // The `pd0` command's work: decode, then one CSV row per ensemble (to a sink).
     let t_csv = time_per_call(secs, || {
+        // As the command writes them (crate::report::pd0::write_table): rows into a reused
+        // buffer, emptied every MiB.
         let p = crate::formats::pd0::decode(black_box(&bytes));
-        let mut w = csv::Writer::from_writer(std::io::sink());
-        let _ = w.write_record(crate::report::pd0::COLUMNS);
+        let mut buf = Vec::with_capacity((1 << 20) + 4096);
         for e in &p.ensembles {
-            let _ = w.write_record(crate::report::pd0::ensemble_row(e));
+            crate::report::pd0::push_ensemble_row(&mut buf, e);
+            if buf.len() >= 1 << 20 {
+                black_box(&buf);
+                buf.clear();
+            }
         }
-        let _ = w.flush();
+        black_box(&buf);
     });
     let with_csv = row(
         "PD0 decode + CSV rows (`auvnav pd0`)",

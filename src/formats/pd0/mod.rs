@@ -677,20 +677,27 @@ pub fn read_path(path: &std::path::Path, scan_limit: Option<u64>) -> crate::erro
     }
     let p = Reader::new(f, scan_limit).read_all().with_context(|| format!("in PD0 file {name}"))?;
     if p.ensembles.is_empty() {
-        let total = p.stats.bytes_total;
-        let why = match (total, p.stats.truncated, p.stats.rejections.first()) {
-            (0, _, _) => "the file is empty".to_string(),
-            (_, _, Some((off, reason))) => format!("first candidate rejected at byte {off}: {reason}"),
-            (_, Some(t), _) => format!("only a truncated ensemble at byte {} ({} of {} bytes)", t.offset, t.available, t.needed),
-            _ => "no 7F 7F ensemble header found".to_string(),
-        };
-        return Err(crate::error::Error::Parse {
-            what: name.clone(),
-            line: None,
-            message: format!("{name}: no checksum-valid PD0 ensemble in {total} bytes ({why})"),
-        });
+        return Err(no_ensemble_error(&name, &p.stats));
     }
     Ok(p)
+}
+
+/// The error of a file read to its end without a checksum-valid ensemble (`name` is the file,
+/// `s` the reader's accounting): why, with the byte offset of the first rejection or of the
+/// truncated ensemble.
+pub fn no_ensemble_error(name: &str, s: &DecodeStats) -> crate::error::Error {
+    let total = s.bytes_total;
+    let why = match (total, s.truncated, s.rejections.first()) {
+        (0, _, _) => "the file is empty".to_string(),
+        (_, _, Some((off, reason))) => format!("first candidate rejected at byte {off}: {reason}"),
+        (_, Some(t), _) => format!("only a truncated ensemble at byte {} ({} of {} bytes)", t.offset, t.available, t.needed),
+        _ => "no 7F 7F ensemble header found".to_string(),
+    };
+    crate::error::Error::Parse {
+        what: name.to_string(),
+        line: None,
+        message: format!("{name}: no checksum-valid PD0 ensemble in {total} bytes ({why})"),
+    }
 }
 
 /// Decode the blocks of one checksum-valid ensemble (`e` = its `nbytes` bytes).

@@ -1,0 +1,181 @@
+//! CSV logs in bounded memory (issue 9, "Bounded memory on every input"; issue 10, "Make every
+//! long job stream"): `auvnav process CONFIG.toml` reads the IMU log row by row, several times,
+//! never all of it (crate::formats::log_source, "Memory"), and `auvnav pd0` writes each
+//! ensemble's row as it is decoded.
+//!
+//! Oracles: the kernel's count of the child's peak resident memory (`ru_maxrss` from wait4) at
+//! two log lengths ten times apart, which must not grow with the length (the whole-log reader
+//! took 41 MB at 1e5 rows and 347 MB at 1e6); the same run with the IMU log given as a FIFO —
+//! which cannot be read twice, so its rows are kept in memory from one reading — against the
+//! regular file read six times: the same track and summary, byte for byte; and the PD0 table
+//! of a file made of many copies of a recorded one, whose rows must be the copies' rows.
+
+use std::io::Write;
+use std::path::Path;
+
+fn bin() -> &'static str {
+    env!("CARGO_BIN_EXE_auvnav")
+}
+
+/// Peak resident memory (kB) and exit code of `auvnav ARGS`, stdout to `stdout`.
+fn peak_rss_kb(args: &[&str], stdout: &Path) -> (i64, i32) {
+    let child = std::process::Command::new(bin())
+        .args(args)
+        .stdout(std::fs::File::create(stdout).unwrap())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut status = 0;
+    // SAFETY: a zeroed rusage is a valid value of the plain C struct; wait4 on our own child.
+    let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
+    let pid = unsafe { libc::wait4(child.id() as libc::pid_t, &mut status, 0, &mut usage) };
+    assert_eq!(pid, child.id() as libc::pid_t);
+    assert!(libc::WIFEXITED(status), "auvnav {args:?}: status {status}");
+    (usage.ru_maxrss, libc::WEXITSTATUS(status))
+}
+
+/// An at-rest IMU log of `rows` rows at 100 Hz with a slow oscillation of the forward specific
+/// force, a 1 Hz DVL log and their configuration, in `dir`.
+fn write_logs(dir: &Path, rows: usize) {
+    std::fs::create_dir_all(dir).unwrap();
+    let mut imu = std::io::BufWriter::new(std::fs::File::create(dir.join("imu.csv")).unwrap());
+    writeln!(imu, "# frame = rfu\n# angular_rate_unit = rad/s\n# specific_force_unit = m/s^2\ntime_s,wx,wy,wz,fx,fy,fz").unwrap();
+    for k in 0..rows {
+        let t = k as f64 * 0.01;
+        writeln!(imu, "{t:.2},{:.6},0,0.0001,{:.5},0,9.7934", 1e-5 * (t * 0.01).sin(), 0.01 * (t * 0.05).sin()).unwrap();
+    }
+    imu.flush().unwrap();
+    let mut dvl = std::io::BufWriter::new(std::fs::File::create(dir.join("dvl.csv")).unwrap());
+    writeln!(dvl, "# frame = rfu\n# velocity_unit = m/s\ntime_s,vx,vy,vz,valid").unwrap();
+    for k in 1..rows / 100 {
+        writeln!(dvl, "{k}.0,0,0.0000,0,1").unwrap();
+    }
+    dvl.flush().unwrap();
+    std::fs::write(
+        dir.join("config.toml"),
+        r#"earth = "wgs84"
+[logs]
+imu = "imu.csv"
+dvl = "dvl.csv"
+[start]
+latitude = "30 deg"
+longitude = "120 deg"
+depth = "0 m"
+heading = "0 deg"
+pitch = "0 deg"
+roll = "0 deg"
+[imu]
+grade = "navigation-grade"
+rate = "100 Hz"
+[dvl]
+interval = "1 s"
+offset_sigma = "0.003 m/s"
+offset_correlation_time = "5 min"
+drift_angle_sigma = "0.05 deg"
+drift_angle_correlation_time = "5 min"
+scale_factor_sigma = "0.002"
+noise_sigma = "0.01 m/s"
+[initial]
+position = "0 m"
+velocity = "0 m/s"
+attitude = "0.01 deg"
+"#,
+    )
+    .unwrap();
+}
+
+#[test]
+fn peak_memory_of_process_logs_does_not_grow_with_the_imu_log() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut rss = Vec::new();
+    for rows in [100_000usize, 1_000_000] {
+        let d = dir.path().join(format!("r{rows}"));
+        write_logs(&d, rows);
+        let out = d.join("out");
+        let (kb, code) = peak_rss_kb(&["process", d.join("config.toml").to_str().unwrap(), "--out", out.to_str().unwrap()], &d.join("stdout"));
+        // 0, or 3 when the filter rejected pings (a quality outcome): the run went to its end.
+        assert!(code == 0 || code == 3, "{rows} rows: exit {code}");
+        let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+        assert!(s.to_string().contains(&format!("\"records_read\":{rows}")), "{rows} rows: the summary does not count them all");
+        rss.push(kb);
+    }
+    // The DVL log and the track (one row a second) grow ten times too: a few MB at most.
+    assert!(rss[1] < 64 * 1024, "1e6 IMU rows: peak {} kB", rss[1]);
+    assert!(rss[1] < rss[0] + 12 * 1024, "peak {} kB at 1e5 rows, {} kB at 1e6", rss[0], rss[1]);
+}
+
+#[test]
+fn an_imu_log_read_once_from_a_fifo_gives_the_re_read_files_outputs_byte_for_byte() {
+    let ex = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/logs");
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    for f in ["imu.csv", "dvl.csv", "depth.csv"] {
+        std::fs::copy(ex.join(f), d.join(f)).unwrap();
+    }
+    let cfg = std::fs::read_to_string(ex.join("config.toml")).unwrap();
+    std::fs::write(d.join("file.toml"), &cfg).unwrap();
+    std::fs::write(d.join("fifo.toml"), cfg.replace("imu = \"imu.csv\"", "imu = \"imu.fifo\"")).unwrap();
+    let fifo = d.join("imu.fifo");
+    let c = std::ffi::CString::new(fifo.to_str().unwrap()).unwrap();
+    // SAFETY: mkfifo on a NUL-terminated path we own.
+    assert_eq!(unsafe { libc::mkfifo(c.as_ptr(), 0o600) }, 0);
+    let text = std::fs::read(d.join("imu.csv")).unwrap();
+    let writer = std::thread::spawn(move || std::fs::write(&fifo, text).unwrap());
+    let run = |cfg: &str, out: &str| {
+        let o = std::process::Command::new(bin()).args(["process", d.join(cfg).to_str().unwrap(), "--out", d.join(out).to_str().unwrap()]).output().unwrap();
+        assert_eq!(o.status.code(), Some(0), "{cfg}: {}", String::from_utf8_lossy(&o.stderr));
+    };
+    run("fifo.toml", "out-fifo");
+    writer.join().unwrap();
+    run("file.toml", "out-file");
+    for f in ["track.csv", "summary.json"] {
+        let a = std::fs::read_to_string(d.join("out-file").join(f)).unwrap();
+        let b = std::fs::read_to_string(d.join("out-fifo").join(f)).unwrap().replace("imu.fifo", "imu.csv").replace("fifo.toml", "file.toml");
+        assert!(a == b, "{f} differs");
+    }
+}
+
+#[test]
+fn the_pd0_table_of_many_copies_is_the_copies_rows_in_bounded_memory() {
+    let one = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/pd0/RDI_withBT.000");
+    let bytes = std::fs::read(&one).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let mut rss = Vec::new();
+    let mut tables = Vec::new();
+    for copies in [4usize, 40] {
+        let f = dir.path().join(format!("x{copies}.000"));
+        let mut w = std::io::BufWriter::new(std::fs::File::create(&f).unwrap());
+        for _ in 0..copies {
+            w.write_all(&bytes).unwrap();
+        }
+        w.flush().unwrap();
+        drop(w);
+        let out = dir.path().join(format!("x{copies}.csv"));
+        let (kb, code) = peak_rss_kb(&["pd0", f.to_str().unwrap()], &out);
+        assert_eq!(code, 0);
+        rss.push(kb);
+        tables.push(std::fs::read_to_string(&out).unwrap());
+    }
+    // Each copy's rows are the single file's, but for the byte offset (the copy's start added).
+    let single = {
+        let o = std::process::Command::new(bin()).args(["pd0", one.to_str().unwrap()]).output().unwrap();
+        String::from_utf8(o.stdout).unwrap()
+    };
+    let rows: Vec<&str> = single.lines().skip(1).collect();
+    let strip = |l: &str| {
+        let c: Vec<&str> = l.split(',').collect();
+        format!("{}|{}", c[..18].join(","), c[19])
+    };
+    for t in &tables {
+        let lines: Vec<&str> = t.lines().collect();
+        assert_eq!(lines[0], single.lines().next().unwrap());
+        let body = &lines[1..];
+        // A copy's truncated last ensemble swallows nothing: the file ends inside it, and the
+        // next copy starts with a valid header, so each copy decodes the same ensembles.
+        assert_eq!(body.len() % rows.len(), 0, "{} rows, {} a copy", body.len(), rows.len());
+        for (i, l) in body.iter().enumerate() {
+            assert_eq!(strip(l), strip(rows[i % rows.len()]), "row {i}");
+        }
+    }
+    assert!(rss[1] < rss[0] + 4 * 1024, "peak {} kB for 4 copies, {} kB for 40", rss[0], rss[1]);
+}
