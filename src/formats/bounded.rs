@@ -4,9 +4,12 @@
 //!
 //! - [`read_line_bounded`]: a line of a text stream, never holding more than `max` bytes of
 //!   it (the rest of an over-long line is read and dropped, and the line is flagged);
-//! - [`read_text_file`]: a whole text file (the CSV logs) read line by line with a line
+//! - [`read_text_file`]: a whole text file (a configuration) read line by line with a line
 //!   limit and a size limit, refused at the first NUL byte (binary data) with the byte
 //!   offset, before it is held in memory; invalid UTF-8 is left to the row checks.
+//!
+//! The CSV logs are not held: crate::formats::logs reads them one line at a time with the
+//! same checks and messages ([`MAX_LINE`], [`MAX_TEXT_FILE`]).
 //!
 //! The PD0 decoder has its own window ([`crate::formats::pd0::Reader`]); the Water Linked
 //! source uses [`read_line_bounded`] with its scan limit
@@ -22,8 +25,8 @@ pub const MAX_LINE: usize = 1 << 20;
 /// Largest configuration or parameter file read (TOML), 16 MiB.
 pub const MAX_CONFIG_FILE: u64 = 16 << 20;
 
-/// Largest text log read into memory (1 GiB): a FIFO or device that never ends is refused
-/// when it reaches this, not read until memory runs out.
+/// Largest text log read (1 GiB): a FIFO or device that never ends is refused when it reaches
+/// this, not read forever (a FIFO IMU log is also held in memory, crate::formats::log_source).
 pub const MAX_TEXT_FILE: u64 = 1 << 30;
 
 /// Append the bytes of `src` up to and including the next newline to `buf`, but never let

@@ -91,10 +91,11 @@ impl Integrals {
         Integrals { t, f, w }
     }
 
+    /// The integrals at `x`, interpolated; `x` is first clamped to the rows' span (a time
+    /// asked for lies inside it but for the rounding of `t + τ` at the trimmed ends, which
+    /// made it fall a few ulps outside).
     fn at(&self, x: f64) -> Option<(Vector3<f64>, Vector3<f64>)> {
-        if !(x >= self.t[0] && x <= *self.t.last().unwrap()) {
-            return None;
-        }
+        let x = clamp_to(x, (self.t[0], *self.t.last().unwrap()));
         let i = self.t.partition_point(|&ti| ti < x).max(1);
         let (a, b) = (self.t[i - 1], self.t[i]);
         let u = if b > a { (x - a) / (b - a) } else { 0.0 };
@@ -171,12 +172,23 @@ pub fn estimate_dvl_offset_streamed<I: Iterator<Item = crate::error::Result<ImuR
         return Ok(not_estimable(max_offset, 0, "too few IMU or DVL rows"));
     }
     let t0 = t_first - median;
-    let costs = |diffs: &[Diff], taus: &[f64]| streamed_costs(imu_pass()?, t0, mounting, diffs, taus);
+    let costs = |diffs: &[Diff], taus: &[f64]| streamed_costs(imu_pass()?, (t0, t_last), mounting, diffs, taus);
     estimate(dvl, mounting, max_offset, (t0, t_last), costs)
 }
 
 fn not_estimable(max_offset: f64, used: usize, note: &str) -> ClockEstimate {
     ClockEstimate { dvl_offset_s: None, sigma_s: None, intervals_used: used, searched_s: max_offset, residual_rms_mps2: None, note: note.to_string() }
+}
+
+/// `x` within `[lo, hi]` (NaN stays NaN).
+fn clamp_to(x: f64, (lo, hi): (f64, f64)) -> f64 {
+    if x < lo {
+        lo
+    } else if x > hi {
+        hi
+    } else {
+        x
+    }
 }
 
 /// The centred moving average over [`SMOOTHING`] s of the residuals r_k (two pointers over the
@@ -214,11 +226,11 @@ impl MovingAverage {
 }
 
 /// The group costs at each offset of `taus`, from one reading of the IMU rows (`t0`: the start
-/// of the first row's interval): the integrals in a window that slides with the intervals, the
+/// of the first row's interval, `t_last` the last row's time): the integrals in a window that slides with the intervals, the
 /// residuals of the intervals within the moving average's reach.
 fn streamed_costs<I: Iterator<Item = crate::error::Result<ImuRow>>>(
     mut rows: I,
-    t0: f64,
+    (t0, t_last): (f64, f64),
     mounting: &Mounting,
     diffs: &[Diff],
     taus: &[f64],
@@ -258,6 +270,7 @@ fn streamed_costs<I: Iterator<Item = crate::error::Result<ImuRow>>>(
             win.pop_front();
         }
         let at = |x: f64| {
+            let x = clamp_to(x, (t0, t_last));
             let i = win.partition_point(|s| s.0 < x).max(1);
             let (a, b) = (win[i - 1], win[i]);
             let u = if b.0 > a.0 { (x - a.0) / (b.0 - a.0) } else { 0.0 };
@@ -432,6 +445,19 @@ mod tests {
             assert_eq!(a.residual_rms_mps2.map(f64::to_bits), b.residual_rms_mps2.map(f64::to_bits));
             assert_eq!(passes, 3);
         }
+    }
+
+    /// A time asked for a few ulps outside the rows' span (t + τ rounded at the trimmed ends)
+    /// is clamped to it, in both methods alike, not a panic.
+    #[test]
+    fn times_rounded_outside_the_span_are_clamped_in_both_methods() {
+        let (imu, _) = logs(0.0);
+        let ints = Integrals::new(&imu, &Mounting::default());
+        let (t0, tl) = (ints.t[0], *ints.t.last().unwrap());
+        let below = t0 - 1e-12;
+        assert_eq!(ints.at(below), ints.at(t0));
+        assert_eq!(ints.at(tl + 1e-9), ints.at(tl));
+        assert!(ints.at(f64::NAN).is_some());
     }
 
     #[test]
