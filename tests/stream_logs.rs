@@ -10,6 +10,8 @@
 //! regular file read six times: the same track and summary, byte for byte; and the PD0 table
 //! of a file made of many copies of a recorded one, whose rows must be the copies' rows.
 
+mod hostile_common;
+
 use std::io::Write;
 use std::path::Path;
 
@@ -53,7 +55,8 @@ fn write_logs(dir: &Path, rows: usize) {
     dvl.flush().unwrap();
     std::fs::write(
         dir.join("config.toml"),
-        r#"earth = "wgs84"
+        hostile_common::with_tables(
+            r#"earth = "wgs84"
 [logs]
 imu = "imu.csv"
 dvl = "dvl.csv"
@@ -67,19 +70,13 @@ roll = "0 deg"
 [imu]
 grade = "navigation-grade"
 rate = "100 Hz"
-[dvl]
-interval = "1 s"
-offset_sigma = "0.003 m/s"
-offset_correlation_time = "5 min"
-drift_angle_sigma = "0.05 deg"
-drift_angle_correlation_time = "5 min"
-scale_factor_sigma = "0.002"
-noise_sigma = "0.01 m/s"
+{DVL}
 [initial]
 position = "0 m"
 velocity = "0 m/s"
 attitude = "0.01 deg"
 "#,
+        ),
     )
     .unwrap();
 }
