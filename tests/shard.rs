@@ -105,6 +105,66 @@ fn simulate_shards_merge_to_the_single_run_bit_for_bit() {
     shards_merge_to_the_single_run("simulate", &["simulate", s(&sc), "--runs", "10", "--smooth"], 3, &no_mask);
 }
 
+/// A scenario file `name.toml` in a fresh folder, from `text`.
+fn scenario_file(name: &str, text: &str) -> PathBuf {
+    let dir = tmp(&format!("scenario-{name}"));
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = dir.join(format!("{name}.toml"));
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+/// The USBL survey shortened to one 600 m line (about 420 s, 13 fixes a run with 5 %
+/// outliers), so that its fix metrics (per-source tallies, rejected-by-reason counts, RMS
+/// before and after smoothing, CEP50/95 over every epoch of every run) come from 3 uneven
+/// shards: 11 runs = 3 chunks of 4, 4 and 3 runs, one per shard.
+fn short_usbl() -> PathBuf {
+    let text = std::fs::read_to_string("scenarios/usbl-survey.toml").unwrap().replace("lines = 12, line_length = \"2.5 km\"", "lines = 1, line_length = \"0.6 km\"");
+    assert!(text.contains("lines = 1,"), "the survey's preset changed: update the test");
+    scenario_file("usbl-short", &text)
+}
+
+/// The seed's straight run shortened to 600 s, with a beacon ranged every 10 s and a USBL
+/// fix every 60 s.
+fn short_beacons() -> PathBuf {
+    let text = std::fs::read_to_string("scenarios/seed-straight.toml").unwrap().replace("duration = \"15000 s\"", "duration = \"600 s\"");
+    let text = format!(
+        "{text}\n[beacons]\ninterval = \"10 s\"\nsigma = \"1 m\"\nlever_arm = [\"0 m\", \"0.5 m\", \"0.4 m\"]\n[[beacons.beacon]]\neast = \"400 m\"\nnorth = \"300 m\"\ndepth = \"400 m\"\n"
+    );
+    scenario_file("beacons-short", &text)
+}
+
+/// Fix and range metrics shard: a USBL scenario (with the smoother: the smoothed fix errors
+/// too) and a beacon scenario, 3 uneven shards each; the merge equals the single process byte
+/// for byte, summary.json's `fixes` included (checked present, so that the comparison is not
+/// vacuous).
+#[test]
+fn aided_simulate_shards_merge_to_the_single_run_bit_for_bit() {
+    let u = short_usbl();
+    shards_merge_to_the_single_run("usbl", &["simulate", s(&u), "--runs", "11", "--smooth"], 3, &no_mask);
+    let b = short_beacons();
+    shards_merge_to_the_single_run("beacons", &["simulate", s(&b), "--runs", "9"], 3, &no_mask);
+    for (name, key) in [("usbl", "usbl"), ("beacons", "ranges")] {
+        let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(tmp_kept(&format!("{name}-merged")).join("summary.json")).unwrap()).unwrap();
+        let m = &v["fixes"]["metrics"];
+        assert!(m[key]["emitted"].as_u64().unwrap() > 20, "{name}: {m}");
+        assert!(m["cep95_m"].as_f64().unwrap() >= m["cep50_m"].as_f64().unwrap(), "{name}: {m}");
+    }
+}
+
+/// `compare --scenario`: every filter's closed-loop Monte Carlo of the short beacon scenario,
+/// 6 runs = 2 chunks over 3 shards (one empty per filter); equal except wall time.
+#[test]
+fn compare_scenario_shards_merge_to_the_single_run_except_wall_time() {
+    let b = short_beacons();
+    shards_merge_to_the_single_run("compare-scenario", &["compare", "--scenario", s(&b), "--runs", "6"], 3, &mask_us_per_step);
+}
+
+/// A folder [`tmp`] named, without clearing it.
+fn tmp_kept(name: &str) -> PathBuf {
+    std::env::temp_dir().join(format!("auvnav-shard-{}-{name}", std::process::id()))
+}
+
 /// `us_per_step` is wall time: blanked in summary.json, the CSVs and compare.md.
 fn mask_us_per_step(name: &str, text: String) -> String {
     if name.ends_with(".json") {
@@ -207,7 +267,6 @@ fn bad_shards_and_bad_merges_are_refused_naming_the_folder_and_the_field() {
     let (p1, p2) = (shard("p1", "1/2", &["--params", s(&pfile)]), shard("p2", "2/2", &["--params", s(&pfile)]));
     std::fs::write(&pfile, printed.replacen("step = \"10 s\"", "step = \"5 s\"", 1)).unwrap();
     refused(&["merge", s(&p1), s(&p2), "--out", o], &["`params`", "changed"]);
-    // Scenarios whose per-run records are not sums are refused by name.
+    // What cannot be sharded is refused by name.
     refused(&["compare", "--case", "huang2018", "--runs", "4", "--shard", "1/2", "--out", o], &["--shard", "huang2018"]);
-    refused(&["simulate", "scenarios/usbl-survey.toml", "--runs", "4", "--shard", "1/2", "--out", o], &["--shard", "[usbl]"]);
 }

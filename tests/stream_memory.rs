@@ -78,7 +78,7 @@ fn decimated_outputs_are_the_undecimated_ones_at_every_output_epoch() {
         assert_eq!(*s, mf.stats[10 * (i + 1) - 1], "statistics at output epoch {i}");
         assert_eq!(md.times[i].to_bits(), mf.times[10 * (i + 1) - 1].to_bits());
     }
-    assert_eq!(format!("{:?}", md.nis_runs), format!("{:?}", mf.nis_runs));
+    assert_eq!(md.monitor, mf.monitor);
 }
 
 #[test]

@@ -8,7 +8,7 @@
 //! ratio of the variances, 10⁴ / 2.5·10⁻⁵ = 4·10⁸, exceeds 1/ε of f32 (1.7·10⁷), so the first
 //! update cancels all but the last bits of P⁻_vv in single precision.
 
-use crate::analysis::consistency::{Monitor, MonitorConfig, Tail};
+use crate::analysis::consistency::{MonitorConfig, Tail};
 use crate::error::{Error, Result};
 use crate::filters::{SageHusaTuning, Tuning, VbTuning};
 use crate::paper::params::ParamSet;
@@ -244,23 +244,18 @@ pub struct MonitorOutcome {
 }
 
 /// The consistency monitor over each run's sequence of DVL-update NIS values (windows of
-/// `window` updates; a run with fewer updates than a window cannot alarm).
-pub fn monitor_of(cfg: MonitorConfig, mc: &McResult) -> MonitorOutcome {
-    use std::collections::HashMap;
-    // Dropouts make the update count differ between runs; one prepared monitor per length.
-    let mut monitors: HashMap<usize, Monitor> = HashMap::new();
-    let mut firsts: Vec<f64> = Vec::new();
-    for run in &mc.nis_runs {
-        let mon = monitors.entry(run.len()).or_insert_with(|| Monitor::new(cfg, 2, run.len()));
-        let nis: Vec<f64> = run.iter().map(|p| p.1).collect();
-        if let Some(k) = mon.first_alarm(&nis) {
-            firsts.push(run[k].0);
-        }
-    }
-    firsts.sort_by(f64::total_cmp);
-    let n = firsts.len();
-    let median = (n > 0).then(|| if n % 2 == 1 { firsts[n / 2] } else { 0.5 * (firsts[n / 2 - 1] + firsts[n / 2]) });
-    MonitorOutcome { alarm: 2 * n > mc.nis_runs.len(), alarmed_runs: n, first_alarm_s: median, earliest_alarm_s: firsts.first().copied() }
+/// `window` updates), from the Monte Carlo's tally (computed with [`window_test`] of the same
+/// configuration; [`crate::sim::closed_loop::NisTally`]).
+pub fn monitor_of(mc: &McResult) -> MonitorOutcome {
+    let m = &mc.monitor;
+    let n = m.alarmed_runs();
+    MonitorOutcome { alarm: 2 * n > m.runs, alarmed_runs: n as usize, first_alarm_s: m.median_first_alarm_s(), earliest_alarm_s: m.earliest_alarm_s() }
+}
+
+/// The monitor's test of one closed-loop run from its window sums, for
+/// [`crate::sim::closed_loop::WindowTest`] (2 components per DVL update).
+pub fn window_test(cfg: MonitorConfig) -> impl Fn(usize, &[f64]) -> Option<usize> + Sync {
+    move |n, sums| crate::analysis::consistency::first_alarm_of_sums(cfg, 2, n, sums)
 }
 
 /// Deserialisers of the library's enumerations by their command-line names.

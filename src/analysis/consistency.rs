@@ -88,6 +88,38 @@ pub fn window_bounds(dof: f64, alpha_w: f64, tail: Tail) -> (f64, f64) {
     }
 }
 
+/// Šidák's per-window level α_w = 1 − (1 − α)^{1/n_w} for runs of `epochs` epochs cut into
+/// n_w = ⌈epochs / W⌉ windows.
+fn alpha_window(config: MonitorConfig, epochs: usize) -> f64 {
+    let n_w = epochs.div_ceil(config.window.max(1)).max(1);
+    // Šidák: 1 − (1 − α_w)^{n_w} = α.
+    -((-config.false_alarm).ln_1p() / n_w as f64).exp_m1()
+}
+
+/// [`Monitor::first_alarm`] from a run's window sums instead of its NIS sequence: the index
+/// of the first alarming window of a run of `epochs` epochs of `m` components whose
+/// consecutive windows (of `config.window` epochs, the last one possibly shorter) sum to
+/// `sums`, summed as `[f64]::iter().sum()` sums each window. The bounds are computed as
+/// [`Monitor::new`] computes them (two χ² quantile pairs instead of one per window), so the
+/// verdict is the same bit for bit; what a run keeps is one number per window, not per epoch.
+pub fn first_alarm_of_sums(config: MonitorConfig, m: usize, epochs: usize, sums: &[f64]) -> Option<usize> {
+    let w = config.window.max(1);
+    let alpha = alpha_window(config, epochs);
+    let mut full: Option<(f64, f64)> = None;
+    for (i, &sum) in sums.iter().enumerate().take(epochs.div_ceil(w)) {
+        let len = w.min(epochs - i * w);
+        let (lo, hi) = if len == w {
+            *full.get_or_insert_with(|| window_bounds((len * m) as f64, alpha, config.tail))
+        } else {
+            window_bounds((len * m) as f64, alpha, config.tail)
+        };
+        if !sum.is_finite() || sum < lo || sum > hi {
+            return Some(i);
+        }
+    }
+    None
+}
+
 /// The monitor prepared for runs of a given length.
 #[derive(Debug, Clone)]
 pub struct Monitor {
@@ -107,9 +139,7 @@ impl Monitor {
     /// The windows and their χ² bounds for runs of `epochs` epochs of `m` components each.
     pub fn new(config: MonitorConfig, m: usize, epochs: usize) -> Monitor {
         let w = config.window.max(1);
-        let n_w = epochs.div_ceil(w).max(1);
-        // Šidák: 1 − (1 − α_w)^{n_w} = α.
-        let alpha_window = -((-config.false_alarm).ln_1p() / n_w as f64).exp_m1();
+        let alpha_window = alpha_window(config, epochs);
         let windows = (0..epochs.div_ceil(w))
             .map(|i| {
                 let len = w.min(epochs - i * w);
@@ -248,6 +278,30 @@ mod tests {
         let s = mon.summarise(&big, &(0..1500).map(|k| k as f64).collect::<Vec<_>>());
         assert!(s.consistency_alarm && s.alarmed_runs > 90);
         assert!(s.first_alarm_s.unwrap() >= 9.0);
+    }
+
+    /// The window-sum verdict equals the one over the whole sequence (oracle:
+    /// [`Monitor::first_alarm`] on the NIS values), for runs of every length around the
+    /// window's multiples, consistent and not, both tails.
+    #[test]
+    fn first_alarm_from_window_sums_equals_the_sequences() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let d = Chi2Dist::new(2.0).unwrap();
+        let mut alarms = 0;
+        for tail in [Tail::Upper, Tail::TwoSided] {
+            let cfg = MonitorConfig { window: 7, false_alarm: 0.2, tail };
+            for n in [0usize, 1, 6, 7, 8, 13, 14, 15, 50, 71] {
+                for scale in [0.3, 1.0, 1.6] {
+                    let nis: Vec<f64> = (0..n).map(|_| scale * d.sample(&mut rng)).collect();
+                    let want = Monitor::new(cfg, 2, n).first_alarm(&nis);
+                    let sums: Vec<f64> = nis.chunks(7).map(|c| c.iter().sum()).collect();
+                    let got = first_alarm_of_sums(cfg, 2, n, &sums).map(|i| (i * 7 + 6).min(n - 1));
+                    assert_eq!(got, want, "{tail:?} n = {n} scale {scale}");
+                    alarms += want.is_some() as usize;
+                }
+            }
+        }
+        assert!(alarms > 10, "the cases must include alarms: {alarms}");
     }
 
     #[test]

@@ -40,7 +40,8 @@ pub(crate) struct CompareArgs {
     /// Output folder (default: ./auvnav-out/compare-<case>).
     #[arg(long)]
     pub out: Option<PathBuf>,
-    /// Compute only shard I of N (e.g. 2/8) of every filter's Monte Carlo runs (seed cases) and
+    /// Compute only shard I of N (e.g. 2/8) of every filter's Monte Carlo runs (seed cases,
+    /// --scenario) and
     /// write their mergeable statistics to --out; `auvnav merge` combines the N shards.
     #[arg(long)]
     pub shard: Option<String>,

@@ -133,10 +133,20 @@ pub(crate) enum Planned<'a> {
     Merged(&'a mut crate::report::shard::ShardSet),
 }
 
+/// The input files a comparison's shards record and its merge reads again: the parameter
+/// file, and with `--scenario` the scenario's text.
+fn inputs(a: &CompareOptions) -> Vec<(String, String)> {
+    let mut v = crate::report::shard::params_inputs(&a.params);
+    if let Some(p) = &a.scenario {
+        v.push(("scenario".into(), std::fs::read_to_string(p).unwrap_or_default()));
+    }
+    v
+}
+
 /// Compute shard `spec` of comparison `a` into the shard folder `dir`.
 pub(crate) fn shard(a: &CompareOptions, spec: crate::report::shard::ShardSpec, argv: Vec<String>, dir: &Path) -> Result<crate::report::shard::Manifest> {
     use crate::report::shard::{write_shard, Manifest};
-    let manifest = Manifest::new("compare", argv, &format!("{a:#?}"), crate::report::shard::params_inputs(&a.params), spec, a.runs);
+    let manifest = Manifest::new("compare", argv, &format!("{a:#?}"), inputs(a), spec, a.runs);
     let (_, m) = write_shard(dir, manifest, |sink| run_planned(a, &mut |_| {}, &mut Planned::Shard { index: spec.index, count: spec.count, sink }).map(|_| ()))?;
     Ok(m)
 }
@@ -145,7 +155,7 @@ pub(crate) fn shard(a: &CompareOptions, spec: crate::report::shard::ShardSpec, a
 /// column `us_per_step`.
 pub(crate) fn merge(a: &CompareOptions, mut set: crate::report::shard::ShardSet, on_case: &mut dyn FnMut(String)) -> Result<CompareRun> {
     crate::report::shard::check_configuration(&set, &format!("{a:#?}"))?;
-    crate::report::shard::check_inputs(&set, &crate::report::shard::params_inputs(&a.params))?;
+    crate::report::shard::check_inputs(&set, &inputs(a))?;
     let run = run_planned(a, on_case, &mut Planned::Merged(&mut set))?;
     set.finish()?;
     Ok(run)
@@ -158,14 +168,14 @@ pub(crate) fn run_planned(a: &CompareOptions, on_case: &mut dyn FnMut(String), p
     let tuning = a.tuning.tuning()?;
     let monitor = a.monitor.config()?;
     let sharded = !matches!(plan, Planned::All);
-    if sharded && (a.scenario.is_some() || a.case == CompareCase::Huang2018) {
+    if sharded && a.scenario.is_none() && a.case == CompareCase::Huang2018 {
         return Err(Error::invalid(
             "shard",
-            "--shard: compare shards the seed's cases (--case seed, matched, mismatched); --case huang2018 and --scenario run in one process",
+            "--shard: compare shards the seed's cases (--case seed, matched, mismatched) and --scenario; --case huang2018 runs in one process",
         ));
     }
     if let Some(path) = &a.scenario {
-        return run_scenario(a, path, &monitor);
+        return run_scenario(a, path, &monitor, plan);
     }
     // The seed's cases have 1500 filter epochs, Huang et al.'s 1000.
     check_runs(a.runs, 1500)?;
@@ -228,7 +238,8 @@ pub(crate) fn run_planned(a: &CompareOptions, on_case: &mut dyn FnMut(String), p
 
 /// `scenario`: every filter on the full nonlinear simulation of one scenario, with the same
 /// random numbers (run r uses the same sensor-noise streams for every filter).
-fn run_scenario(a: &CompareOptions, path: &Path, mon: &MonitorConfig) -> Result<CompareRun> {
+/// Monte Carlo j of a sharded study is the j-th filter of [`FilterKind::ALL`].
+fn run_scenario(a: &CompareOptions, path: &Path, mon: &MonitorConfig, plan: &mut Planned) -> Result<CompareRun> {
     use crate::sim::closed_loop;
     use crate::sim::scenario::Scenario;
     let sc = Scenario::from_file(path)?;
@@ -236,16 +247,32 @@ fn run_scenario(a: &CompareOptions, path: &Path, mon: &MonitorConfig) -> Result<
     let dir_name = format!("compare-{}", sc.name);
     let truth = closed_loop::truth(&sc);
     let mut rows = Vec::new();
-    for kind in FilterKind::ALL {
+    let alarm = crate::analysis::cases::window_test(*mon);
+    let test = closed_loop::WindowTest { window: mon.window, first_alarm: &alarm };
+    for (j, kind) in FilterKind::ALL.into_iter().enumerate() {
         let start = Instant::now();
-        let mc = closed_loop::monte_carlo(&sc, &truth, kind, a.runs, a.seed, &|_| {})?;
+        let mc = match plan {
+            Planned::All => closed_loop::monte_carlo_planned(&sc, &truth, kind, a.runs, a.seed, None, Some(&test), &mut ChunkPlan::All, &|_| {})?,
+            Planned::Shard { index, count, sink } => {
+                let mut one = |ch: usize, w: Vec<u64>| sink(j, ch, w);
+                let mut p = ChunkPlan::Shard { index: *index, count: *count, sink: &mut one };
+                closed_loop::monte_carlo_planned(&sc, &truth, kind, a.runs, a.seed, None, Some(&test), &mut p, &|_| {})?
+            }
+            Planned::Merged(set) => {
+                let chunks = closed_loop::chunks(a.runs);
+                let mut src = |ch: usize| set.chunk(j, ch, chunks);
+                closed_loop::monte_carlo_planned(&sc, &truth, kind, a.runs, a.seed, None, Some(&test), &mut ChunkPlan::Merged { source: &mut src }, &|_| {})?
+            }
+        };
+        // A shard's chunks went to its sink: it has no rows.
+        let Some(mc) = mc else { continue };
         let secs = start.elapsed().as_secs_f64();
         let n = mc.stats.len();
         let cps: Vec<usize> = (1..=5).map(|i| (i * n / 5).max(1) - 1).collect();
         let rms: Vec<f64> = mc.stats.iter().map(|s| s.rms_h()).collect();
         let nees: Vec<f64> = mc.stats.iter().map(|s| s.nees()).filter(|v| v.is_finite()).collect();
         let nis = mc.stats.iter().fold((0.0, 0u64), |(s, k), e| (s + e.sum_nis, k + e.n_nis));
-        let m = monitor_of(*mon, &mc);
+        let m = monitor_of(&mc);
         rows.push(Row {
             filter: kind.name().to_string(),
             checkpoints: cps.iter().map(|&k| (mc.times[k], mc.stats[k].rms_h(), mc.stats[k].sigma_h())).collect(),

@@ -5,7 +5,7 @@
 //! error, σ, NEES, NIS and DVL status per filter epoch) and `statistics.csv` (over runs per
 //! epoch: RMS, σ, NEES, NIS, updates, epochs without bottom lock).
 
-use crate::analysis::cases::{check_runs, check_runs_positive, monitor_of};
+use crate::analysis::cases::{check_runs, check_runs_positive, monitor_of, window_test};
 use crate::analysis::consistency::MonitorConfig;
 use crate::error::Result;
 use crate::filters::FilterKind;
@@ -41,7 +41,7 @@ pub(crate) struct SimulateRun {
 }
 
 fn monitor_summary(cfg: MonitorConfig, mc: &McResult) -> serde_json::Value {
-    let m = monitor_of(cfg, mc);
+    let m = monitor_of(mc);
     json!({
         "consistency_alarm": m.alarm,
         "first_alarm_s": m.first_alarm_s,
@@ -50,7 +50,7 @@ fn monitor_summary(cfg: MonitorConfig, mc: &McResult) -> serde_json::Value {
             "false_alarm_per_run": cfg.false_alarm,
             "tail": cfg.tail.name(),
             "alarmed_runs": m.alarmed_runs,
-            "runs": mc.nis_runs.len(),
+            "runs": mc.monitor.runs,
             "earliest_alarm_s": m.earliest_alarm_s,
         },
     })
@@ -127,7 +127,11 @@ pub(crate) fn run_planned(mut sc: Scenario, a: &SimulateOptions, plan: &mut Chun
     let t_truth = t0.elapsed().as_secs_f64();
     let t1 = std::time::Instant::now();
     let smooth = a.smooth.then(crate::nav::SmoothingConfig::default);
-    let Some(mc) = closed_loop::monte_carlo_planned(&sc, truth, kind, a.runs, a.seed, smooth, plan, progress)? else {
+    // The consistency monitor's windows are summed as the runs go (memory independent of the
+    // run count and of the updates per run: closed_loop::NisTally).
+    let alarm = window_test(monitor_cfg);
+    let test = closed_loop::WindowTest { window: monitor_cfg.window, first_alarm: &alarm };
+    let Some(mc) = closed_loop::monte_carlo_planned(&sc, truth, kind, a.runs, a.seed, smooth, Some(&test), plan, progress)? else {
         return Ok(None);
     };
     let t_mc = t1.elapsed().as_secs_f64();
@@ -348,7 +352,8 @@ fn simulate_facts(summary: &serde_json::Value, mc: &McResult) -> crate::report::
         aiding_read: mc.counts.pings as usize,
         aiding_used: mc.counts.updates as usize,
         consistency_alarm: summary["consistency_alarm"].as_bool().unwrap_or(false),
-        updates_after_alarm: alarm_at.map_or(0, |t0| mc.nis_runs.iter().flatten().filter(|(t, _)| *t > t0).count()),
+        // The updates after the earliest alarm (the tally's epoch counts: alarm_at is its time).
+        updates_after_alarm: alarm_at.map_or(0, |_| mc.monitor.updates_after_earliest_alarm() as usize),
         non_finite: keys.iter().filter(|k| !summary[**k].is_number()).map(|k| k.to_string()).collect(),
         ..Default::default()
     }

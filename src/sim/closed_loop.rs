@@ -446,6 +446,10 @@ pub struct RunOptions {
     /// Run the RTS smoother after the run (its epoch store's configuration): fills
     /// [`RunResult::smoothed`]. Off by default.
     pub smooth: Option<crate::nav::SmoothingConfig>,
+    /// Sum the DVL updates' NIS into consecutive windows of this many updates
+    /// ([`RunResult::nis_windows`]) instead of keeping each ([`RunResult::update_nis`] stays
+    /// empty): memory 24 B per window instead of 16 B per update. None by default.
+    pub nis_window: Option<usize>,
 }
 
 /// What one closed-loop run produced.
@@ -479,8 +483,58 @@ pub struct RunResult {
     /// Length of the truth trajectory at the end of the run, m.
     pub truth_distance: f64,
     /// (time, NIS) of every DVL update of the run (also between output epochs), for the
-    /// consistency monitor.
+    /// consistency monitor; empty with [`RunOptions::nis_window`].
     pub update_nis: Vec<(f64, f64)>,
+    /// With [`RunOptions::nis_window`]: the run's consecutive windows of W DVL updates (the
+    /// last may be shorter), each its NIS sum, its last update's DVL epoch and time.
+    pub nis_windows: Vec<NisWindow>,
+    /// Bit k−1 is set when DVL epoch k (1-based) had an update with a finite NIS (what
+    /// [`RunResult::update_nis`] lists): 1 bit per DVL epoch.
+    pub update_epochs: Vec<u64>,
+}
+
+/// One window of a run's DVL-update NIS sequence ([`RunOptions::nis_window`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NisWindow {
+    /// Σ NIS over the window's updates, summed in order as `[f64]::iter().sum()` sums them.
+    pub sum: f64,
+    /// Updates in the window.
+    pub len: usize,
+    /// DVL epoch (1-based) of its last update.
+    pub epoch: usize,
+    /// Time of its last update, s.
+    pub t: f64,
+}
+
+/// Accumulates a run's NIS into windows ([`RunOptions::nis_window`]).
+struct WindowSums {
+    w: usize,
+    buf: Vec<f64>,
+    last: (usize, f64),
+    out: Vec<NisWindow>,
+}
+
+impl WindowSums {
+    fn new(w: usize) -> WindowSums {
+        WindowSums { w: w.max(1), buf: Vec::with_capacity(w.max(1)), last: (0, 0.0), out: Vec::new() }
+    }
+    fn push(&mut self, epoch: usize, t: f64, nis: f64) {
+        self.buf.push(nis);
+        self.last = (epoch, t);
+        if self.buf.len() == self.w {
+            self.close();
+        }
+    }
+    fn close(&mut self) {
+        if !self.buf.is_empty() {
+            self.out.push(NisWindow { sum: self.buf.iter().sum(), len: self.buf.len(), epoch: self.last.0, t: self.last.1 });
+            self.buf.clear();
+        }
+    }
+    fn finish(mut self) -> Vec<NisWindow> {
+        self.close();
+        self.out
+    }
 }
 
 /// Generate the truth of a scenario.
@@ -588,6 +642,8 @@ pub fn run_once(sc: &Scenario, truth: &dyn TruthSource, kind: FilterKind, seed: 
     let mut epochs = Vec::with_capacity(out_epochs);
     let mut rows = Vec::with_capacity(if opt.keep_rows { out_epochs } else { 0 });
     let mut update_nis = Vec::new();
+    let mut windows = opt.nis_window.map(WindowSums::new);
+    let mut update_epochs = vec![0u64; sc.epochs.div_ceil(64)];
     let mut j = 0usize;
     for k in 1..=sc.epochs {
         if opt.oracle_linearization {
@@ -736,7 +792,11 @@ pub fn run_once(sc: &Scenario, truth: &dyn TruthSource, kind: FilterKind, seed: 
             status,
         };
         if nis.is_finite() {
-            update_nis.push((out.t, nis));
+            update_epochs[(k - 1) / 64] |= 1 << ((k - 1) % 64);
+            match &mut windows {
+                Some(w) => w.push(k, out.t, nis),
+                None => update_nis.push((out.t, nis)),
+            }
         }
         // Only the output epochs are kept ([output] interval): memory ∝ output epochs.
         if k % sc.output_every != 0 {
@@ -775,6 +835,8 @@ pub fn run_once(sc: &Scenario, truth: &dyn TruthSource, kind: FilterKind, seed: 
     Ok(RunResult {
         truth_distance: cursor.record().distance,
         update_nis,
+        nis_windows: windows.map_or_else(Vec::new, WindowSums::finish),
+        update_epochs,
         smoothed,
         smoothing,
         epochs,
@@ -945,13 +1007,136 @@ pub struct McResult {
     pub counts: Counts,
     /// Runs made.
     pub runs: usize,
-    /// Each run's (time, NIS) of its accepted DVL updates, in run order, for the consistency
-    /// monitor.
-    pub nis_runs: Vec<Vec<(f64, f64)>>,
+    /// The consistency monitor's outcome over runs, as counts (independent of the run count:
+    /// [`NisTally`]).
+    pub monitor: NisTally,
     /// The fix and range metrics (None for a scenario without `[usbl]`, `[gps]`, `[beacons]`).
     pub aids: Option<AidMetrics>,
     /// Statistics of the smoothed estimate over runs, per epoch (with smoothing).
     pub smoothed: Option<Vec<EpochStats>>,
+}
+
+/// The windowed NIS test the consistency monitor makes of one run, given to the Monte Carlo by
+/// the layer that owns the monitor (`crate::analysis::consistency`): the window length W in
+/// DVL updates, and `first_alarm(n, sums)`: the index of the first alarming window of a run of
+/// `n` updates whose consecutive window sums are `sums`, if any.
+pub struct WindowTest<'a> {
+    /// Window length W, updates.
+    pub window: usize,
+    /// The first alarming window of a run (see the type's docs).
+    pub first_alarm: &'a (dyn Fn(usize, &[f64]) -> Option<usize> + Sync),
+}
+
+/// The consistency monitor over the runs of a Monte Carlo, as counts: memory 8 B per DVL epoch
+/// (and 24 B per epoch at which some run first alarmed), independent of the run count; every
+/// field is an integer count, so chunks and shards merge exactly in any order.
+///
+/// Each run keeps only its window sums while it runs ([`RunOptions::nis_window`]); at its end
+/// the test ([`WindowTest`]) gives its first alarming window, whose last update's DVL epoch is
+/// counted in `first_alarms`. The median and the earliest first-alarm time over runs follow
+/// exactly from these counts (epoch times increase strictly with the epoch), as does the
+/// number of updates after a time.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct NisTally {
+    /// Runs tallied.
+    pub runs: u64,
+    /// Updates with a finite NIS at DVL epoch k (index k − 1), over runs.
+    pub updates: Vec<u64>,
+    /// By DVL epoch (1-based) of the end of a run's first alarming window: (its time, runs).
+    pub first_alarms: BTreeMap<usize, (f64, u64)>,
+}
+
+impl NisTally {
+    fn new(epochs: usize) -> NisTally {
+        NisTally { runs: 0, updates: vec![0; epochs], first_alarms: BTreeMap::new() }
+    }
+
+    fn add_run(&mut self, res: &RunResult, test: Option<&WindowTest>) {
+        self.runs += 1;
+        for (k, u) in self.updates.iter_mut().enumerate() {
+            *u += (res.update_epochs[k / 64] >> (k % 64)) & 1;
+        }
+        if let Some(test) = test {
+            let n: usize = res.nis_windows.iter().map(|w| w.len).sum();
+            let sums: Vec<f64> = res.nis_windows.iter().map(|w| w.sum).collect();
+            if let Some(i) = (test.first_alarm)(n, &sums) {
+                let w = res.nis_windows[i];
+                self.first_alarms.entry(w.epoch).or_insert((w.t, 0)).1 += 1;
+            }
+        }
+    }
+
+    /// Add another tally's counts.
+    pub fn merge(&mut self, o: &NisTally) {
+        self.runs += o.runs;
+        for (a, b) in self.updates.iter_mut().zip(&o.updates) {
+            *a += b;
+        }
+        for (k, (t, n)) in &o.first_alarms {
+            self.first_alarms.entry(*k).or_insert((*t, 0)).1 += n;
+        }
+    }
+
+    /// Runs in which the monitor alarmed.
+    pub fn alarmed_runs(&self) -> u64 {
+        self.first_alarms.values().map(|v| v.1).sum()
+    }
+
+    /// The i-th smallest (0-based) first-alarm time over the alarmed runs.
+    fn nth_alarm(&self, i: u64) -> f64 {
+        let mut seen = 0;
+        for (t, n) in self.first_alarms.values() {
+            seen += n;
+            if i < seen {
+                return *t;
+            }
+        }
+        f64::NAN
+    }
+
+    /// Median over alarmed runs of the first alarm time (the mean of the middle two for an even
+    /// count), s; None when no run alarmed.
+    pub fn median_first_alarm_s(&self) -> Option<f64> {
+        let n = self.alarmed_runs();
+        (n > 0).then(|| if n % 2 == 1 { self.nth_alarm(n / 2) } else { 0.5 * (self.nth_alarm(n / 2 - 1) + self.nth_alarm(n / 2)) })
+    }
+
+    /// Earliest first alarm over runs, s.
+    pub fn earliest_alarm_s(&self) -> Option<f64> {
+        self.first_alarms.values().next().map(|v| v.0)
+    }
+
+    /// Updates, over all runs, later than the earliest first alarm (0 when none alarmed).
+    pub fn updates_after_earliest_alarm(&self) -> u64 {
+        self.first_alarms.keys().next().map_or(0, |&k| self.updates[k.min(self.updates.len())..].iter().sum())
+    }
+
+    fn encode(&self, w: &mut WordWriter) {
+        w.u64(self.runs);
+        w.usize(self.updates.len());
+        for &u in &self.updates {
+            w.u64(u);
+        }
+        w.usize(self.first_alarms.len());
+        for (k, (t, n)) in &self.first_alarms {
+            w.usize(*k);
+            w.f64(*t);
+            w.u64(*n);
+        }
+    }
+
+    fn decode(r: &mut WordReader, epochs: usize) -> std::result::Result<NisTally, WordError> {
+        let runs = r.u64("monitor runs")?;
+        let n = r.len("monitor epochs", epochs)?;
+        let updates = (0..n).map(|_| r.u64("updates")).collect::<std::result::Result<_, _>>()?;
+        let m = r.len("alarm epochs", epochs)?;
+        let mut first_alarms = BTreeMap::new();
+        for _ in 0..m {
+            let k = r.len("alarm epoch", epochs)?;
+            first_alarms.insert(k, (r.f64("alarm time")?, r.u64("alarmed runs")?));
+        }
+        Ok(NisTally { runs, updates, first_alarms })
+    }
 }
 
 /// What became of one source's measurements, over all runs.
@@ -1023,30 +1208,103 @@ pub struct AidMetrics {
     pub run0_ranges: Vec<RangeOut>,
 }
 
+/// The names a fix's or range's outcome can have (crate::nav::UpdateStatus names and
+/// `not-applied`): a shard record gives a status by its index here.
+const STATUS_NAMES: [&str; 10] =
+    ["updated", "forced", "rejected", "rejected-non-finite", "rejected-singular", "failed", "no-bottom-lock", "unused", "propagated", "not-applied"];
+
+/// What the mission metrics need of one fix or range of a run ([`AidMetrics::of`]): a shard
+/// keeps these (4 words each) and each epoch's horizontal error (1 word) per run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct AidSample {
+    /// 0 USBL, 1 GPS, 2 beacon range.
+    slot: usize,
+    status: &'static str,
+    outlier: bool,
+    /// The error before it (horizontal for fixes, |range error| for ranges), m.
+    err: f64,
+    nis: f64,
+    /// The smoothed error (same axes; for ranges signed), m; NaN without.
+    smoothed: f64,
+}
+
+/// One run's samples and its horizontal error at every output epoch.
+type RunAids = (Vec<AidSample>, Vec<f64>);
+
+fn samples(fixes: &[FixOut], ranges: &[RangeOut]) -> Vec<AidSample> {
+    let f = fixes.iter().map(|f| AidSample {
+        slot: if f.source == FixSource::Usbl { 0 } else { 1 },
+        status: f.status,
+        outlier: f.outlier,
+        err: f.error_before_ne_m[0].hypot(f.error_before_ne_m[1]),
+        nis: f.nis,
+        smoothed: f.error_smoothed_ne_m[0].hypot(f.error_smoothed_ne_m[1]),
+    });
+    let r = ranges.iter().map(|r| AidSample { slot: 2, status: r.status, outlier: false, err: r.error_before_m.abs(), nis: r.nis, smoothed: r.error_smoothed_m });
+    f.chain(r).collect()
+}
+
+fn run_aids(res: &RunResult) -> RunAids {
+    (samples(&res.fixes, &res.ranges), res.epochs.iter().map(|e| e.err_n.hypot(e.err_e)).collect())
+}
+
+fn encode_aids(w: &mut WordWriter, runs: &[RunAids]) {
+    w.usize(runs.len());
+    for (samples, herr) in runs {
+        w.usize(samples.len());
+        for a in samples {
+            let code = STATUS_NAMES.iter().position(|n| *n == a.status).expect("a status of STATUS_NAMES");
+            w.u64(a.slot as u64 | (code as u64) << 8 | (a.outlier as u64) << 16);
+            w.f64s(&[a.err, a.nis, a.smoothed]);
+        }
+        w.usize(herr.len());
+        w.f64s(herr);
+    }
+}
+
+fn decode_aids(r: &mut WordReader, words: usize, epochs: usize) -> std::result::Result<Vec<RunAids>, WordError> {
+    let n = r.len("runs with fixes", CHUNK)?;
+    (0..n)
+        .map(|_| {
+            let m = r.len("fixes and ranges of a run", words)?;
+            let samples = (0..m)
+                .map(|_| {
+                    let code = r.u64("a fix's source and status")?;
+                    let (slot, status, outlier) = ((code & 0xff) as usize, ((code >> 8) & 0xff) as usize, code >> 16);
+                    if slot > 2 || status >= STATUS_NAMES.len() || outlier > 1 {
+                        return Err(WordError { word: 0, what: format!("fix code {code:#x}: no such source, status or outlier flag") });
+                    }
+                    let v = r.f64s(3, "a fix's errors")?;
+                    Ok(AidSample { slot, status: STATUS_NAMES[status], outlier: outlier == 1, err: v[0], nis: v[1], smoothed: v[2] })
+                })
+                .collect::<std::result::Result<Vec<_>, _>>()?;
+            let e = r.len("epochs of a run's errors", epochs)?;
+            Ok((samples, r.f64s(e, "horizontal errors")?))
+        })
+        .collect()
+}
+
 impl AidMetrics {
     /// The metrics of runs given in run order: each run's fixes, ranges and epochs.
     pub fn of(sc: &Scenario, runs: &[(Vec<FixOut>, Vec<RangeOut>, Vec<f64>)]) -> AidMetrics {
+        let samples: Vec<RunAids> = runs.iter().map(|(f, r, h)| (samples(f, r), h.clone())).collect();
+        let (f0, r0) = runs.first().map_or((Vec::new(), Vec::new()), |(f, r, _)| (f.clone(), r.clone()));
+        AidMetrics::of_samples(sc, &samples, f0, r0)
+    }
+
+    /// The metrics of runs' samples in run order; run 0's fixes and ranges.
+    fn of_samples(sc: &Scenario, runs: &[RunAids], run0_fixes: Vec<FixOut>, run0_ranges: Vec<RangeOut>) -> AidMetrics {
         let mut m = AidMetrics::default();
         let mut acc: [(SourceTally, f64, (f64, u64)); 3] = Default::default();
         let mut smoothed = [(0.0f64, 0u64); 3];
         let mut herr = Vec::new();
-        for (fixes, ranges, h) in runs {
-            for f in fixes {
-                let i = if f.source == FixSource::Usbl { 0 } else { 1 };
-                let (t, e2, n) = &mut acc[i];
-                t.add(f.status, f.outlier, f.error_before_ne_m[0].hypot(f.error_before_ne_m[1]), f.nis, e2, n);
-                let e = f.error_smoothed_ne_m[0].hypot(f.error_smoothed_ne_m[1]);
-                if e.is_finite() {
-                    smoothed[i].0 += e * e;
-                    smoothed[i].1 += 1;
-                }
-            }
-            for r in ranges {
-                let (t, e2, n) = &mut acc[2];
-                t.add(r.status, false, r.error_before_m.abs(), r.nis, e2, n);
-                if r.error_smoothed_m.is_finite() {
-                    smoothed[2].0 += r.error_smoothed_m * r.error_smoothed_m;
-                    smoothed[2].1 += 1;
+        for (samples, h) in runs {
+            for a in samples {
+                let (t, e2, n) = &mut acc[a.slot];
+                t.add(a.status, a.outlier, a.err, a.nis, e2, n);
+                if a.smoothed.is_finite() {
+                    smoothed[a.slot].0 += a.smoothed * a.smoothed;
+                    smoothed[a.slot].1 += 1;
                 }
             }
             herr.extend_from_slice(h);
@@ -1064,10 +1322,8 @@ impl AidMetrics {
         m.gps = sc.gps.is_some().then(|| finish(g));
         m.ranges = sc.beacons.is_some().then(|| finish(r));
         (m.cep50_m, m.cep95_m) = crate::aiding::fix::cep(&mut herr);
-        if let Some((f, r, _)) = runs.first() {
-            m.run0_fixes = f.clone();
-            m.run0_ranges = r.clone();
-        }
+        m.run0_fixes = run0_fixes;
+        m.run0_ranges = run0_ranges;
         m
     }
 }
@@ -1094,7 +1350,7 @@ pub fn monte_carlo_with(
     smooth: Option<crate::nav::SmoothingConfig>,
     progress: &(dyn Fn(u64) + Sync),
 ) -> Result<McResult> {
-    Ok(monte_carlo_planned(sc, truth, kind, runs, seed, smooth, &mut ChunkPlan::All, progress)?.expect("a whole Monte Carlo"))
+    Ok(monte_carlo_planned(sc, truth, kind, runs, seed, smooth, None, &mut ChunkPlan::All, progress)?.expect("a whole Monte Carlo"))
 }
 
 /// Chunks of a Monte Carlo of `runs` runs (each of at most 4 runs).
@@ -1102,21 +1358,21 @@ pub fn chunks(runs: usize) -> usize {
     runs.div_ceil(CHUNK)
 }
 
-type RunAids = (Vec<FixOut>, Vec<RangeOut>, Vec<f64>);
-
 /// What one chunk of runs adds to the Monte Carlo.
 struct Part {
     stats: Vec<EpochStats>,
     counts: Counts,
     first: Option<RunResult>,
-    nis: Vec<Vec<(f64, f64)>>,
+    monitor: NisTally,
     aids: Vec<RunAids>,
     sm_stats: Vec<EpochStats>,
 }
 
 impl Part {
-    /// The sums as exact words (sharding; the fix and range records and run 0 are not sums and
-    /// are not written: run 0 is run again by the merge, aided scenarios are not sharded).
+    /// The sums as exact words (sharding): the per-epoch statistics, the counts, the
+    /// monitor's tally, and (scenarios with fixes or ranges) each run's fix and range samples
+    /// and horizontal errors, which are not sums (their CEP is a quantile over all of them).
+    /// Run 0's trajectory is not written: the merge runs it again.
     fn encode(&self) -> Vec<u64> {
         let mut w = WordWriter::new();
         for stats in [&self.stats, &self.sm_stats] {
@@ -1135,13 +1391,8 @@ impl Part {
         for v in [c.pings, c.updates, c.rejected, c.no_bottom_lock, c.dropouts, c.outliers_injected, c.outliers_rejected, c.depth_updates, c.failed_updates, c.unused, c.beam_pings, c.beam_updates] {
             w.u64(v);
         }
-        w.usize(self.nis.len());
-        for run in &self.nis {
-            w.usize(run.len());
-            for &(t, v) in run {
-                w.f64s(&[t, v]);
-            }
-        }
+        self.monitor.encode(&mut w);
+        encode_aids(&mut w, &self.aids);
         w.words
     }
 
@@ -1188,25 +1439,20 @@ impl Part {
             beam_pings: c[10],
             beam_updates: c[11],
         };
-        let n = r.len("runs of the chunk", CHUNK)?;
-        let nis = (0..n)
-            .map(|_| {
-                let len = r.len("updates of a run", epochs)?;
-                let v = r.f64s(2 * len, "NIS")?;
-                Ok(v.chunks_exact(2).map(|p| (p[0], p[1])).collect())
-            })
-            .collect::<std::result::Result<_, WordError>>()?;
+        let monitor = NisTally::decode(&mut r, epochs)?;
+        let aids = decode_aids(&mut r, words.len(), epochs)?;
         r.finish()?;
         let [stats, sm_stats] = both;
-        Ok(Part { stats, counts, first: None, nis, aids: Vec::new(), sm_stats })
+        Ok(Part { stats, counts, first: None, monitor, aids, sm_stats })
     }
 }
 
 /// [`monte_carlo_with`] with the chunks computed, sharded or merged as `plan` says
 /// (`crate::analysis::linear_mc`'s module docs); the chunks are folded a window at a time, in
 /// chunk order. A shard returns None (its chunks went to the sink); a merge runs run 0 again
-/// for its trajectory. Scenarios with fixes or ranges are not sharded (their per-run records
-/// are not sums).
+/// for its trajectory and its fixes. With `test`, each run sums its DVL-update NIS into the
+/// test's windows and the Monte Carlo keeps only the counts of [`NisTally`] (without, the
+/// tally counts runs and updates, and no run alarms).
 #[allow(clippy::too_many_arguments)]
 pub fn monte_carlo_planned(
     sc: &Scenario,
@@ -1215,26 +1461,22 @@ pub fn monte_carlo_planned(
     runs: usize,
     seed: u64,
     smooth: Option<crate::nav::SmoothingConfig>,
+    test: Option<&WindowTest>,
     plan: &mut ChunkPlan,
     progress: &(dyn Fn(u64) + Sync),
 ) -> Result<Option<McResult>> {
     let n_chunks = chunks(runs);
     let with_aids = sc.usbl.is_some() || sc.gps.is_some() || sc.beacons.is_some();
-    if with_aids && !matches!(plan, ChunkPlan::All) {
-        return Err(crate::error::Error::invalid(
-            "shard",
-            "--shard: a scenario with [usbl], [gps] or [beacons] cannot be sharded yet (its fix and range metrics are kept per run, not as sums); run it in one process",
-        ));
-    }
+    let nis_window = test.map(|t| t.window);
     let compute = |c: usize| -> Result<Part> {
         let mut stats = vec![EpochStats::default(); sc.output_epochs()];
         let mut counts = Counts::default();
         let mut first = None;
-        let mut nis = Vec::new();
+        let mut monitor = NisTally::new(sc.epochs);
         let mut aids = Vec::new();
         let mut sm_stats = vec![EpochStats::default(); if smooth.is_some() { sc.output_epochs() } else { 0 }];
         for r in c * CHUNK..((c + 1) * CHUNK).min(runs) {
-            let opt = RunOptions { keep_rows: r == 0, smooth, ..Default::default() };
+            let opt = RunOptions { keep_rows: r == 0, smooth, nis_window, ..Default::default() };
             let res = run_once(sc, truth, kind, seed, r as u64, &opt)?;
             for (s, e) in stats.iter_mut().zip(&res.epochs) {
                 s.add(e);
@@ -1243,17 +1485,16 @@ pub fn monte_carlo_planned(
                 s.add(e);
             }
             counts.add(&res.counts);
-            nis.push(res.update_nis.clone());
+            monitor.add_run(&res, test);
             if with_aids {
-                let h = res.epochs.iter().map(|e| e.err_n.hypot(e.err_e)).collect();
-                aids.push((res.fixes.clone(), res.ranges.clone(), h));
+                aids.push(run_aids(&res));
             }
             if r == 0 {
                 first = Some(res);
             }
             progress(1);
         }
-        Ok(Part { stats, counts, first, nis, aids, sm_stats })
+        Ok(Part { stats, counts, first, monitor, aids, sm_stats })
     };
     let range = match plan {
         ChunkPlan::Shard { index, count, .. } => crate::math::words::shard_chunks(*index, *count, n_chunks),
@@ -1262,8 +1503,8 @@ pub fn monte_carlo_planned(
     let mut stats = vec![EpochStats::default(); sc.output_epochs()];
     let mut counts = Counts::default();
     let mut run0 = None;
-    let mut nis_runs = Vec::with_capacity(runs);
-    let mut run_aids = Vec::new();
+    let mut monitor = NisTally::new(sc.epochs);
+    let mut all_aids = Vec::new();
     let mut smoothed = smooth.map(|_| vec![EpochStats::default(); sc.output_epochs()]);
     let window = 4 * rayon::current_num_threads().max(1);
     let mut start = range.start;
@@ -1276,10 +1517,19 @@ pub fn monte_carlo_planned(
                     let p = Part::decode(&words, sc.epochs)
                         .map_err(|e| crate::error::Error::invalid("shard", format!("chunk {c} of the Monte Carlo: {e}")))?;
                     let want = ((c + 1) * CHUNK).min(runs) - c * CHUNK;
-                    if p.nis.len() != want || p.stats.len() != sc.output_epochs() {
+                    let want_aids = if with_aids { want } else { 0 };
+                    if p.monitor.runs != want as u64 || p.monitor.updates.len() != sc.epochs || p.aids.len() != want_aids || p.stats.len() != sc.output_epochs() {
                         return Err(crate::error::Error::invalid(
                             "shard",
-                            format!("chunk {c} of the Monte Carlo holds {} runs and {} epochs, the study has {want} and {}", p.nis.len(), p.stats.len(), sc.output_epochs()),
+                            format!(
+                                "chunk {c} of the Monte Carlo holds {} runs ({} with fixes), {} epochs and {} DVL epochs, the study has {want} ({want_aids}), {} and {}",
+                                p.monitor.runs,
+                                p.aids.len(),
+                                p.stats.len(),
+                                p.monitor.updates.len(),
+                                sc.output_epochs(),
+                                sc.epochs
+                            ),
                         ));
                     }
                     progress(want as u64);
@@ -1298,8 +1548,8 @@ pub fn monte_carlo_planned(
                     x.merge(y);
                 }
             }
-            nis_runs.extend(p.nis);
-            run_aids.extend(p.aids);
+            monitor.merge(&p.monitor);
+            all_aids.extend(p.aids);
             for (a, b) in stats.iter_mut().zip(&p.stats) {
                 a.merge(b);
             }
@@ -1314,9 +1564,9 @@ pub fn monte_carlo_planned(
         (ChunkPlan::Shard { .. }, _) => return Ok(None),
         (_, Some(r)) => r,
         // A merge: run 0's trajectory again (deterministic; its sums came from the shard).
-        (_, None) => run_once(sc, truth, kind, seed, 0, &RunOptions { keep_rows: true, smooth, ..Default::default() })?,
+        (_, None) => run_once(sc, truth, kind, seed, 0, &RunOptions { keep_rows: true, smooth, nis_window, ..Default::default() })?,
     };
     let times = run0.epochs.iter().map(|e| e.t).collect();
-    let aids = with_aids.then(|| AidMetrics::of(sc, &run_aids));
-    Ok(Some(McResult { times, stats, run0, counts, runs, nis_runs, aids, smoothed }))
+    let aids = with_aids.then(|| AidMetrics::of_samples(sc, &all_aids, run0.fixes.clone(), run0.ranges.clone()));
+    Ok(Some(McResult { times, stats, run0, counts, runs, monitor, aids, smoothed }))
 }
