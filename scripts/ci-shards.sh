@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # CI: a real engine running sharded Monte Carlo. GNU parallel runs 8 shards of a small `paper`
-# study and of a short `simulate` study; `auvnav merge` combines them; every merged output file
+# study, of a short `simulate` study and of a short USBL-aided one; `auvnav merge` combines them; every merged output file
 # must equal the single-process run's byte for byte (`cmp`; neither command writes a wall-time
 # field into its files). Usage: scripts/ci-shards.sh [path/to/auvnav]
 set -euo pipefail
@@ -36,3 +36,9 @@ study paper paper --runs 1003 --seed 5
 # are empty), with the smoother.
 sed 's/duration = "15000 s"/duration = "1200 s"/' scenarios/seed-straight.toml >"$WORK/short.toml"
 study simulate simulate "$WORK/short.toml" --runs 13 --smooth
+# An aided scenario: the USBL survey shortened to one 600 m line (about 7 min), 9 runs = 3
+# chunks (5 of the 8 shards empty), with the smoother: the fix metrics (tallies, RMS before
+# and after smoothing, CEP50/95 over every epoch of every run) merge bit for bit too.
+sed 's/lines = 12, line_length = "2.5 km"/lines = 1, line_length = "0.6 km"/' scenarios/usbl-survey.toml >"$WORK/usbl.toml"
+grep -q 'lines = 1,' "$WORK/usbl.toml"
+study simulate-usbl simulate "$WORK/usbl.toml" --runs 9 --smooth

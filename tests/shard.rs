@@ -270,3 +270,47 @@ fn bad_shards_and_bad_merges_are_refused_naming_the_folder_and_the_field() {
     // What cannot be sharded is refused by name.
     refused(&["compare", "--case", "huang2018", "--runs", "4", "--shard", "1/2", "--out", o], &["--shard", "huang2018"]);
 }
+
+/// The Monte Carlo's monitor tally (each run's NIS summed into windows as it runs, then only
+/// counts per DVL epoch kept) gives the verdict the per-run sequences give (oracle: every run's
+/// whole (time, NIS) sequence from `run_once`, tested by `Monitor::first_alarm` as the monitor
+/// did before), in a configuration where some runs alarm and some do not.
+#[test]
+fn the_monitor_tally_equals_the_verdict_over_whole_nis_sequences() {
+    use auvnav::analysis::cases::{monitor_of, window_test};
+    use auvnav::analysis::consistency::{Monitor, MonitorConfig, Tail};
+    use auvnav::filters::FilterKind;
+    use auvnav::math::words::ChunkPlan;
+    use auvnav::sim::closed_loop::{self, RunOptions, WindowTest};
+    use auvnav::sim::scenario::Scenario;
+    let text = std::fs::read_to_string("scenarios/seed-straight.toml").unwrap().replace("duration = \"15000 s\"", "duration = \"1500 s\"");
+    let sc = Scenario::from_str(&text, "short").unwrap();
+    let truth = closed_loop::truth(&sc);
+    let cfg = MonitorConfig { window: 7, false_alarm: 0.5, tail: Tail::Upper };
+    let (runs, seed) = (10, 3);
+    let alarm = window_test(cfg);
+    let test = WindowTest { window: cfg.window, first_alarm: &alarm };
+    let mc = closed_loop::monte_carlo_planned(&sc, &truth, FilterKind::Joseph, runs, seed, None, Some(&test), &mut ChunkPlan::All, &|_| {}).unwrap().unwrap();
+    let mut firsts = Vec::new();
+    let mut seqs = Vec::new();
+    for r in 0..runs {
+        let res = closed_loop::run_once(&sc, &truth, FilterKind::Joseph, seed, r as u64, &RunOptions::default()).unwrap();
+        let nis: Vec<f64> = res.update_nis.iter().map(|p| p.1).collect();
+        if let Some(k) = Monitor::new(cfg, 2, nis.len()).first_alarm(&nis) {
+            firsts.push(res.update_nis[k].0);
+        }
+        seqs.push(res.update_nis);
+    }
+    firsts.sort_by(f64::total_cmp);
+    let n = firsts.len();
+    assert!(n > 0 && n < runs, "the case must have alarmed and quiet runs: {n} of {runs}");
+    let median = if n % 2 == 1 { firsts[n / 2] } else { 0.5 * (firsts[n / 2 - 1] + firsts[n / 2]) };
+    let m = monitor_of(&mc);
+    assert_eq!((m.alarmed_runs, m.alarm), (n, 2 * n > runs));
+    assert_eq!(m.first_alarm_s.map(f64::to_bits), Some(median.to_bits()));
+    assert_eq!(m.earliest_alarm_s, Some(firsts[0]));
+    let t0 = firsts[0];
+    let after = seqs.iter().flatten().filter(|(t, _)| *t > t0).count() as u64;
+    assert_eq!(mc.monitor.updates_after_earliest_alarm(), after);
+    assert_eq!(mc.monitor.updates.iter().sum::<u64>(), seqs.iter().map(Vec::len).sum::<usize>() as u64);
+}
