@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # CI: a real engine running sharded Monte Carlo. GNU parallel runs 8 shards of a small `paper`
-# study, of a short `simulate` study and of a short USBL-aided one; `auvnav merge` combines them; every merged output file
-# must equal the single-process run's byte for byte (`cmp`; neither command writes a wall-time
-# field into its files). Usage: scripts/ci-shards.sh [path/to/auvnav]
+# study, of a short `simulate` study and of a short USBL-aided one; `auvnav merge` combines
+# them; every merged output file must equal the single-process run's byte for byte (`cmp`;
+# neither command writes a wall-time field into its files). Usage: scripts/ci-shards.sh [path/to/auvnav]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BIN=${1:-target/release/auvnav}
