@@ -12,6 +12,21 @@
 //! ping interval), then white noise σ_η per axis. Pings are lost while bottom lock is lost
 //! (given intervals, or an altitude above the seabed beyond the maximum), dropped at random
 //! with a given probability, and a given fraction are outliers with extra noise σ_out.
+//!
+//! Water track (`[dvl.water_track]`). Beyond its bottom-lock altitude a DVL can still track a
+//! layer of water: the velocity it reports is then the vehicle's velocity through the water,
+//! v − c (c the horizontal ocean current, ENU), in the same frame and with the same seed
+//! errors (scale, offset, drift angle, misalignment: they belong to the instrument), but with
+//! its own, larger white noise σ_w (`noise_sigma`: the water's scatterers move, and the
+//! layer's velocity varies with depth). The engine's measurement ([`water_innovation`]) is
+//! the bottom-track one with the estimated current ĉ added to the resolved velocity,
+//!   z = V_SINS − C_b^p v_b − ĉ,   ∂z/∂ĉ = −I (E, N),
+//! so with the current's error δc = ĉ − c as states (crate::nav::layout, "Ocean current")
+//! H gains −I on the current columns ([`CURRENT_H`]); a bottom-track ping has zeros there.
+//! The simulation ([`crate::sim::sensors::DvlSim`]) water-tracks whenever it has lost bottom
+//! lock by altitude (`max_altitude` over `seabed_depth`); the scheduled `outages` stay pings
+//! without any velocity. Per-beam water track is not built (a water-track ping is used as a
+//! velocity only).
 
 use crate::earth::EarthModel;
 use crate::ins::corrections::Corrections;
@@ -67,7 +82,28 @@ pub struct DvlSpec {
     pub outlier_sigma: Option<Qty<Velocity>>,
     /// `[dvl.beams]`: the Janus geometry and the per-beam updates (crate::aiding::beams).
     pub beams: Option<crate::aiding::beams::BeamsSpec>,
+    /// `[dvl.water_track]`: the DVL tracks the water beyond its bottom-lock altitude (module
+    /// docs, "Water track").
+    pub water_track: Option<WaterTrackSpec>,
 }
+
+/// The `[dvl.water_track]` table.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WaterTrackSpec {
+    /// σ of the white noise of a water-track velocity, per axis.
+    pub noise_sigma: Qty<Velocity>,
+}
+
+/// The water track in SI (module docs, "Water track").
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct WaterTrackModel {
+    /// σ of the white noise of a water-track velocity, per axis, m/s.
+    pub noise_sigma: f64,
+}
+
+/// H of the current states (E, N rows; module docs, "Water track"): ∂z/∂ĉ = −I.
+pub const CURRENT_H: nalgebra::Matrix2<f64> = nalgebra::Matrix2::new(-1.0, 0.0, 0.0, -1.0);
 
 /// The DVL model in SI.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
@@ -108,6 +144,17 @@ impl DvlSpec {
     /// The `[dvl.beams]` table validated (None when absent).
     pub fn beams_model(&self) -> Result<Option<crate::aiding::beams::BeamsModel>> {
         self.beams.as_ref().map(|b| b.model(self.noise_sigma.si)).transpose()
+    }
+
+    /// The `[dvl.water_track]` table validated (None when absent); it needs the bottom-lock
+    /// altitude (`max_altitude`, `seabed_depth`) it takes over beyond.
+    pub fn water_track_model(&self) -> Result<Option<WaterTrackModel>> {
+        let Some(w) = &self.water_track else { return Ok(None) };
+        let s = w.noise_sigma.si;
+        if !(s > 0.0 && s.is_finite()) {
+            invalid!("dvl.water_track.noise_sigma", "`dvl.water_track.noise_sigma` must be a positive speed, got {s} m/s");
+        }
+        Ok(Some(WaterTrackModel { noise_sigma: s }))
     }
 
     /// Validate the table and convert it to SI, naming the offending key.
@@ -183,9 +230,14 @@ impl DvlSpec {
 }
 
 impl DvlModel {
+    /// Whether time t is in a scheduled outage (no velocity at all, water track included).
+    pub fn in_outage(&self, t: f64) -> bool {
+        self.outages.iter().any(|&(a, b)| t >= a && t < b)
+    }
+
     /// Whether bottom lock is lost at time t at depth `depth` (scheduled intervals, altitude).
     pub fn no_bottom_lock(&self, t: f64, depth: f64) -> bool {
-        if self.outages.iter().any(|&(a, b)| t >= a && t < b) {
+        if self.in_outage(t) {
             return true;
         }
         match (self.max_altitude, self.seabed_depth) {
@@ -210,6 +262,23 @@ pub fn dvl_head_velocity(v_d: &Vector3<f64>, corr: &Corrections) -> Vector3<f64>
     } else {
         crate::ins::rot_exp(&corr.dvl_misalignment) * v_c
     }
+}
+
+/// The water-track measurement (module docs, "Water track"): [`dvl_innovation`] of the
+/// velocity through the water `v_d`, with the estimated current `current` (east, north, m/s)
+/// added to the resolved velocity, z = V_SINS − C_b^p v_b − ĉ. H's current columns are
+/// [`CURRENT_H`]; the returned H has the 13 seed columns (the same as bottom track's).
+pub fn water_innovation(
+    earth: &dyn EarthModel,
+    nav: &NavState,
+    v_d: &Vector3<f64>,
+    corr: &Corrections,
+    current: &Vector2<f64>,
+    w_ib_b: &Vector3<f64>,
+    lever: &Vector3<f64>,
+) -> (MeasVector, SMatrix<f64, 2, 13>) {
+    let (z, h) = dvl_innovation(earth, nav, v_d, corr, w_ib_b, lever);
+    (z - current, h)
 }
 
 /// The DVL measurement model: the body-frame velocity is turned into the seed's ground speed

@@ -141,6 +141,9 @@ pub struct FilterSpec {
     pub states: Option<StatesSpec>,
     /// `[filter.calibration]`: prior σ of the calibration blocks that have no σ elsewhere.
     pub calibration: Option<CalibrationSpec>,
+    /// `[filter.current]`: the ocean-current block's Gauss–Markov model (crate::nav::layout,
+    /// "Ocean current"); required by, and only with, the block `current`.
+    pub current: Option<CurrentSpec>,
     /// `estimate` (plain EKF), `fej` (first-estimates Jacobian) or `oc`
     /// (observability-constrained, default; docs/simulation.md).
     pub jacobians: Option<String>,
@@ -175,6 +178,17 @@ pub struct CalibrationSpec {
     pub dvl_misalignment: Option<Qty<Angle>>,
 }
 
+/// The `[filter.current]` table: each current axis a first-order Gauss–Markov process
+/// (crate::nav::layout, "Ocean current").
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CurrentSpec {
+    /// Steady-state σ of each axis (east, north), also the prior σ.
+    pub sigma: Qty<Velocity>,
+    /// Correlation time τ.
+    pub correlation_time: Qty<Time>,
+}
+
 /// The gate of one aid: χ² threshold (None: no gate) and lock-out guard.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct GateOptions {
@@ -201,6 +215,8 @@ pub struct FilterOptions {
     pub layout: StateLayout,
     /// Prior σ of each DVL misalignment angle (`filter.calibration.dvl_misalignment`), rad.
     pub misalignment_sigma: f64,
+    /// The current block's model (`[filter.current]`), with the block `current`.
+    pub current: Option<super::layout::CurrentModel>,
     /// Diagnostic (no configuration key): run the layout in an engine of this many states
     /// (13, 16, 20 or 28; the extra ones are decoupled padding, crate::nav::layout) instead of
     /// the smallest that holds it. None by default.
@@ -265,6 +281,21 @@ impl FilterSpec {
             (Some(_), false) => invalid!("filter.calibration.dvl_misalignment", "`filter.calibration.dvl_misalignment` is given but `filter.states` does not list the block `dvl_misalignment`"),
             (None, false) => 0.0,
         };
+        let current = match (&self.current, layout.current.is_some()) {
+            (Some(c), true) => {
+                let (sigma, tau) = (c.sigma.si, c.correlation_time.si);
+                if !(sigma > 0.0 && sigma.is_finite()) {
+                    invalid!("filter.current.sigma", "`filter.current.sigma` must be a positive speed, got {sigma} m/s");
+                }
+                if !(tau > 0.0 && tau.is_finite()) {
+                    invalid!("filter.current.correlation_time", "`filter.current.correlation_time` must be a positive, finite time, got {tau} s (a random walk is not offered: give a long time, e.g. \"24 h\")");
+                }
+                Some(super::layout::CurrentModel { sigma, tau })
+            }
+            (None, true) => invalid!("filter.current", "the block `current` of `filter.states` needs `[filter.current]` (`sigma`, e.g. \"0.3 m/s\", and `correlation_time`, e.g. \"6 h\")"),
+            (Some(_), false) => invalid!("filter.current", "`[filter.current]` is given but `filter.states` does not list the block `current`"),
+            (None, false) => None,
+        };
         let jacobians = Jacobians::parse(self.jacobians.as_deref().unwrap_or("oc")).context("in `filter.jacobians`")?;
         let max_step = self.max_step.map(|q| q.si).unwrap_or(10.0);
         if !(max_step > 0.0 && max_step.is_finite()) {
@@ -291,7 +322,7 @@ impl FilterSpec {
             tuning.vb = VbTuning { tau: v.tau.unwrap_or(d.tau), rho: v.rho.unwrap_or(d.rho), iterations: v.iterations.unwrap_or(d.iterations) };
         }
         tuning.validate().map_err(|e| Error::invalid("filter", format!("in `[filter]` tuning: {e}")))?;
-        Ok(FilterOptions { kind, tuning, discretisation, jacobians, states, layout, misalignment_sigma, engine_size: None, gate: GateOptions { probability, max_rejections }, max_step })
+        Ok(FilterOptions { kind, tuning, discretisation, jacobians, states, layout, misalignment_sigma, current, engine_size: None, gate: GateOptions { probability, max_rejections }, max_step })
     }
 }
 
@@ -449,12 +480,15 @@ pub struct NavConfig {
     /// The DVL's beam geometry and per-beam updates (`[dvl.beams]`, crate::aiding::beams);
     /// None: beam velocities are refused by the engine.
     pub beams: Option<crate::aiding::beams::BeamsModel>,
+    /// The DVL's water track (`[dvl.water_track]`, crate::aiding::dvl, "Water track"): the
+    /// noise of its pings; None: water-track pings are refused by the engine.
+    pub water_track: Option<crate::aiding::dvl::WaterTrackModel>,
 }
 
 impl NavConfig {
     /// A configuration with the given sensor models and the default filter.
     pub fn new(earth: EarthChoice, imu: ImuModel, dvl: DvlModel, depth: DepthModel, initial: Initial) -> NavConfig {
-        NavConfig { earth, filter: FilterOptions::default(), imu, dvl, depth, initial, max_imu_gap: 1.0, max_lag: 0.1, free_inertial: false, p0_latitude: None, mounting: Mounting::default(), beams: None }
+        NavConfig { earth, filter: FilterOptions::default(), imu, dvl, depth, initial, max_imu_gap: 1.0, max_lag: 0.1, free_inertial: false, p0_latitude: None, mounting: Mounting::default(), beams: None, water_track: None }
     }
 
     /// Check what the types do not.
@@ -478,6 +512,11 @@ impl NavConfig {
     /// columns.
     fn validate_layout(&self) -> Result<()> {
         let l = &self.filter.layout;
+        match (self.water_track.is_some(), l.current.is_some()) {
+            (true, false) => invalid!("filter.states", "the DVL water-tracks (`[dvl.water_track]`): add the block \"current\" to `filter.states` (and `[filter.current]`), the ocean current its pings measure against"),
+            (false, true) => invalid!("dvl.water_track", "the block `current` of `filter.states` is observed only by water-track pings: give `[dvl.water_track]` (`noise_sigma`)"),
+            _ => {}
+        }
         if !l.named {
             return Ok(());
         }

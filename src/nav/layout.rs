@@ -14,8 +14,23 @@
 //! | `dvl_misalignment` | δm_x,y,z (DVL mounting, rad) | random constant | `filter.calibration.dvl_misalignment` |
 //! | `gyro_scale` | δs_g,x,y,z | random constant | `imu.gyro.scale_factor` |
 //! | `accel_scale` | δs_a,x,y,z | random constant | `imu.accel.scale_factor` |
+//! | `current` | δc_E, δc_N (ocean current, m/s) | first-order Gauss–Markov | `[filter.current] sigma` |
 //!
-//! (`time_offset` and a water-current block are not built: refused by name.)
+//! (`time_offset` is not built: refused by name.)
+//!
+//! Ocean current (water track, crate::aiding::dvl, "Water track"). The engine carries an
+//! estimate ĉ = (ĉ_E, ĉ_N) of the horizontal current of the water layer the DVL tracks; the
+//! state is its error δc = ĉ − c, each axis a first-order Gauss–Markov process with the
+//! configured σ and correlation time τ (`[filter.current]`):
+//!   δċ = −δc/τ + w,  E[w wᵀ] = 2σ²/τ δ(t),  so over a step Δt
+//!   Φ_cc = e^{−Δt/τ},  Q_cc = σ²(1 − e^{−2Δt/τ}),  P₀ = σ²,
+//! the estimate itself decaying as ĉ e^{−Δt/τ} (the mean of the model). The block is coupled
+//! to nothing in A: the current does not enter the inertial error dynamics. It enters only a
+//! water-track ping: the DVL then measures the velocity through the water, v − c, so
+//! z = V_SINS − C_b^n v_b − ĉ gains H_δc = −I (E, N rows). A bottom-track ping has zero
+//! columns there: the current states are observed only while water-tracking, and between
+//! water-track stretches their σ grows towards the steady state σ. A random walk is not
+//! offered: it is the τ → ∞ limit with σ²/τ fixed, which a long τ (e.g. `"24 h"`) approaches.
 //!
 //! Continuous error dynamics of the appended blocks (output − true, like ε and ∇; the sensors
 //! read ω̃ = (1 + s_g)∘ω + ε, f̃ = (1 + s_a)∘f + ∇, and the mechanization divides by the fed-back
@@ -62,6 +77,8 @@ pub enum Block {
     GyroScale,
     /// Accelerometer scale factors δs_a (3).
     AccelScale,
+    /// Ocean current of the water-tracked layer, east and north (2).
+    Current,
 }
 
 impl Block {
@@ -77,13 +94,14 @@ impl Block {
             "dvl_misalignment" => Block::DvlMisalignment,
             "gyro_scale" => Block::GyroScale,
             "accel_scale" => Block::AccelScale,
-            "time_offset" | "current" => invalid!(
+            "current" => Block::Current,
+            "time_offset" => invalid!(
                 "filter.states",
                 "`filter.states`: the block `{name}` is not built (see docs/calibration.md; a DVL–IMU clock offset is estimated before the run as `dvl_clock_offset_estimate`)"
             ),
             other => invalid!(
                 "filter.states",
-                "`filter.states`: unknown block `{other}` (known: nav, gyro_bias, dvl_offset, dvl_drift_angle, dvl_scale, accel_bias, dvl_misalignment, gyro_scale, accel_scale)"
+                "`filter.states`: unknown block `{other}` (known: nav, gyro_bias, dvl_offset, dvl_drift_angle, dvl_scale, accel_bias, dvl_misalignment, gyro_scale, accel_scale, current)"
             ),
         })
     }
@@ -100,6 +118,7 @@ impl Block {
             Block::DvlMisalignment => "dvl_misalignment",
             Block::GyroScale => "gyro_scale",
             Block::AccelScale => "accel_scale",
+            Block::Current => "current",
         }
     }
 }
@@ -122,11 +141,13 @@ pub struct StateLayout {
     pub gyro_scale: Option<usize>,
     /// First index of the accelerometer scale factors.
     pub accel_scale: Option<usize>,
+    /// First index of the ocean current (east, north).
+    pub current: Option<usize>,
 }
 
 impl StateLayout {
     /// The seed's 13 states.
-    pub const SEED: StateLayout = StateLayout { size: 13, named: false, seed_dvl: [true; 3], accel_bias: None, dvl_misalignment: None, gyro_scale: None, accel_scale: None };
+    pub const SEED: StateLayout = StateLayout { size: 13, named: false, seed_dvl: [true; 3], accel_bias: None, dvl_misalignment: None, gyro_scale: None, accel_scale: None, current: None };
     /// The 13 seed states and the accelerometer biases (13–15).
     pub const EXTENDED: StateLayout = StateLayout { size: 16, accel_bias: Some(13), ..StateLayout::SEED };
 
@@ -155,6 +176,7 @@ impl StateLayout {
                 Block::DvlMisalignment => l.dvl_misalignment = take(3),
                 Block::GyroScale => l.gyro_scale = take(3),
                 Block::AccelScale => l.accel_scale = take(3),
+                Block::Current => l.current = take(2),
             }
         }
         for must in [Block::Nav, Block::GyroBias] {
@@ -196,6 +218,13 @@ impl StateLayout {
         put(self.dvl_misalignment, ["dvl_misalignment_x_rad", "dvl_misalignment_y_rad", "dvl_misalignment_z_rad"]);
         put(self.gyro_scale, ["gyro_scale_x", "gyro_scale_y", "gyro_scale_z"]);
         put(self.accel_scale, ["accel_scale_x", "accel_scale_y", "accel_scale_z"]);
+        if let Some(a) = self.current {
+            for (k, name) in ["current_east_mps", "current_north_mps"].into_iter().enumerate() {
+                if a + k - 13 < v.len() {
+                    v[a + k - 13] = name;
+                }
+            }
+        }
         v
     }
 }
@@ -212,12 +241,64 @@ pub struct BlockModel {
     pub gyro_scale_sigma: f64,
     /// Prior σ of the accelerometer scale factors.
     pub accel_scale_sigma: f64,
+    /// The current block's Gauss–Markov model (`[filter.current]`; None without the block).
+    pub current: Option<CurrentModel>,
+}
+
+/// The ocean-current states' first-order Gauss–Markov model (module docs, "Ocean current").
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct CurrentModel {
+    /// Steady-state σ of each axis (also P₀'s), m/s.
+    pub sigma: f64,
+    /// Correlation time τ, s.
+    pub tau: f64,
+}
+
+impl CurrentModel {
+    /// Φ_cc over a step `dt`: e^{−Δt/τ}.
+    pub fn phi(&self, dt: f64) -> f64 {
+        (-dt / self.tau).exp()
+    }
+
+    /// The continuous driving-noise density 2σ²/τ, (m/s)²/s.
+    pub fn qc(&self) -> f64 {
+        2.0 * self.sigma * self.sigma / self.tau
+    }
+
+    /// The exact discrete variance over a step `dt`: σ²(1 − e^{−2Δt/τ}).
+    pub fn qk(&self, dt: f64) -> f64 {
+        crate::math::discretize::markov_q(self.sigma, self.tau, dt)
+    }
 }
 
 impl BlockModel {
     /// The model of `layout` with the IMU's scale-factor σ and the misalignment σ.
     pub fn new(layout: StateLayout, imu: &ImuModel, misalignment_sigma: f64) -> BlockModel {
-        BlockModel { layout, misalignment_sigma, gyro_scale_sigma: imu.gyro.scale_factor, accel_scale_sigma: imu.accel.scale_factor }
+        BlockModel { layout, misalignment_sigma, gyro_scale_sigma: imu.gyro.scale_factor, accel_scale_sigma: imu.accel.scale_factor, current: None }
+    }
+
+    /// With the current block's model (module docs, "Ocean current").
+    pub fn with_current(mut self, current: Option<CurrentModel>) -> BlockModel {
+        self.current = current;
+        self
+    }
+
+    /// The current block's A entries (−1/τ on its diagonal; nothing else couples to it).
+    pub fn embed_current_a<const N: usize>(&self, a: &mut SMatrix<f64, N, N>) {
+        if let (Some(c), Some(m)) = (self.layout.current, self.current) {
+            for k in 0..2 {
+                a[(c + k, c + k)] = -1.0 / m.tau;
+            }
+        }
+    }
+
+    /// Write the current block's Q_c (`step` None) or Q_k over `step` into a Q diagonal.
+    pub fn current_q<const N: usize>(&self, v: &mut SVector<f64, N>, step: Option<f64>) {
+        if let (Some(c), Some(m)) = (self.layout.current, self.current) {
+            for k in 0..2 {
+                v[c + k] = step.map(|dt| m.qk(dt)).unwrap_or(m.qc());
+            }
+        }
     }
 
     /// Diagonal entries `d` of the calibration states (random constants: P₀ = σ², Q = 0 when
@@ -232,6 +313,11 @@ impl BlockModel {
                 for k in 0..3 {
                     v[a + k] = if p0 { s * s } else { 0.0 };
                 }
+            }
+        }
+        if let (Some(a), Some(m)) = (l.current, self.current) {
+            for k in 0..2 {
+                v[a + k] = if p0 { m.sigma * m.sigma } else { 0.0 };
             }
         }
     }

@@ -73,7 +73,7 @@
 //! interval since the previous reading (capped at ten nominal intervals).
 
 use crate::aiding::beams::{beam_innovation, rows_pair, MAX_BEAMS};
-use crate::aiding::{dvl::{dvl_head_velocity, dvl_innovation}, fix::fix_innovation, heading::heading_innovation, range::{range_innovation, Beacon}};
+use crate::aiding::{dvl::{dvl_head_velocity, dvl_innovation, water_innovation}, fix::fix_innovation, heading::heading_innovation, range::{range_innovation, Beacon}};
 use super::config::{EarthChoice, GateOptions, NavConfig};
 use super::model::{exact_discretisation, feedback, fej_transition, oc_transition, AccelStates, Corrections, FilterModel, Jacobians};
 use crate::math::discretize::transition_series;
@@ -483,6 +483,8 @@ pub struct AidCounts {
     pub dvl_no_lock: u64,
     /// DVL pings not used (free-inertial run, alignment).
     pub dvl_unused: u64,
+    /// Of the DVL pings used (updated or forced), the water-track ones.
+    pub dvl_water_updated: u64,
     /// Depth readings used.
     pub depth_updated: u64,
     /// Depth readings not used (alignment).
@@ -637,6 +639,8 @@ enum Pending {
     Heading(HeadingEvent),
     Tick(f64),
     Beams(BeamsEvent),
+    /// A water-track ping (crate::aiding::dvl, "Water track").
+    Water(DvlEvent),
 }
 
 impl Pending {
@@ -649,6 +653,7 @@ impl Pending {
             Pending::Heading(e) => e.t,
             Pending::Tick(t) => *t,
             Pending::Beams(e) => e.t,
+            Pending::Water(e) => e.t,
         }
     }
     fn what(&self) -> &'static str {
@@ -660,6 +665,7 @@ impl Pending {
             Pending::Heading(_) => "heading",
             Pending::Tick(_) => "tick",
             Pending::Beams(_) => "DVL beams",
+            Pending::Water(_) => "DVL water-track ping",
         }
     }
 }
@@ -712,6 +718,12 @@ struct Core<E: EarthModel + Copy, const N: usize> {
     lin_w: Vector3<f64>,
     /// The DVL misalignment's H columns of the update being formed.
     h_mis: Option<SMatrix<f64, 2, 3>>,
+    /// The update being formed is a water-track ping's: the current columns are −I.
+    h_cur: bool,
+    /// The estimated ocean current ĉ (east, north), m/s (crate::nav::layout, "Ocean current").
+    current: Vector2<f64>,
+    /// σ of a water-track ping's velocity noise, m/s (`[dvl.water_track]`).
+    water_noise: Option<f64>,
     qc_n: SVector<f64, N>,
     sd: Strapdown<E>,
     filter: Box<dyn KalmanFilter<f64, N, 2>>,
@@ -765,7 +777,7 @@ impl<E: EarthModel + Copy, const N: usize> Core<E, N> {
             }
         }
         let ext = AccelStates::new(&cfg.imu, cfg.dvl.interval);
-        let blocks = BlockModel::new(layout, &cfg.imu, cfg.filter.misalignment_sigma);
+        let blocks = BlockModel::new(layout, &cfg.imu, cfg.filter.misalignment_sigma).with_current(cfg.filter.current);
         let p0 = SMatrix::from_diagonal(&embed_diag::<N>(&blocks, &fm.p0, ext.p0, true));
         let f = &cfg.filter;
         let filter = make_filter_tuned::<f64, N, 2>(f.kind, SVector::zeros(), p0, &f.tuning);
@@ -782,12 +794,19 @@ impl<E: EarthModel + Copy, const N: usize> Core<E, N> {
             max_imu_gap: cfg.max_imu_gap,
             max_lag: cfg.max_lag,
             free_inertial: cfg.free_inertial,
-            qc_n: embed_diag(&blocks, &fm.qc, ext.qc, false),
+            qc_n: {
+                let mut q = embed_diag(&blocks, &fm.qc, ext.qc, false);
+                blocks.current_q(&mut q, None);
+                q
+            },
             fm,
             ext,
             blocks,
             lin_w: first_rate,
             h_mis: None,
+            h_cur: false,
+            current: Vector2::zeros(),
+            water_noise: cfg.water_track.map(|w| w.noise_sigma),
             sd,
             filter,
             gate_dvl: make_gate(&f.gate, 2)?,
@@ -945,6 +964,9 @@ impl<E: EarthModel + Copy, const N: usize> Core<E, N> {
             self.corr.dvl_offset *= decay(self.fm.tau.dvl_offset);
             self.corr.drift_angle *= decay(self.fm.tau.drift_angle);
             self.corr.accel *= decay(self.ext.tau);
+            if let Some(m) = self.blocks.current {
+                self.current *= m.phi(step);
+            }
             self.lin_f = self.sd.take_specific_force().unwrap_or(self.lin_f);
             self.lin_nav = self.sd.nav_state();
             self.lin_w = self.last_rate;
@@ -978,9 +1000,11 @@ impl<E: EarthModel + Copy, const N: usize> Core<E, N> {
         if l.has_imu_scale() {
             self.blocks.embed_a(&mut a_n, &nav.c_bn, &self.lin_w, &(nav.c_bn.transpose() * f));
         }
+        self.blocks.embed_current_a(&mut a_n);
         match self.discretisation {
             Discretisation::Seed => {
-                let qk = embed_diag::<N>(&self.blocks, &self.fm.qk_for(step), self.ext.qk_for(step), false);
+                let mut qk = embed_diag::<N>(&self.blocks, &self.fm.qk_for(step), self.ext.qk_for(step), false);
+                self.blocks.current_q(&mut qk, Some(step));
                 (transition_series(&a_n, step).phi, SMatrix::from_diagonal(&qk))
             }
             Discretisation::VanLoan => exact_discretisation(&a_n, &self.qc_n, step),
@@ -1078,6 +1102,7 @@ impl<E: EarthModel + Copy, const N: usize> Core<E, N> {
     /// Apply an aiding event to the current state (at or just after its time).
     fn apply(&mut self, p: Pending) {
         let tm = p.t();
+        let water = matches!(p, Pending::Water(_));
         let t_state = self.t_mech;
         // The covariance goes to the measurement's own time when the state is there.
         let t_prop = if (tm - t_state).abs() <= TIME_TOL { tm } else { t_state };
@@ -1112,7 +1137,7 @@ impl<E: EarthModel + Copy, const N: usize> Core<E, N> {
                 let r = rec(Aid::Depth, UpdateStatus::Updated, f64::NAN, [resid, f64::NAN]);
                 self.push_record(r);
             }
-            Pending::Dvl(e) => {
+            Pending::Dvl(e) | Pending::Water(e) => {
                 self.propagate_to(t_prop);
                 let r = match e.velocity {
                     None => {
@@ -1125,7 +1150,12 @@ impl<E: EarthModel + Copy, const N: usize> Core<E, N> {
                     }
                     Some(v) => {
                         let nav = self.sd.nav_state();
-                        let (z, mut h13) = dvl_innovation(&self.earth, &nav, &v, &self.corr, &self.last_rate, &self.lever);
+                        let (z, mut h13) = if water {
+                            self.h_cur = true;
+                            water_innovation(&self.earth, &nav, &v, &self.corr, &self.current, &self.last_rate, &self.lever)
+                        } else {
+                            dvl_innovation(&self.earth, &nav, &v, &self.corr, &self.last_rate, &self.lever)
+                        };
                         if let Some(o) = self.oracle {
                             h13 = crate::ins::error_model::measurement_matrix(&o.vel_h);
                         }
@@ -1137,9 +1167,13 @@ impl<E: EarthModel + Copy, const N: usize> Core<E, N> {
                                 let cn = nav.c_bn * c * nav.c_bn.transpose();
                                 Matrix2::new(cn[(0, 0)], cn[(0, 1)], cn[(1, 0)], cn[(1, 1)])
                             }
+                            None if water => Matrix2::identity() * self.water_noise.unwrap_or(f64::NAN).powi(2),
                             None => Matrix2::identity() * self.fm.r,
                         };
                         let (status, nis) = self.update(Aid::Dvl, &z, &h13, &r);
+                        if water && matches!(status, UpdateStatus::Updated | UpdateStatus::Forced) {
+                            self.counts.dvl_water_updated += 1;
+                        }
                         match status {
                             UpdateStatus::Updated => self.counts.dvl_updated += 1,
                             UpdateStatus::Forced => self.counts.dvl_forced += 1,
@@ -1332,6 +1366,10 @@ impl<E: EarthModel + Copy, const N: usize> Core<E, N> {
         if let Some(a) = l.accel_scale {
             self.corr.accel_scale += v3(a);
         }
+        if let Some(a) = l.current {
+            // The state is ĉ − c: the estimate moves against it.
+            self.current -= Vector2::new(xn[a], xn[a + 1]);
+        }
         if let Some(s) = &mut self.smoother {
             s.updated(&xn, self.sd.nav_state(), self.filter.covariance());
         }
@@ -1344,6 +1382,11 @@ impl<E: EarthModel + Copy, const N: usize> Core<E, N> {
         h.fixed_view_mut::<2, 13>(0, 0).copy_from(h13);
         if let (Some(hm), Some(m)) = (self.h_mis.take(), self.blocks.layout.dvl_misalignment) {
             h.fixed_view_mut::<2, 3>(0, m).copy_from(&hm);
+        }
+        if std::mem::take(&mut self.h_cur) {
+            if let Some(c) = self.blocks.layout.current {
+                h.fixed_view_mut::<2, 2>(0, c).copy_from(&crate::aiding::dvl::CURRENT_H);
+            }
         }
         // The NIS reported is the measurement's against the filter's prediction (adaptive
         // filters form their own S in the update).
@@ -1888,6 +1931,7 @@ impl Navigator {
                 Pending::Heading(_) => a.counts.heading_unused += 1,
                 Pending::Tick(_) => a.counts.ticks += 1,
                 Pending::Beams(_) => a.counts.dvl_beam_unused += 1,
+                Pending::Water(_) => a.counts.dvl_unused += 1,
             },
         }
         Ok(true)
@@ -1918,6 +1962,47 @@ impl Navigator {
             return Ok(());
         }
         with_core!(&mut self.inner, c => c.aid(Pending::Dvl(*e)), _a => unreachable!())
+    }
+
+    /// A DVL water-track ping (crate::aiding::dvl, "Water track"): the velocity through the
+    /// water in the DVL frame. Refused (a configuration error) unless the configuration has
+    /// `[dvl.water_track]` and the state block `current` (crate::nav::layout).
+    pub fn dvl_water(&mut self, e: &DvlEvent) -> Result<(), NavError> {
+        if self.cfg.water_track.is_none() || self.cfg.filter.layout.current.is_none() {
+            return Err(NavError::Config("a water-track DVL ping needs `[dvl.water_track]` and the state block \"current\" in `filter.states` (add \"current\" and `[filter.current]`)".into()));
+        }
+        let rotated;
+        let e = match &self.cfg.mounting.dvl {
+            None => e,
+            Some(c) => {
+                rotated = DvlEvent { velocity: e.velocity.map(|v| c * v), covariance: e.covariance.map(|r| c * r * c.transpose()), ..*e };
+                &rotated
+            }
+        };
+        if let Some(v) = &e.velocity {
+            check_vec("DVL water-track ping", e.t, "velocity", v.as_slice())?;
+        }
+        if let Some(c) = &e.covariance {
+            check_vec("DVL water-track ping", e.t, "covariance", c.as_slice())?;
+            let sym = (c - c.transpose()).abs().max() <= 1e-9 * c.abs().max();
+            if !sym || c.cholesky().is_none() {
+                return Err(NavError::Covariance { what: "DVL water-track ping", t: e.t });
+            }
+        }
+        if self.aiding_during_alignment(Pending::Water(*e))? {
+            return Ok(());
+        }
+        with_core!(&mut self.inner, c => c.aid(Pending::Water(*e)), _a => unreachable!())
+    }
+
+    /// The estimated ocean current ĉ (east, north, m/s) and its covariance (the current
+    /// block's, crate::nav::layout); None without the block or before the engine starts.
+    pub fn current(&self) -> Option<(Vector2<f64>, Matrix2<f64>)> {
+        let at = self.cfg.filter.layout.current?;
+        with_core!(&self.inner, c => {
+            let p = c.covariance_now();
+            Some((c.current, Matrix2::new(p[(at, at)], p[(at, at + 1)], p[(at + 1, at)], p[(at + 1, at + 1)])))
+        }, _a => None)
     }
 
     /// A DVL ping used beam by beam (module docs, "Beams"): refused without `[dvl.beams]` in

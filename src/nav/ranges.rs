@@ -152,6 +152,14 @@ pub const RANGES: &[Range] = &[
     n!("dvl.beams.outage.beams", Integer, 1.0, 4.0),
     r!("dvl.beams.outage.start", Time, 0.0, MAX_DURATION, "s"),
     r!("dvl.beams.outage.end", Time, 0.0, MAX_DURATION, "s"),
+    // [dvl.water_track]
+    r!("dvl.water_track.noise_sigma", Velocity, 0.0, open, 1.0, "m/s"),
+    // [current] (scenario)
+    r!("current.east", Velocity, -10.0, 10.0, "m/s"),
+    r!("current.north", Velocity, -10.0, 10.0, "m/s"),
+    r!("current.amplitude", Velocity, 0.0, 10.0, "m/s"),
+    r!("current.period", Time, 0.0, open, MAX_CORRELATION_TIME, "s"),
+    r!("current.phase", Angle, -360.0 * DEG, 360.0 * DEG, "deg"),
     // [depth_sensor]
     r!("depth_sensor.bias", Length, 0.0, 100.0, "m"),
     r!("depth_sensor.noise", Length, 0.0, 100.0, "m"),
@@ -169,6 +177,8 @@ pub const RANGES: &[Range] = &[
     n!("filter.gate_max_rejections", Integer, 0.0, 1e6),
     n!("filter.states", Integer, 13.0, 16.0),
     r!("filter.max_step", Time, 0.0, open, 3600.0, "s"),
+    r!("filter.current.sigma", Velocity, 0.0, open, 10.0, "m/s"),
+    r!("filter.current.correlation_time", Time, 0.0, open, MAX_CORRELATION_TIME, "s"),
     n!("filter.sage_husa.fading", Number, 0.0, open, 1.0),
     n!("filter.sage_husa.floor", Number, 0.0, open, 1e6),
     n!("filter.sage_husa.ceiling", Number, 0.0, open, 1e6),

@@ -187,6 +187,9 @@ impl SimulateRun {
             "DVL pings {} = {} updates + {} rejected + {} without bottom lock + {} dropouts (all runs)",
             c.pings, c.updates, c.rejected, c.no_bottom_lock, c.dropouts
         );
+        if c.water_updates > 0 {
+            let _ = writeln!(text, "of the updates, {} water-track pings (all runs; summary.json `current`: the estimated current against the simulated one)", c.water_updates);
+        }
         if let Some(m) = &mc.aids {
             for (name, t) in [("USBL fixes", &m.usbl), ("GPS fixes", &m.gps), ("beacon ranges", &m.ranges)] {
                 if let Some(t) = t {
@@ -285,6 +288,27 @@ pub(crate) fn summarise(sc: &Scenario, mc: &McResult, distance: f64, kind: Filte
             "usbl": sc.usbl,
             "gps": sc.gps,
             "beacons": sc.beacons,
+        }));
+    }
+    // Water track (only for scenarios with the current states, so the others' summaries are
+    // unchanged): run 0's current estimate against the simulated current.
+    if let (Some(last), Some(obj)) = (mc.run0.current.last(), v.as_object_mut()) {
+        let cur = &mc.run0.current;
+        let water: Vec<&closed_loop::CurrentOut> = cur.iter().filter(|o| o.water).collect();
+        let rms = |sel: &[&closed_loop::CurrentOut], i: usize| num((sel.iter().map(|o| o.error()[i].powi(2)).sum::<f64>() / sel.len().max(1) as f64).sqrt());
+        let all: Vec<&closed_loop::CurrentOut> = cur.iter().collect();
+        obj.insert("current".into(), json!({
+            "metrics_are": "run 0, at the output epochs; error = estimate − simulated (m/s); water_track: the epochs whose ping was a water-track update",
+            "water_updates": c.water_updates,
+            "water_updates_per_run": c.water_updates as f64 / runs,
+            "final_estimate_mps": [num(last.estimate[0]), num(last.estimate[1])],
+            "final_truth_mps": [num(last.truth[0]), num(last.truth[1])],
+            "final_sigma_mps": [num(last.covariance[0].max(0.0).sqrt()), num(last.covariance[2].max(0.0).sqrt())],
+            "rms_error_mps": [rms(&all, 0), rms(&all, 1)],
+            "rms_error_water_track_mps": [rms(&water, 0), rms(&water, 1)],
+            "water_track_epochs": water.len(),
+            "current": sc.current,
+            "water_track": sc.water_track,
         }));
     }
     // A percentage of no distance is not a number: null, with the reason beside it.

@@ -393,6 +393,8 @@ pub struct Counts {
     pub beam_pings: u64,
     /// Of those, the ones used beam by beam (counted among the updates too).
     pub beam_updates: u64,
+    /// Water-track pings that updated the filter (counted among the updates too).
+    pub water_updates: u64,
 }
 
 impl Counts {
@@ -409,6 +411,7 @@ impl Counts {
         self.unused += o.unused;
         self.beam_pings += o.beam_pings;
         self.beam_updates += o.beam_updates;
+        self.water_updates += o.water_updates;
     }
 }
 
@@ -481,6 +484,43 @@ pub struct RunResult {
     /// (time, NIS) of every DVL update of the run (also between output epochs), for the
     /// consistency monitor.
     pub update_nis: Vec<(f64, f64)>,
+    /// With the state block `current` (water track): the current estimate against the
+    /// simulated current at every output epoch; else empty.
+    pub current: Vec<CurrentOut>,
+}
+
+/// The estimated against the simulated ocean current at one output epoch (water track,
+/// crate::aiding::dvl).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CurrentOut {
+    /// Time, s.
+    pub t: f64,
+    /// Estimated current (east, north), m/s.
+    pub estimate: [f64; 2],
+    /// Simulated current (east, north), m/s.
+    pub truth: [f64; 2],
+    /// The estimate's covariance (EE, EN, NN), (m/s)².
+    pub covariance: [f64; 3],
+    /// Whether the epoch's ping was a water-track ping the filter used.
+    pub water: bool,
+}
+
+impl CurrentOut {
+    /// The error (estimate − truth), east and north, m/s.
+    pub fn error(&self) -> [f64; 2] {
+        [self.estimate[0] - self.truth[0], self.estimate[1] - self.truth[1]]
+    }
+
+    /// The NEES of the current's 2 states (NaN if the covariance is not positive definite).
+    pub fn nees(&self) -> f64 {
+        let [a, b, c] = self.covariance;
+        let det = a * c - b * b;
+        let [e, n] = self.error();
+        if !(det > 0.0 && a > 0.0) {
+            return f64::NAN;
+        }
+        (c * e * e - 2.0 * b * e * n + a * n * n) / det
+    }
 }
 
 /// Generate the truth of a scenario.
@@ -517,6 +557,7 @@ pub fn nav_config(sc: &Scenario, kind: FilterKind, free_inertial: bool) -> NavCo
     cfg.free_inertial = free_inertial;
     cfg.mounting = sc.mounting;
     cfg.beams = sc.beams.clone();
+    cfg.water_track = sc.water_track;
     cfg
 }
 
@@ -570,7 +611,9 @@ pub fn run_once(sc: &Scenario, truth: &dyn TruthSource, kind: FilterKind, seed: 
     if let Some(b) = opt.inject.accel_bias {
         imu.set_accel_bias(&b);
     }
-    let mut dvl = DvlSim::new(&dvl_model, &mut rng_dvl);
+    let field = sc.current.unwrap_or(crate::sim::sensors::CurrentField { mean: [0.0; 2], amplitude: 0.0, period: f64::INFINITY, phase: 0.0 });
+    let mut dvl = DvlSim::new(&dvl_model, &mut rng_dvl).with_water_track(sc.water_track.map(|w| (w, field)));
+    let mut current_out = Vec::new();
     let depth = DepthSim::new(&sc.depth, &mut rng_depth);
     let mut cfg = nav_config(sc, kind, opt.free_inertial);
     // P₀'s position σ (m) converted to radians at the true start, as the seed's model does.
@@ -630,7 +673,8 @@ pub fn run_once(sc: &Scenario, truth: &dyn TruthSource, kind: FilterKind, seed: 
         if dvl_min_depth.is_some_and(|d| -rec.nav.h < d) {
             ping = Ping::NoBottomLock;
         }
-        let outlier = matches!(ping, Ping::Velocity { outlier: true, .. });
+        let outlier = matches!(ping, Ping::Velocity { outlier: true, .. } | Ping::Water { outlier: true, .. });
+        let water = matches!(ping, Ping::Water { .. });
         if outlier {
             counts.outliers_injected += 1;
         }
@@ -638,6 +682,7 @@ pub fn run_once(sc: &Scenario, truth: &dyn TruthSource, kind: FilterKind, seed: 
             Ping::NoBottomLock => nav.dvl(&DvlEvent { t, velocity: None, covariance: None })?,
             Ping::Dropout => nav.tick(t)?,
             Ping::Velocity { v, .. } => nav.dvl(&DvlEvent { t, velocity: Some(mounted(&sc.mounting.dvl, v)), covariance: None })?,
+            Ping::Water { v, .. } => nav.dvl_water(&DvlEvent { t, velocity: Some(mounted(&sc.mounting.dvl, v)), covariance: None })?,
             Ping::Beams(beams) => {
                 counts.beam_pings += 1;
                 let locked = beams.iter().filter(|x| x.is_some()).count();
@@ -672,6 +717,9 @@ pub fn run_once(sc: &Scenario, truth: &dyn TruthSource, kind: FilterKind, seed: 
             status = match r.status {
                 UpdateStatus::Updated | UpdateStatus::Forced => {
                     counts.updates += 1;
+                    if water {
+                        counts.water_updates += 1;
+                    }
                     if r.aid == Aid::DvlBeams {
                         counts.beam_updates += 1;
                     }
@@ -743,6 +791,10 @@ pub fn run_once(sc: &Scenario, truth: &dyn TruthSource, kind: FilterKind, seed: 
             continue;
         }
         epochs.push(out);
+        if let Some((c, p)) = nav.current() {
+            let tc = field.at(t);
+            current_out.push(CurrentOut { t, estimate: [c.x, c.y], truth: [tc.x, tc.y], covariance: [p[(0, 0)], p[(0, 1)], p[(1, 1)]], water: water && status == Status::Updated });
+        }
         if opt.smooth.is_some() {
             truths.push(rec.nav);
         }
@@ -773,6 +825,7 @@ pub fn run_once(sc: &Scenario, truth: &dyn TruthSource, kind: FilterKind, seed: 
         None => (Vec::new(), None),
     };
     Ok(RunResult {
+        current: current_out,
         truth_distance: cursor.record().distance,
         update_nis,
         smoothed,
@@ -1132,7 +1185,7 @@ impl Part {
             }
         }
         let c = &self.counts;
-        for v in [c.pings, c.updates, c.rejected, c.no_bottom_lock, c.dropouts, c.outliers_injected, c.outliers_rejected, c.depth_updates, c.failed_updates, c.unused, c.beam_pings, c.beam_updates] {
+        for v in [c.pings, c.updates, c.rejected, c.no_bottom_lock, c.dropouts, c.outliers_injected, c.outliers_rejected, c.depth_updates, c.failed_updates, c.unused, c.beam_pings, c.beam_updates, c.water_updates] {
             w.u64(v);
         }
         w.usize(self.nis.len());
@@ -1173,7 +1226,7 @@ impl Part {
                 });
             }
         }
-        let c: [u64; 12] = r.counts("counts")?;
+        let c: [u64; 13] = r.counts("counts")?;
         let counts = Counts {
             pings: c[0],
             updates: c[1],
@@ -1187,6 +1240,7 @@ impl Part {
             unused: c[9],
             beam_pings: c[10],
             beam_updates: c[11],
+            water_updates: c[12],
         };
         let n = r.len("runs of the chunk", CHUNK)?;
         let nis = (0..n)

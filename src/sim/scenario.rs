@@ -71,6 +71,50 @@ pub struct ScenarioFile {
     pub beacons: Option<BeaconsSpec>,
     /// `[output]`: how often the per-epoch outputs are kept (default every DVL epoch).
     pub output: Option<OutputSpec>,
+    /// `[current]`: the ocean current the water track measures against (needs
+    /// `[dvl.water_track]`; default none).
+    pub current: Option<CurrentSpec>,
+}
+
+/// The `[current]` table: the simulated current field (crate::sim::sensors::CurrentField),
+/// c(t) = (east, north) + amplitude (sin(2πt/period + phase), cos(2πt/period + phase)).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CurrentSpec {
+    /// Constant eastward part (default 0).
+    pub east: Option<Qty<crate::math::units::Velocity>>,
+    /// Constant northward part (default 0).
+    pub north: Option<Qty<crate::math::units::Velocity>>,
+    /// Amplitude of the rotating part (default 0).
+    pub amplitude: Option<Qty<crate::math::units::Velocity>>,
+    /// Period of the rotating part (required with an amplitude).
+    pub period: Option<Qty<crate::math::units::Time>>,
+    /// Phase of the rotating part at t = 0 (default 0).
+    pub phase: Option<Qty<crate::math::units::Angle>>,
+}
+
+impl CurrentSpec {
+    /// The field in SI, naming the offending key.
+    pub fn model(&self) -> Result<crate::sim::sensors::CurrentField> {
+        let v = |q: &Option<Qty<crate::math::units::Velocity>>| q.map(|x| x.si).unwrap_or(0.0);
+        let (east, north, amplitude) = (v(&self.east), v(&self.north), v(&self.amplitude));
+        for (k, x) in [("current.east", east), ("current.north", north)] {
+            if !x.is_finite() {
+                invalid!(k, "`{k}` must be a finite speed");
+            }
+        }
+        if !(amplitude >= 0.0 && amplitude.is_finite()) {
+            invalid!("current.amplitude", "`current.amplitude` must be a non-negative speed, got {amplitude} m/s");
+        }
+        let period = match (self.period.map(|q| q.si), amplitude > 0.0) {
+            (Some(p), _) if !(p > 0.0 && p.is_finite()) => invalid!("current.period", "`current.period` must be a positive time, got {p} s"),
+            (Some(p), true) => p,
+            (Some(_), false) => invalid!("current.period", "`current.period` is given without `current.amplitude`"),
+            (None, true) => invalid!("current.period", "`current.amplitude` needs `current.period`"),
+            (None, false) => f64::INFINITY,
+        };
+        Ok(crate::sim::sensors::CurrentField { mean: [east, north], amplitude, period, phase: self.phase.map(|q| q.si).unwrap_or(0.0) })
+    }
 }
 
 /// The `[output]` table: the per-epoch outputs (nav.csv rows, statistics.csv rows, the plots'
@@ -130,6 +174,10 @@ pub struct Scenario {
     pub beams: Option<crate::aiding::beams::BeamsModel>,
     /// The outputs are kept every this many DVL epochs (`[output] interval`, default 1).
     pub output_every: usize,
+    /// The DVL's water track beyond its bottom-lock altitude (`[dvl.water_track]`).
+    pub water_track: Option<crate::aiding::dvl::WaterTrackModel>,
+    /// The ocean current (`[current]`; zero when absent).
+    pub current: Option<crate::sim::sensors::CurrentField>,
 }
 
 /// DVL epochs in `interval` (and in `start`), which must be whole numbers: the simulation
@@ -210,6 +258,14 @@ impl ScenarioFile {
         }
         let mut dvl = self.dvl.model()?;
         let beams = self.dvl.beams_model()?;
+        let water_track = self.dvl.water_track_model()?;
+        if water_track.is_some() && dvl.max_altitude.is_none() {
+            invalid!("dvl.water_track", "`[dvl.water_track]` takes over beyond the bottom-lock altitude: give `dvl.max_altitude` and `dvl.seabed_depth`");
+        }
+        let current = self.current.as_ref().map(CurrentSpec::model).transpose()?;
+        if current.is_some() && water_track.is_none() {
+            invalid!("current", "`[current]` is measured only by a water-tracking DVL: give `[dvl.water_track]`, or remove `[current]`");
+        }
         let (mounting, lever) = self.mounting.resolve(dvl.lever_arm, self.dvl.lever_arm.is_some())?;
         dvl.lever_arm = lever;
         let depth = match &self.depth_sensor {
@@ -223,6 +279,7 @@ impl ScenarioFile {
         let mut check = crate::nav::NavConfig::new(self.earth, imu, dvl.clone(), depth, initial);
         check.filter = filter;
         check.beams = beams.clone();
+        check.water_track = water_track;
         check.validate()?;
         let epoch_samples = samples_in("dvl.interval", dvl.interval, dt)?;
         let depth_samples = samples_in("depth_sensor.interval", depth.interval, dt)?;
@@ -289,6 +346,8 @@ impl ScenarioFile {
             gps,
             beacons,
             beams,
+            water_track,
+            current,
         })
     }
 }

@@ -17,6 +17,14 @@
 //! 2·count more numbers (a uniform and a normal per beam), whatever happens; a scenario
 //! without beams draws none, so its numbers are as they were.
 //!
+//! Water track and current (crate::aiding::dvl, "Water track"). With `[dvl.water_track]` a
+//! ping that has lost bottom lock by altitude (not in a scheduled outage) is a water-track
+//! ping ([`Ping::Water`]): the truth's velocity through the water, v − c(t), with the
+//! scenario's current field c(t) ([`CurrentField`]: a constant plus a slow rotation, the
+//! trajectory being defined over ground), measured through the same head (misalignment, lever
+//! arm, the seed's errors) with the water track's own white noise σ_w. It draws the same
+//! random numbers as any ping.
+//!
 //! Mounting. A scenario's `[mounting]` (crate::nav::config::Mounting) makes the simulated IMU
 //! and DVL report in their own axes: their outputs, errors included, are modelled in the
 //! vehicle frame and then written in the sensor's axes, x^s = C_s^vᵀ x^v ([`mounted`]). The
@@ -53,6 +61,38 @@ pub enum Ping {
     /// Too few beams locked for a velocity: the locked beams' velocities (m/s, transducer
     /// frame directions; None: no lock), beam 1 first.
     Beams([Option<f64>; crate::aiding::beams::MAX_BEAMS]),
+    /// A water-track velocity (through the water) in the DVL frame (module docs, "Water
+    /// track").
+    Water {
+        /// The measured velocity, m/s.
+        v: Vector3<f64>,
+        /// Whether the simulation made it an outlier.
+        outlier: bool,
+    },
+}
+
+/// The simulated ocean current (east, north), m/s: a constant c₀ plus a rotating part of
+/// amplitude A and period T (a tidal ellipse made a circle),
+///   c(t) = c₀ + A (sin(2πt/T + φ), cos(2πt/T + φ)).
+/// Uniform in space and depth: the water track sees the current the vehicle is in.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct CurrentField {
+    /// The constant part (east, north), m/s.
+    pub mean: [f64; 2],
+    /// Amplitude of the rotating part, m/s.
+    pub amplitude: f64,
+    /// Its period, s (infinite: no rotation).
+    pub period: f64,
+    /// Its phase at t = 0, rad.
+    pub phase: f64,
+}
+
+impl CurrentField {
+    /// The current at time t (east, north), m/s.
+    pub fn at(&self, t: f64) -> nalgebra::Vector2<f64> {
+        let a = if self.period.is_finite() { 2.0 * std::f64::consts::PI * t / self.period + self.phase } else { self.phase };
+        nalgebra::Vector2::new(self.mean[0] + self.amplitude * a.sin(), self.mean[1] + self.amplitude * a.cos())
+    }
 }
 
 /// One run's DVL: drawn scale factor and evolving Markov errors.
@@ -70,6 +110,8 @@ pub struct DvlSim {
     drive_drift: f64,
     c_db: nalgebra::Matrix3<f64>,
     lever: Vector3<f64>,
+    /// Water track beyond the bottom-lock altitude, and the current it measures against.
+    water: Option<(crate::aiding::dvl::WaterTrackModel, CurrentField)>,
 }
 
 impl DvlSim {
@@ -91,7 +133,15 @@ impl DvlSim {
             drive_drift: m.drift_sigma * (1.0 - phi_drift * phi_drift).sqrt(),
             c_db: rot_exp(&(-Vector3::from(m.misalignment))),
             lever: Vector3::from(m.lever_arm),
+            water: None,
         }
+    }
+
+    /// The DVL water-tracks beyond its bottom-lock altitude, in the current `field` (module
+    /// docs, "Water track"); None: it does not.
+    pub fn with_water_track(mut self, water: Option<(crate::aiding::dvl::WaterTrackModel, CurrentField)>) -> Self {
+        self.water = water;
+        self
     }
 
     /// The ping at truth record `r`. The Markov errors then advance by one ping interval.
@@ -149,7 +199,12 @@ impl DvlSim {
         let u_out: f64 = rng.gen();
         let noise = Vector3::from_fn(|_, _| rng.sample::<f64, _>(StandardNormal));
         let extra = Vector3::from_fn(|_, _| rng.sample::<f64, _>(StandardNormal));
-        if m.no_bottom_lock(r.t, -r.nav.h) {
+        // Water track: bottom lock lost by altitude only (a scheduled outage has no velocity).
+        let water = match self.water {
+            Some(w) if m.no_bottom_lock(r.t, -r.nav.h) && !m.in_outage(r.t) => Some(w),
+            _ => None,
+        };
+        if water.is_none() && m.no_bottom_lock(r.t, -r.nav.h) {
             return (Ping::NoBottomLock, None);
         }
         if u_drop < m.dropout_probability {
@@ -157,17 +212,30 @@ impl DvlSim {
         }
         let c_nb = r.nav.c_bn.transpose();
         let w_eb = r.w_ib_b - c_nb * earth_rate_n(earth, r.nav.lat);
-        let v_head = c_nb * r.nav.vel + w_eb.cross(&self.lever);
+        // Through the water: the ground velocity less the current (the trajectory is over ground).
+        let vel = match water {
+            Some((_, field)) => {
+                let c = field.at(r.t);
+                r.nav.vel - Vector3::new(c.x, c.y, 0.0)
+            }
+            None => r.nav.vel,
+        };
+        let v_head = c_nb * vel + w_eb.cross(&self.lever);
         let v_d = self.c_db * v_head;
         let speed = v_d.x.hypot(v_d.y);
         let delta = v_d.x.atan2(v_d.y);
         let ground = (1.0 + self.scale) * speed + self.offset;
         let dir = delta + self.drift;
         let clean = Vector3::new(ground * dir.sin(), ground * dir.cos(), (1.0 + self.scale) * v_d.z);
-        let mut v = clean + m.noise_sigma * noise;
+        let sigma = water.map(|(w, _)| w.noise_sigma).unwrap_or(m.noise_sigma);
+        let mut v = clean + sigma * noise;
         let outlier = u_out < m.outlier_probability;
         if outlier {
             v += m.outlier_sigma * extra;
+        }
+        if water.is_some() {
+            // Water-track pings are used as velocities only (no per-beam water track).
+            return (Ping::Water { v, outlier }, None);
         }
         (Ping::Velocity { v, outlier }, Some(clean))
     }
