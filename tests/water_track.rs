@@ -18,7 +18,7 @@ use nalgebra::{SMatrix, SVector, Vector2, Vector3};
 use rayon::prelude::*;
 
 /// A 1 h 40 min mission 150 m above a 3000 m seabed (bottom-lock altitude 200 m): 20 min of
-/// bottom track, a climb to 2500 m, 50 min of water track with two turns, the dive back and
+/// bottom track, a 15 min climb to 2500 m, 50 min of water track with two turns, the dive back and
 /// 20 min of bottom track. The current: 0.25 m/s east, −0.1 m/s north, plus a 0.05 m/s part
 /// turning once in 6 h. Navigation-grade IMU at 50 Hz.
 const SCENARIO: &str = r#"
@@ -40,7 +40,7 @@ duration = "1200 s"
 [[trajectory.segment]]
 type = "depth"
 to = "2500 m"
-duration = "600 s"
+duration = "900 s"
 [[trajectory.segment]]
 type = "straight"
 duration = "1200 s"
@@ -61,7 +61,7 @@ duration = "900 s"
 [[trajectory.segment]]
 type = "depth"
 to = "2850 m"
-duration = "600 s"
+duration = "900 s"
 [[trajectory.segment]]
 type = "straight"
 duration = "1200 s"
@@ -191,7 +191,8 @@ fn markov_block_phi_and_q_match_the_closed_forms() {
         let deriv = (pp - pm) / (2.0 * h);
         let aphi = a * phi;
         for k in 13..15 {
-            assert!((deriv[(k, k)] - aphi[(k, k)]).abs() < 1e-9 * aphi[(k, k)].abs(), "dΦ/dt at {dt} s");
+            // Central differences with h = 1 ms: truncation ~h²/τ³, rounding ~1e-16/h ≈ 1e-13.
+            assert!((deriv[(k, k)] - aphi[(k, k)]).abs() < 1e-6 * aphi[(k, k)].abs(), "dΦ/dt at {dt} s: {} vs {}", deriv[(k, k)], aphi[(k, k)]);
         }
     }
     // P₀ = σ², and the seed-style Q_k over a step is the closed form.
@@ -253,7 +254,8 @@ fn water_track_without_the_current_block_is_refused() {
     let tau_inf = SCENARIO.replace("correlation_time = \"6 h\"", "correlation_time = \"1e20 s\"");
     assert!(Scenario::from_str(&tau_inf, "x").is_err());
     // The engine: a 13-state configuration refuses a water-track ping, by name.
-    let sc = Scenario::from_str(&no_water, "x").expect("bottom-track scenario");
+    let bottom_only = no_water.replace("[current]\neast = \"0.25 m/s\"\nnorth = \"-0.1 m/s\"\namplitude = \"0.05 m/s\"\nperiod = \"6 h\"\n", "");
+    let sc = Scenario::from_str(&bottom_only, "x").expect("bottom-track scenario");
     let cfg = auvnav::sim::closed_loop::nav_config(&sc, FilterKind::Joseph, false);
     let mut nav = auvnav::nav::Navigator::new(&cfg, auvnav::nav::navigator::Start::Given { t: 0.0, nav: NavState { lat: 0.35, lon: -0.7, h: -2500.0, vel: Vector3::zeros(), c_bn: nalgebra::Matrix3::identity() } }).unwrap();
     let e = nav.dvl_water(&auvnav::nav::navigator::DvlEvent { t: 1.0, velocity: Some(Vector3::zeros()), covariance: None }).unwrap_err().to_string();
@@ -331,4 +333,46 @@ fn current_converges_within_its_sigma_and_position_nees_is_consistent() {
     assert!(sig_end < 0.03, "current σ at the end of the water leg {sig_end}");
     assert!(pos_inside >= 0.95 && pos_avg >= lo99 && pos_avg <= hi99, "position NEES: {:.1} % inside, average {pos_avg:.3}", pos_inside * 100.0);
     assert!(w1 - w0 > b1 - b0, "water track should grow the error faster than bottom track");
+}
+
+/// The issue's check on the shipped scenario (issue 11, "On the shipped scenarios"): 32 runs of
+/// scenarios/long-transit.toml (20 h, 302 km) with the smoother. Oracles: χ² intervals and the
+/// Monte Carlo noise of an RMS. Forward and smoothed horizontal NEES: the time-averaged mean over
+/// runs inside the 99 % interval of χ²(2R)/R; smoothed RMS ≤ forward RMS at every output epoch
+/// within Monte Carlo noise (the RMS of R runs has a relative σ of about 1/√(2R): a margin of
+/// 3/√(2R) = 37.5 %). Too slow for CI (each run is 3.6 M IMU samples and 72 000 filter epochs):
+/// `cargo test --release --test water_track -- --ignored --nocapture` (docs/postprocessing.md).
+#[test]
+#[ignore = "32 runs of a 20 h mission: tens of minutes on two cores"]
+fn long_transit_forward_and_smoothed_nees_are_consistent() {
+    let sc = Scenario::from_file(std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios/long-transit.toml"))).expect("scenario");
+    let tr = auvnav::sim::closed_loop::truth_stream(&sc);
+    let count = 32u64;
+    let opt = RunOptions { smooth: Some(auvnav::nav::SmoothingConfig::default()), ..Default::default() };
+    let runs: Vec<RunResult> = (0..count).into_par_iter().map(|i| run_once(&sc, &tr, FilterKind::Joseph, 1, i, &opt).expect("run")).collect();
+    let r = count as usize;
+    let n = runs[0].epochs.len();
+    let (lo, hi) = (chi2_quantile(0.005, 2 * r) / r as f64, chi2_quantile(0.995, 2 * r) / r as f64);
+    let mean_nees = |sel: &dyn Fn(&RunResult) -> &Vec<auvnav::sim::closed_loop::EpochOut>| -> (f64, f64) {
+        let m: Vec<f64> = (6..n).map(|k| runs.iter().map(|x| sel(x)[k].nees).sum::<f64>() / r as f64).collect();
+        (m.iter().sum::<f64>() / m.len() as f64, m.iter().filter(|&&v| v >= lo && v <= hi).count() as f64 / m.len() as f64)
+    };
+    let (fwd, fwd_in) = mean_nees(&|x| &x.epochs);
+    let (smo, smo_in) = mean_nees(&|x| &x.smoothed);
+    let rms = |sel: &dyn Fn(&RunResult) -> &Vec<auvnav::sim::closed_loop::EpochOut>, k: usize| (runs.iter().map(|x| sel(x)[k].err_n.powi(2) + sel(x)[k].err_e.powi(2)).sum::<f64>() / r as f64).sqrt();
+    let margin = 1.0 + 3.0 / ((2 * r) as f64).sqrt();
+    let worse: Vec<usize> = (0..n).filter(|&k| rms(&|x| &x.smoothed, k) > margin * rms(&|x| &x.epochs, k) + 0.01).collect();
+    let peak = (0..n).map(|k| rms(&|x| &x.epochs, k)).fold(0.0, f64::max);
+    let peak_s = (0..n).map(|k| rms(&|x| &x.smoothed, k)).fold(0.0, f64::max);
+    println!(
+        "long-transit, {count} runs: forward NEES mean {fwd:.3} ({:.1} % of epochs inside [{lo:.3}, {hi:.3}]), smoothed {smo:.3} ({:.1} %); peak RMS forward {peak:.1} m, smoothed {peak_s:.1} m; final RMS forward {:.2} m, smoothed {:.2} m; {} epochs where the smoothed RMS exceeds the forward one beyond the noise",
+        fwd_in * 100.0,
+        smo_in * 100.0,
+        rms(&|x| &x.epochs, n - 1),
+        rms(&|x| &x.smoothed, n - 1),
+        worse.len()
+    );
+    assert!(fwd >= lo && fwd <= hi, "forward NEES mean {fwd:.3} outside [{lo:.3}, {hi:.3}]");
+    assert!(smo >= lo && smo <= hi, "smoothed NEES mean {smo:.3} outside [{lo:.3}, {hi:.3}]");
+    assert!(worse.is_empty(), "smoothed RMS above forward at {} epochs (first at t = {} s)", worse.len(), runs[0].epochs[worse[0]].t);
 }
