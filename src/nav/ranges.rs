@@ -160,6 +160,8 @@ pub const RANGES: &[Range] = &[
     r!("current.amplitude", Velocity, 0.0, 10.0, "m/s"),
     r!("current.period", Time, 0.0, open, MAX_CORRELATION_TIME, "s"),
     r!("current.phase", Angle, -360.0 * DEG, 360.0 * DEG, "deg"),
+    r!("current.markov_sigma", Velocity, 0.0, 10.0, "m/s"),
+    r!("current.markov_time", Time, 0.0, open, MAX_CORRELATION_TIME, "s"),
     // [depth_sensor]
     r!("depth_sensor.bias", Length, 0.0, 100.0, "m"),
     r!("depth_sensor.noise", Length, 0.0, 100.0, "m"),

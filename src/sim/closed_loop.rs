@@ -611,8 +611,9 @@ pub fn run_once(sc: &Scenario, truth: &dyn TruthSource, kind: FilterKind, seed: 
     if let Some(b) = opt.inject.accel_bias {
         imu.set_accel_bias(&b);
     }
-    let field = sc.current.unwrap_or(crate::sim::sensors::CurrentField { mean: [0.0; 2], amplitude: 0.0, period: f64::INFINITY, phase: 0.0 });
-    let mut dvl = DvlSim::new(&dvl_model, &mut rng_dvl).with_water_track(sc.water_track.map(|w| (w, field)));
+    let field = sc.current.unwrap_or(crate::sim::sensors::CurrentField { mean: [0.0; 2], amplitude: 0.0, period: f64::INFINITY, phase: 0.0, markov_sigma: 0.0, markov_time: f64::INFINITY });
+    let mut dvl = DvlSim::new(&dvl_model, &mut rng_dvl);
+    dvl = dvl.with_water_track(sc.water_track.map(|w| (w, field)), &mut rng_dvl);
     let mut current_out = Vec::new();
     let depth = DepthSim::new(&sc.depth, &mut rng_depth);
     let mut cfg = nav_config(sc, kind, opt.free_inertial);
@@ -792,7 +793,7 @@ pub fn run_once(sc: &Scenario, truth: &dyn TruthSource, kind: FilterKind, seed: 
         }
         epochs.push(out);
         if let Some((c, p)) = nav.current() {
-            let tc = field.at(t);
+            let tc = dvl.current();
             current_out.push(CurrentOut { t, estimate: [c.x, c.y], truth: [tc.x, tc.y], covariance: [p[(0, 0)], p[(0, 1)], p[(1, 1)]], water: water && status == Status::Updated });
         }
         if opt.smooth.is_some() {

@@ -91,6 +91,10 @@ pub struct CurrentSpec {
     pub period: Option<Qty<crate::math::units::Time>>,
     /// Phase of the rotating part at t = 0 (default 0).
     pub phase: Option<Qty<crate::math::units::Angle>>,
+    /// σ of a Gauss–Markov part per axis, drawn per run (default 0: none).
+    pub markov_sigma: Option<Qty<crate::math::units::Velocity>>,
+    /// Its correlation time (required with `markov_sigma`).
+    pub markov_time: Option<Qty<crate::math::units::Time>>,
 }
 
 impl CurrentSpec {
@@ -113,7 +117,18 @@ impl CurrentSpec {
             (None, true) => invalid!("current.period", "`current.amplitude` needs `current.period`"),
             (None, false) => f64::INFINITY,
         };
-        Ok(crate::sim::sensors::CurrentField { mean: [east, north], amplitude, period, phase: self.phase.map(|q| q.si).unwrap_or(0.0) })
+        let markov_sigma = self.markov_sigma.map(|q| q.si).unwrap_or(0.0);
+        if !(markov_sigma >= 0.0 && markov_sigma.is_finite()) {
+            invalid!("current.markov_sigma", "`current.markov_sigma` must be a non-negative speed, got {markov_sigma} m/s");
+        }
+        let markov_time = match (self.markov_time.map(|q| q.si), markov_sigma > 0.0) {
+            (Some(t), true) if t > 0.0 && t.is_finite() => t,
+            (Some(t), true) => invalid!("current.markov_time", "`current.markov_time` must be a positive time, got {t} s"),
+            (Some(_), false) => invalid!("current.markov_time", "`current.markov_time` is given without `current.markov_sigma`"),
+            (None, true) => invalid!("current.markov_time", "`current.markov_sigma` needs `current.markov_time`"),
+            (None, false) => f64::INFINITY,
+        };
+        Ok(crate::sim::sensors::CurrentField { mean: [east, north], amplitude, period, phase: self.phase.map(|q| q.si).unwrap_or(0.0), markov_sigma, markov_time })
     }
 }
 

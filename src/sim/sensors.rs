@@ -72,9 +72,13 @@ pub enum Ping {
 }
 
 /// The simulated ocean current (east, north), m/s: a constant c₀ plus a rotating part of
-/// amplitude A and period T (a tidal ellipse made a circle),
-///   c(t) = c₀ + A (sin(2πt/T + φ), cos(2πt/T + φ)).
+/// amplitude A and period T (a tidal ellipse made a circle), plus optionally a first-order
+/// Gauss–Markov part m(t) per axis (σ_m, τ_m; the filter's own model, drawn per run from the
+/// DVL's stream: 2 normal numbers a ping whenever σ_m > 0),
+///   c(t) = c₀ + A (sin(2πt/T + φ), cos(2πt/T + φ)) + m(t).
 /// Uniform in space and depth: the water track sees the current the vehicle is in.
+/// [`CurrentField::at`] is the deterministic part; a run's full current at its pings is
+/// [`DvlSim::current`].
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct CurrentField {
     /// The constant part (east, north), m/s.
@@ -85,6 +89,10 @@ pub struct CurrentField {
     pub period: f64,
     /// Its phase at t = 0, rad.
     pub phase: f64,
+    /// σ of the Gauss–Markov part, m/s (0: none).
+    pub markov_sigma: f64,
+    /// Its correlation time, s.
+    pub markov_time: f64,
 }
 
 impl CurrentField {
@@ -112,6 +120,10 @@ pub struct DvlSim {
     lever: Vector3<f64>,
     /// Water track beyond the bottom-lock altitude, and the current it measures against.
     water: Option<(crate::aiding::dvl::WaterTrackModel, CurrentField)>,
+    /// The Gauss–Markov part of the current now (east, north), m/s.
+    markov: nalgebra::Vector2<f64>,
+    /// The current at the last ping (east, north), m/s.
+    current: nalgebra::Vector2<f64>,
 }
 
 impl DvlSim {
@@ -134,12 +146,24 @@ impl DvlSim {
             c_db: rot_exp(&(-Vector3::from(m.misalignment))),
             lever: Vector3::from(m.lever_arm),
             water: None,
+            markov: nalgebra::Vector2::zeros(),
+            current: nalgebra::Vector2::zeros(),
         }
+    }
+
+    /// The simulated current at the last ping (east, north), m/s (zero without water track).
+    pub fn current(&self) -> nalgebra::Vector2<f64> {
+        self.current
     }
 
     /// The DVL water-tracks beyond its bottom-lock altitude, in the current `field` (module
     /// docs, "Water track"); None: it does not.
-    pub fn with_water_track(mut self, water: Option<(crate::aiding::dvl::WaterTrackModel, CurrentField)>) -> Self {
+    pub fn with_water_track<R: Rng>(mut self, water: Option<(crate::aiding::dvl::WaterTrackModel, CurrentField)>, rng: &mut R) -> Self {
+        if let Some((_, f)) = water.filter(|(_, f)| f.markov_sigma > 0.0) {
+            // The Gauss–Markov part starts in its steady state.
+            let mut n = || rng.sample::<f64, _>(StandardNormal);
+            self.markov = nalgebra::Vector2::new(f.markov_sigma * n(), f.markov_sigma * n());
+        }
         self.water = water;
         self
     }
@@ -161,6 +185,9 @@ impl DvlSim {
         r: &TruthRecord,
         rng: &mut R,
     ) -> Ping {
+        if let Some((_, f)) = self.water {
+            self.current = f.at(r.t) + self.markov;
+        }
         let (mut out, clean) = self.measure(m, earth, r, rng);
         if let Some(b) = beams {
             let n = b.directions.len();
@@ -188,6 +215,13 @@ impl DvlSim {
         }
         self.offset = self.phi_offset * self.offset + self.drive_offset * rng.sample::<f64, _>(StandardNormal);
         self.drift = self.phi_drift * self.drift + self.drive_drift * rng.sample::<f64, _>(StandardNormal);
+        if let Some((_, f)) = self.water.filter(|(_, f)| f.markov_sigma > 0.0) {
+            // Exact discrete form over the ping interval.
+            let phi = (-m.interval / f.markov_time).exp();
+            let drive = f.markov_sigma * (1.0 - phi * phi).sqrt();
+            let w = nalgebra::Vector2::new(rng.sample::<f64, _>(StandardNormal), rng.sample::<f64, _>(StandardNormal));
+            self.markov = phi * self.markov + drive * w;
+        }
         out
     }
 
@@ -214,10 +248,7 @@ impl DvlSim {
         let w_eb = r.w_ib_b - c_nb * earth_rate_n(earth, r.nav.lat);
         // Through the water: the ground velocity less the current (the trajectory is over ground).
         let vel = match water {
-            Some((_, field)) => {
-                let c = field.at(r.t);
-                r.nav.vel - Vector3::new(c.x, c.y, 0.0)
-            }
+            Some(_) => r.nav.vel - Vector3::new(self.current.x, self.current.y, 0.0),
             None => r.nav.vel,
         };
         let v_head = c_nb * vel + w_eb.cross(&self.lever);
