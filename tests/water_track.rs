@@ -346,7 +346,7 @@ fn current_converges_within_its_sigma_and_position_nees_is_consistent() {
 /// 3/√(2R) = 37.5 %). Too slow for CI (each run is 3.6 M IMU samples and 72 000 filter epochs):
 /// `cargo test --release --test water_track -- --ignored --nocapture` (docs/postprocessing.md).
 #[test]
-#[ignore = "32 runs of a 20 h mission: tens of minutes on two cores"]
+#[ignore = "32 runs of a 20 h mission: about 8 min on two shared cores"]
 fn long_transit_forward_and_smoothed_nees_are_consistent() {
     let sc = Scenario::from_file(std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios/long-transit.toml"))).expect("scenario");
     let tr = auvnav::sim::closed_loop::truth_stream(&sc);
