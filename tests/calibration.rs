@@ -186,13 +186,14 @@ fn misalignment_is_estimated_within_its_sigma_and_the_states_remove_the_optimism
 /// The issue's check as stated (issue 12, item 4): 32 runs of the whole 2 h mission with its
 /// 10-minute outage; with the calibration states the mean NEES within the 99 % χ²(64)/32
 /// interval at ≥ 97 % of the epochs after the first minute, and both the scale and the
-/// misalignment within their σ. **It fails** (docs/calibration.md, "Calibration states"): the
+/// misalignment within their σ. **It fails** (docs/calibration.md, "The DVL scale bias": the
+/// cause is the DVL's white noise through the velocity at which H's scale column is evaluated): the
 /// DVL scale estimate drifts to about −0.27 % on every run whatever the truth — as it does in
 /// the 16-state model without any new block (`diagnostic_scale_estimate_by_layout`) — and the
 /// NEES leaves the interval. Re-measure:
 /// `cargo test --release --test calibration -- --ignored --nocapture`.
 #[test]
-#[ignore = "fails: the DVL scale estimate is biased with a tactical MEMS IMU (also in the 16-state model); 64 runs of 2 h, about 1.5 min"]
+#[ignore = "fails: the DVL scale estimate drifts (DVL white noise through the velocity at which H is evaluated; docs/calibration.md, \"The DVL scale bias\"); 64 runs of 2 h, about 1.5 min"]
 fn issue_check_two_hours_with_the_outage() {
     let f = monte_carlo(scenario(), 32);
     let (lo, hi) = f.chi2;
@@ -248,5 +249,131 @@ fn diagnostic_scale_estimate_by_layout() {
         let (est, tru): (Vec<f64>, Vec<f64>) = with.iter().map(|r| (r.calibration.as_ref().unwrap().iter().find(|c| c.name == "dvl_scale").unwrap().value, r.true_dvl.2 * 100.0)).unzip();
         let mean_err = est.iter().zip(&tru).map(|(e, t)| e - t).sum::<f64>() / est.len() as f64;
         println!("{what}: DVL scale estimate − truth, mean over 32 runs {mean_err:.3} %; first runs: estimates {:.3?}, truths {:.3?}", &est[..6], &tru[..6]);
+    }
+}
+
+/// Diagnostic (prints, asserts nothing): the DVL scale estimate error on the first straight
+/// leg with the filter's model kept at tactical MEMS and one error source removed from the
+/// simulated IMU at a time (`RunOptions::truth_imu`), 16-state model. `DIAG_T` the duration.
+#[test]
+#[ignore = "diagnostic printout"]
+fn diagnostic_scale_estimate_by_truth_error() {
+    use auvnav::ins::imu_model::ImuModel;
+    let mut sc = short(std::env::var("DIAG_T").ok().and_then(|s| s.parse().ok()).unwrap_or(850.0));
+    sc.filter.layout = layout(&["nav", "gyro_bias", "dvl_offset", "dvl_drift_angle", "dvl_scale", "accel_bias"]);
+    sc.filter.states = sc.filter.layout.size;
+    sc.dvl.misalignment = [0.0; 3];
+    if let Some(v) = std::env::var("DIAG_INIT_V").ok().and_then(|s| s.parse().ok()) {
+        sc.initial.velocity = v;
+    }
+    if let Some(v) = std::env::var("DIAG_INIT_HEADING").ok().and_then(|s: String| s.parse::<f64>().ok()) {
+        sc.initial.heading = v.to_radians();
+    }
+    let full = sc.imu;
+    let mut cases: Vec<(&str, ImuModel)> = vec![("full tactical", full)];
+    if std::env::var("DIAG_ONLY_FULL").is_ok() {
+        let tr = truth(&sc);
+        let with = runs(&sc, 32);
+        let _ = tr;
+        let e: Vec<f64> = with.iter().map(|r| r.calibration.as_ref().unwrap().iter().find(|c| c.name == "dvl_scale").unwrap().value).collect();
+        println!("initial velocity σ {} m/s: mean scale estimate {:.4} %, first {:.3?}", sc.initial.velocity, e.iter().sum::<f64>() / 32.0, &e[..6]);
+        return;
+    }
+    let mut m = full;
+    (m.gyro.bias, m.gyro.markov_sigma) = (0.0, 0.0);
+    cases.push(("no gyro bias/markov", m));
+    let mut m = full;
+    (m.accel.bias, m.accel.markov_sigma) = (0.0, 0.0);
+    cases.push(("no accel bias/markov", m));
+    let mut m = full;
+    m.accel.scale_factor = 0.0;
+    cases.push(("no accel scale", m));
+    let mut m = full;
+    m.gyro.scale_factor = 0.0;
+    cases.push(("no gyro scale", m));
+    let mut m = full;
+    (m.gyro.white, m.accel.white) = (0.0, 0.0);
+    cases.push(("no white noise", m));
+    let mut m = full;
+    m.gyro = ImuModel::PERFECT.gyro;
+    m.accel = ImuModel::PERFECT.accel;
+    cases.push(("perfect IMU", m));
+    let tr = truth(&sc);
+    for (what, imu) in cases {
+        let opt = RunOptions { truth_imu: Some(imu), ..RunOptions::default() };
+        let with: Vec<RunResult> = (0..32u64).into_par_iter().map(|i| run_once(&sc, &tr, FilterKind::Joseph, 2026, i, &opt).expect("run")).collect();
+        let e: Vec<(f64, f64)> = with.iter().map(|r| {
+            let c = r.calibration.as_ref().unwrap().iter().find(|c| c.name == "dvl_scale").copied().unwrap();
+            (c.value - r.true_dvl.2 * 100.0, c.sigma)
+        }).collect();
+        let mean = e.iter().map(|x| x.0).sum::<f64>() / 32.0;
+        let sd = (e.iter().map(|x| (x.0 - mean).powi(2)).sum::<f64>() / 31.0).sqrt();
+        let sig = e.iter().map(|x| x.1).sum::<f64>() / 32.0;
+        println!("{what}: scale error mean {mean:.4} %, sd {sd:.4} %, mean σ {sig:.4} %");
+    }
+}
+
+/// Diagnostic (prints): error-free sensors in the truth, the run started at the truth: the
+/// free-inertial position error (mechanization against the truth generator) and the DVL
+/// scale estimate (the filter's model unchanged).
+#[test]
+#[ignore = "diagnostic printout"]
+fn diagnostic_error_free_truth() {
+    use auvnav::ins::imu_model::ImuModel;
+    let mut sc = short(std::env::var("DIAG_T").ok().and_then(|s| s.parse().ok()).unwrap_or(850.0));
+    sc.filter.layout = layout(&["nav", "gyro_bias", "dvl_offset", "dvl_drift_angle", "dvl_scale", "accel_bias"]);
+    sc.filter.states = sc.filter.layout.size;
+    sc.dvl.misalignment = [0.0; 3];
+    let mut dvl = sc.dvl.clone();
+    (dvl.offset_sigma, dvl.drift_sigma, dvl.scale_sigma, dvl.noise_sigma) = (0.0, 0.0, 0.0, 0.0);
+    let imu = ImuModel { gyro: ImuModel::PERFECT.gyro, accel: ImuModel::PERFECT.accel };
+    let tr = truth(&sc);
+    for free in [true, false] {
+        let opt = RunOptions { truth_imu: Some(imu), truth_dvl: Some(dvl.clone()), start_at_truth: true, free_inertial: free, ..RunOptions::default() };
+        let r = run_once(&sc, &tr, FilterKind::Joseph, 2026, 0, &opt).expect("run");
+        let c = r.calibration.as_ref().unwrap().iter().find(|c| c.name == "dvl_scale").copied().unwrap();
+        for k in [10, 100, 300, 600, r.epochs.len() - 1] {
+            let e = &r.epochs[k];
+            println!("free {free}: t {:.0} s: error N {:.4} m, E {:.4} m", e.t, e.err_n, e.err_e);
+        }
+        println!("free {free}: scale {:.4} ± {:.4} %, corrections {:?}", c.value, c.sigma, r.corrections);
+    }
+}
+
+/// Diagnostic (prints): the mean DVL scale estimate over 32 runs (850 s, 16 states) with each
+/// combination of: the run started at the truth, an error-free simulated DVL, an error-free
+/// simulated IMU (the filter's model unchanged).
+#[test]
+#[ignore = "diagnostic printout"]
+fn diagnostic_scale_estimate_by_error_group() {
+    use auvnav::ins::imu_model::ImuModel;
+    let mut sc = short(std::env::var("DIAG_T").ok().and_then(|s| s.parse().ok()).unwrap_or(850.0));
+    sc.filter.layout = layout(&["nav", "gyro_bias", "dvl_offset", "dvl_drift_angle", "dvl_scale", "accel_bias"]);
+    sc.filter.states = sc.filter.layout.size;
+    sc.dvl.misalignment = [0.0; 3];
+    let mut dvl0 = sc.dvl.clone();
+    match std::env::var("DIAG_DVL_ZERO").as_deref() {
+        Ok("offset") => dvl0.offset_sigma = 0.0,
+        Ok("drift") => dvl0.drift_sigma = 0.0,
+        Ok("noise") => dvl0.noise_sigma = 0.0,
+        _ => (dvl0.offset_sigma, dvl0.drift_sigma, dvl0.noise_sigma) = (0.0, 0.0, 0.0),
+    }
+    let imu0 = ImuModel { gyro: ImuModel::PERFECT.gyro, accel: ImuModel::PERFECT.accel };
+    let tr = truth(&sc);
+    let only = std::env::var("DIAG_DVL_ZERO").is_ok();
+    for start in [false, true] {
+        for clean_dvl in [false, true] {
+            for clean_imu in [false, true] {
+                if only && (start || !clean_dvl || clean_imu) {
+                    continue;
+                }
+                let opt = RunOptions { truth_imu: clean_imu.then_some(imu0), truth_dvl: clean_dvl.then(|| dvl0.clone()), start_at_truth: start, oracle_linearization: std::env::var("DIAG_ORACLE").is_ok(), ..RunOptions::default() };
+                let rs: Vec<RunResult> = (0..32u64).into_par_iter().map(|i| run_once(&sc, &tr, FilterKind::Joseph, 2026, i, &opt).expect("run")).collect();
+                let e: Vec<(f64, f64)> = rs.iter().map(|r| (r.calibration.as_ref().unwrap().iter().find(|c| c.name == "dvl_scale").unwrap().value, r.true_dvl.2 * 100.0)).collect();
+                let mean = e.iter().map(|x| x.0).sum::<f64>() / 32.0;
+                let err = e.iter().map(|x| x.0 - x.1).sum::<f64>() / 32.0;
+                println!("start at truth {start}, clean DVL {clean_dvl}, clean IMU {clean_imu}: mean estimate {mean:.4} %, mean error {err:.4} %, first {:.3?}", e.iter().take(4).map(|x| x.0).collect::<Vec<_>>());
+            }
+        }
     }
 }
