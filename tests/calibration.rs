@@ -351,6 +351,9 @@ fn diagnostic_scale_estimate_by_error_group() {
     sc.filter.layout = layout(&["nav", "gyro_bias", "dvl_offset", "dvl_drift_angle", "dvl_scale", "accel_bias"]);
     sc.filter.states = sc.filter.layout.size;
     sc.dvl.misalignment = [0.0; 3];
+    if let Some(v) = std::env::var("DIAG_NOISE").ok().and_then(|s| s.parse().ok()) {
+        sc.dvl.noise_sigma = v;
+    }
     let mut dvl0 = sc.dvl.clone();
     match std::env::var("DIAG_DVL_ZERO").as_deref() {
         Ok("offset") => dvl0.offset_sigma = 0.0,
