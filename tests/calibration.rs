@@ -57,15 +57,9 @@ fn padded_engines_equal_the_unpadded_one() {
                 assert!((a.value - b.value).abs() <= 1e-8 * a.sigma && (a.sigma - b.sigma).abs() <= 1e-8 * a.sigma, "{a:?} vs {b:?}");
             }
         }
-        // The count 16 and the list of its blocks are one layout, in the same engine.
-        if sc.filter.layout.size == 16 {
-            let mut s = sc.clone();
-            s.filter.layout = StateLayout::EXTENDED;
-            let counted = run_once(&s, &tr, FilterKind::Joseph, 7, 0, &RunOptions::default()).expect("run");
-            for (a, b) in base.epochs.iter().zip(&counted.epochs) {
-                assert_eq!((a.err_n, a.err_e, a.var_n), (b.err_n, b.err_e, b.var_n));
-            }
-        }
+        // The count 16 and the list of its blocks are the same states (layout's unit test), but
+        // no longer one run bit for bit: a list evaluates H's DVL columns at a held velocity,
+        // the count at the INS velocity as the seed (docs/calibration.md, "The DVL scale bias").
     }
 }
 
@@ -167,14 +161,17 @@ impl Figures {
 ///   (Σ(e/σ)² below the interval's top: their truth is 0 and σ stays near the prior).
 /// - The time-averaged NEES is inside the 99 % interval of one epoch's mean NEES; without the
 ///   calibration states it is above it (the optimism is printed).
-/// Not asserted (it fails, see the ignored test below and docs/calibration.md): the DVL
-/// scale factor within its σ.
+/// - The DVL scale factor is estimated within its σ (the same χ² and fraction bounds): it
+///   drifted before H's DVL columns were evaluated at a held velocity (docs/calibration.md,
+///   "The DVL scale bias").
 #[test]
 fn misalignment_is_estimated_within_its_sigma_and_the_states_remove_the_optimism() {
     let f = monte_carlo(short(2400.0), 32);
     let (lo, hi) = f.chi2;
     let (s2, in1, in2, _) = f.get("dvl_misalignment_z");
     assert!(s2 >= lo && s2 <= hi && in1 >= 0.45 && in2 >= 0.85, "yaw misalignment: Σ(e/σ)² {s2:.1} (interval [{lo:.1}, {hi:.1}]), {in1:.2} within 1σ, {in2:.2} within 2σ");
+    let (s2, in1, in2, _) = f.get("dvl_scale");
+    assert!(s2 >= lo && s2 <= hi && in1 >= 0.45 && in2 >= 0.85, "DVL scale: Σ(e/σ)² {s2:.1} (interval [{lo:.1}, {hi:.1}]), {in1:.2} within 1σ, {in2:.2} within 2σ");
     for axis in ["dvl_misalignment_x", "dvl_misalignment_y"] {
         let (s2, _, in2, _) = f.get(axis);
         assert!(s2 <= hi && in2 >= 0.85, "{axis}: Σ(e/σ)² {s2:.1}, {in2:.2} within 2σ");
@@ -186,14 +183,13 @@ fn misalignment_is_estimated_within_its_sigma_and_the_states_remove_the_optimism
 /// The issue's check as stated (issue 12, item 4): 32 runs of the whole 2 h mission with its
 /// 10-minute outage; with the calibration states the mean NEES within the 99 % χ²(64)/32
 /// interval at ≥ 97 % of the epochs after the first minute, and both the scale and the
-/// misalignment within their σ. **It fails** (docs/calibration.md, "The DVL scale bias": the
-/// cause is the DVL's white noise through the velocity at which H's scale column is evaluated): the
-/// DVL scale estimate drifts to about −0.27 % on every run whatever the truth — as it does in
-/// the 16-state model without any new block (`diagnostic_scale_estimate_by_layout`) — and the
-/// NEES leaves the interval. Re-measure:
+/// misalignment within their σ. **It fails** (docs/calibration.md, "The DVL scale bias"): the
+/// scale drift (DVL white noise through the velocity at which H's scale column was evaluated) is
+/// fixed for named layouts, but the NEES is inside its interval at only 48 % of the epochs
+/// (mean 1.73, largest 3.36; not investigated). Re-measure:
 /// `cargo test --release --test calibration -- --ignored --nocapture`.
 #[test]
-#[ignore = "fails: the DVL scale estimate drifts (DVL white noise through the velocity at which H is evaluated; docs/calibration.md, \"The DVL scale bias\"); 64 runs of 2 h, about 1.5 min"]
+#[ignore = "fails on the NEES (48 % of epochs inside; the scale drift is fixed, docs/calibration.md, \"The DVL scale bias\"); 64 runs of 2 h, about 1.5 min"]
 fn issue_check_two_hours_with_the_outage() {
     let f = monte_carlo(scenario(), 32);
     let (lo, hi) = f.chi2;

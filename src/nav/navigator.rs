@@ -712,6 +712,9 @@ struct Core<E: EarthModel + Copy, const N: usize> {
     lin_w: Vector3<f64>,
     /// The DVL misalignment's H columns of the update being formed.
     h_mis: Option<SMatrix<f64, 2, 3>>,
+    /// Named layouts: the held body-frame DVL velocity at which H's DVL-error columns are
+    /// evaluated, and its 30 s running mean (docs/calibration.md, "The DVL scale bias").
+    dvl_lin: Option<(Vector3<f64>, Vector3<f64>)>,
     qc_n: SVector<f64, N>,
     sd: Strapdown<E>,
     filter: Box<dyn KalmanFilter<f64, N, 2>>,
@@ -788,6 +791,7 @@ impl<E: EarthModel + Copy, const N: usize> Core<E, N> {
             blocks,
             lin_w: first_rate,
             h_mis: None,
+            dvl_lin: None,
             sd,
             filter,
             gate_dvl: make_gate(&f.gate, 2)?,
@@ -1131,6 +1135,23 @@ impl<E: EarthModel + Copy, const N: usize> Core<E, N> {
                         }
                         if self.blocks.layout.dvl_misalignment.is_some() {
                             self.h_mis = Some(misalignment_h(&nav.c_bn, &dvl_head_velocity(&v, &self.corr)));
+                        }
+                        if self.blocks.layout.named && self.oracle.is_none() {
+                            // H's δK, φ_U, δΔ columns at a held body-frame velocity (re-taken when
+                            // the 30-ping running mean moves by 2 cm/s), not at the INS velocity
+                            // whose ping-to-ping noise correlates with z (docs/calibration.md,
+                            // "The DVL scale bias"); the 13/16-state count layouts keep the seed's H.
+                            let vb = dvl_head_velocity(&v, &self.corr);
+                            let (held, mean) = match self.dvl_lin {
+                                None => (vb, vb),
+                                Some((h, m)) => {
+                                    let m = m + (vb - m) / 30.0;
+                                    (if (m - h).norm() > 0.02 { m } else { h }, m)
+                                }
+                            };
+                            self.dvl_lin = Some((held, mean));
+                            let post = NavState { vel: nav.c_bn * held, ..nav };
+                            h13 = dvl_innovation(&self.earth, &post, &v, &self.corr, &self.last_rate, &self.lever).1;
                         }
                         let r = match e.covariance {
                             Some(c) => {
