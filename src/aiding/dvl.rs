@@ -267,7 +267,11 @@ pub fn dvl_head_velocity(v_d: &Vector3<f64>, corr: &Corrections) -> Vector3<f64>
 /// The water-track measurement (module docs, "Water track"): [`dvl_innovation`] of the
 /// velocity through the water `v_d`, with the estimated current `current` (east, north, m/s)
 /// added to the resolved velocity, z = V_SINS − C_b^p v_b − ĉ. H's current columns are
-/// [`CURRENT_H`]; the returned H has the 13 seed columns (the same as bottom track's).
+/// [`CURRENT_H`]; the returned H has the 13 seed columns (the same as bottom track's), at the
+/// INS ground velocity. The attitude and DVL-error columns belong at the velocity through the
+/// water, V − c: the Navigator (which allows water track only in a named layout) evaluates
+/// them at its held DVL velocity, which is that velocity (docs/calibration.md, "The DVL scale
+/// bias").
 pub fn water_innovation(
     earth: &dyn EarthModel,
     nav: &NavState,
