@@ -23,7 +23,7 @@ spec:
           command:
             - sh
             - -c
-            - 'exec auvnav "$@" --shard $((JOB_COMPLETION_INDEX + 1))/__SHARDS__ --out /shards/shard-$((JOB_COMPLETION_INDEX + 1))'
+            - 'exec auvnav "$@" --shard $((JOB_COMPLETION_INDEX + 1))/__SHARDS__ --out /shards/shard-$((JOB_COMPLETION_INDEX + 1)) --force'
             - auvnav
           args: [__ARGS__]
           resources:

@@ -11,13 +11,13 @@ mkdir -p "$out" docs/figures
 for params in printed nominal; do
   for noise in matched mismatched; do
     case_dir="$out/$params-$noise"
-    "$bin" paper --params "$params" --noise "$noise" --runs "$runs" --out "$case_dir" > "$case_dir.txt"
+    "$bin" paper --params "$params" --noise "$noise" --runs "$runs" --out "$case_dir" --force > "$case_dir.txt"
     cp "$case_dir/position_error.svg" "docs/figures/paper-$params-$noise.svg"
   done
 done
 for params in printed nominal; do
-  "$bin" paper --params "$params" --discretisation van-loan --runs "$runs" --out "$out/$params-vanloan" > "$out/$params-vanloan.txt"
-  "$bin" paper --params "$params" --precision f32 --runs "$runs" --out "$out/$params-f32" > "$out/$params-f32.txt"
+  "$bin" paper --params "$params" --discretisation van-loan --runs "$runs" --out "$out/$params-vanloan" --force > "$out/$params-vanloan.txt"
+  "$bin" paper --params "$params" --precision f32 --runs "$runs" --out "$out/$params-f32" --force > "$out/$params-f32.txt"
 done
 # One line per case: σ_H and RMS_H at 15 000 s, NEES, single-run spread, diagnostics.
 python3 - "$out" <<'PY'

@@ -14,7 +14,7 @@ extract() {
   sed -n "/^\[$1\]/,/^\[nominal\]/p" params/seed.toml | sed "/^\[nominal\]/d; s/^\[$1\.\(.*\)\]/[\1]/; s/^\[$1\]//"
 }
 report() { # label file
-  "$bin" paper --params "$2" --runs "$runs" --out "$tmp/out" > /dev/null
+  "$bin" paper --params "$2" --runs "$runs" --out "$tmp/out" --force > /dev/null
   python3 -c "import json,sys; s=json.load(open('$tmp/out/summary.json')); print(f\"{sys.argv[1]:40s} σ_H(15000) {s['sigma_horizontal_m'][-1]:8.1f} m  RMS_H {s['rms_horizontal_m'][-1]:8.1f} m\")" "$1"
 }
 for set in printed nominal; do

@@ -9,5 +9,5 @@ N=$1; OUT=$2; shift 3
 BIN=${AUVNAV:-auvnav}
 SHARDS="$OUT.shards"
 mkdir -p "$SHARDS"
-parallel --halt now,fail=1 --jobs "${JOBS:-100%}" "$BIN" "$@" --shard {}/"$N" --out "$SHARDS/{}" ::: $(seq 1 "$N")
+parallel --halt now,fail=1 --jobs "${JOBS:-100%}" "$BIN" "$@" --shard {}/"$N" --out "$SHARDS/{}" --force ::: $(seq 1 "$N")
 "$BIN" merge "$SHARDS"/* --out "$OUT"

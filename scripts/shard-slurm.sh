@@ -15,7 +15,7 @@ ARGS=$(printf ' %q' "$@")
 # Slurm numbers array tasks as we ask: 1 … N, which is the shard index.
 JOB=$(sbatch --parsable --array=1-"$N" --job-name=auvnav-shard --cpus-per-task="${CPUS:-4}" \
     --output="$SHARDS/slurm-%a.log" \
-    --wrap="RAYON_NUM_THREADS=\${SLURM_CPUS_PER_TASK} $BIN$ARGS --shard \${SLURM_ARRAY_TASK_ID}/$N --out $SHARDS/\${SLURM_ARRAY_TASK_ID}")
+    --wrap="RAYON_NUM_THREADS=\${SLURM_CPUS_PER_TASK} $BIN$ARGS --shard \${SLURM_ARRAY_TASK_ID}/$N --out $SHARDS/\${SLURM_ARRAY_TASK_ID} --force")
 sbatch --parsable --dependency=afterok:"$JOB" --job-name=auvnav-merge --output="$OUT.merge.log" \
     --wrap="$BIN merge $SHARDS/* --out $OUT"
 echo "submitted shards as job $JOB (array 1-$N) and their merge into $OUT"

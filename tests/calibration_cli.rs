@@ -18,6 +18,8 @@ fn config_with(dir: &Path, name: &str, filter: &str) -> PathBuf {
 }
 
 fn process(cfg: &Path, out: &Path) -> std::process::Output {
+    // A fresh folder: a previous test run's outputs would send this run to out-2.
+    let _ = std::fs::remove_dir_all(out);
     Command::new(env!("CARGO_BIN_EXE_auvnav")).arg("process").arg(cfg).arg("--out").arg(out).output().unwrap()
 }
 

@@ -162,7 +162,7 @@ fn jacobians_option_is_validated_and_reported() {
     let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["jacobians"], "oc");
     let (code, _, err) =
-        auvnav(&["simulate", good.to_str().unwrap(), "--runs", "1", "--jacobians", "fej", "--out", out.to_str().unwrap()]);
+        auvnav(&["simulate", good.to_str().unwrap(), "--runs", "1", "--jacobians", "fej", "--force", "--out", out.to_str().unwrap()]);
     assert_eq!(code, 0, "{err}");
     let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["jacobians"], "fej");

@@ -60,6 +60,8 @@ fn an_irregular_imu_clock_still_navigates() {
     assert!(!text.contains("rate ="));
     std::fs::write(dir.join("config.toml"), text).unwrap();
     let out = dir.join("out");
+    // A fresh folder: a previous test run's outputs would send this run to out-2.
+    let _ = std::fs::remove_dir_all(&out);
     let o = Command::new(env!("CARGO_BIN_EXE_auvnav")).args(["process"]).arg(dir.join("config.toml")).arg("--out").arg(&out).output().unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();

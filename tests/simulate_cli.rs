@@ -92,6 +92,8 @@ fn an_odd_number_of_imu_samples_per_ping_runs_and_matches_the_even_neighbour() {
         let p = dir.join(format!("{}.toml", iv.replace(' ', "")));
         std::fs::write(&p, text.replace("interval = \"10 s\"", &format!("interval = \"{iv}\""))).unwrap();
         let out = dir.join(format!("out-{}", iv.replace(' ', "")));
+        // A fresh folder: a previous test run's outputs would send this run to out-…-2.
+        let _ = std::fs::remove_dir_all(&out);
         let (code, _, err) = auvnav(&["simulate", p.to_str().unwrap(), "--runs", "4", "--out", out.to_str().unwrap()]);
         assert_eq!(code, 0, "{iv}: {err}");
         let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();

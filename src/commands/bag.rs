@@ -20,17 +20,20 @@ pub(crate) struct BagArgs {
     /// The configuration file (docs/formats.md, "ROS 2 bags").
     #[arg(long, value_name = "CONFIG.toml")]
     pub config: PathBuf,
-    /// Output folder (default ./auvnav-out/bag-<bag stem>).
-    #[arg(long)]
-    pub out: Option<PathBuf>,
+    /// Output folder (default ./auvnav-out/bag-<bag stem>) and --force.
+    #[command(flatten)]
+    pub out: crate::commands::options::OutArgs,
     /// Also write report.html: the run on one self-contained page (docs/report.md).
     #[arg(long)]
     pub report: bool,
 }
 
 pub(crate) fn run(a: &BagArgs) -> Result<()> {
+    a.out.check()?;
     let bar = crate::commands::options::busy(format!("process bag {}", a.bag.display()));
     let run = crate::report::process::bag(&a.bag, &a.config);
     bar.finish_and_clear();
-    crate::commands::process::finish(&run?, a.out.as_deref(), a.report)
+    let run = run?;
+    let dir = a.out.dir(&run.dir_name, &crate::report::RUN_OUTPUTS)?;
+    crate::commands::process::finish(&run, &dir, a.report)
 }

@@ -2,10 +2,9 @@
 //! [`crate::report::compare`], this module parses the options, writes and plots.
 
 use crate::analysis::cases::Precision;
-use crate::commands::options::{MonitorArgs, TuningArgs};
+use crate::commands::options::{MonitorArgs, OutArgs, TuningArgs, SHARD_OUTPUTS};
 use crate::math::discretize::Discretisation;
 use crate::report::api::{CompareCase, CompareOptions};
-use crate::report::output_dir;
 use anyhow::Result;
 use clap::Args;
 use std::path::PathBuf;
@@ -37,9 +36,9 @@ pub(crate) struct CompareArgs {
     /// the closed loop on it with the same sensor noise; replaces `--case`.
     #[arg(long)]
     pub scenario: Option<PathBuf>,
-    /// Output folder (default: ./auvnav-out/compare-<case>).
-    #[arg(long)]
-    pub out: Option<PathBuf>,
+    /// Output folder (default: ./auvnav-out/compare-<case>) and --force.
+    #[command(flatten)]
+    pub out: OutArgs,
     /// Compute only shard I of N (e.g. 2/8) of every filter's Monte Carlo runs (seed cases) and
     /// write their mergeable statistics to --out; `auvnav merge` combines the N shards.
     #[arg(long)]
@@ -70,9 +69,10 @@ impl CompareArgs {
 
 pub(crate) fn run(a: &CompareArgs) -> Result<()> {
     let opts = a.options();
+    a.out.check()?;
     if let Some(s) = &a.shard {
         let spec = crate::report::shard::ShardSpec::parse(s, a.runs)?;
-        let dir = output_dir(a.out.as_deref(), &format!("compare-shard-{}-of-{}", spec.index, spec.count))?;
+        let dir = a.out.dir(&format!("compare-shard-{}-of-{}", spec.index, spec.count), &SHARD_OUTPUTS)?;
         let m = crate::report::compare::shard(&opts, spec, crate::commands::merge::study_argv(), &dir)?;
         println!("{}", crate::commands::merge::wrote_shard(&m, &dir));
         return Ok(());
@@ -81,17 +81,19 @@ pub(crate) fn run(a: &CompareArgs) -> Result<()> {
     let bar = crate::commands::options::busy("compare: Monte Carlo of every filter");
     let run = crate::report::compare::run(&opts, &mut |text| bar.suspend(|| print!("{text}")));
     bar.finish_and_clear();
-    write(run?, a.out.as_deref())
+    write(run?, &a.out)
 }
 
 /// `auvnav merge` of shards of the comparison `a`.
-pub(crate) fn merge(a: &CompareArgs, set: crate::report::shard::ShardSet, out: &std::path::Path) -> Result<()> {
+pub(crate) fn merge(a: &CompareArgs, set: crate::report::shard::ShardSet, out: &OutArgs) -> Result<()> {
     let run = crate::report::compare::merge(&a.options(), set, &mut |text| print!("{text}"))?;
-    write(run, Some(out))
+    write(run, out)
 }
 
-fn write(run: crate::report::compare::CompareRun, out: Option<&std::path::Path>) -> Result<()> {
-    let dir = output_dir(out, &run.dir_name)?;
+fn write(run: crate::report::compare::CompareRun, out: &OutArgs) -> Result<()> {
+    let mut names = run.outcome.file_names();
+    names.extend(run.figures.iter().map(|f| f.0.clone()));
+    let dir = out.dir(&run.dir_name, &names)?;
     run.outcome.write(&dir)?;
     for (file, title, rows, huang) in &run.figures {
         crate::report::compare::plot(&dir.join(file), title, rows, *huang)?;

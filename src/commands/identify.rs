@@ -5,10 +5,8 @@
 use crate::analysis::cases::NoiseCase;
 use crate::math::discretize::Discretisation;
 use crate::report::api::IdentifyOptions;
-use crate::report::output_dir;
 use anyhow::Result;
 use clap::Args;
-use std::path::PathBuf;
 
 #[derive(Debug, Clone, Args)]
 pub(crate) struct IdentifyArgs {
@@ -26,20 +24,21 @@ pub(crate) struct IdentifyArgs {
     /// Discretisation of Φ and Q_k.
     #[arg(long, value_enum, default_value_t = Discretisation::Seed)]
     pub discretisation: Discretisation,
-    /// Output folder (default: ./auvnav-out/identify-<params>-<noise>).
-    #[arg(long)]
-    pub out: Option<PathBuf>,
+    /// Output folder (default: ./auvnav-out/identify-<params>-<noise>) and --force.
+    #[command(flatten)]
+    pub out: crate::commands::options::OutArgs,
 }
 
 pub(crate) fn run(a: &IdentifyArgs) -> Result<()> {
     let opts = IdentifyOptions { params: a.params.clone(), noise: a.noise, mismatch_factor: a.mismatch_factor, discretisation: a.discretisation };
+    a.out.check()?;
     let start = std::time::Instant::now();
     let bar = crate::commands::options::busy("identify: Fisher information of the DVL record");
     let run = crate::report::identify::run(&opts);
     bar.finish_and_clear();
     let run = run?;
     let elapsed = start.elapsed().as_secs_f64();
-    let dir = output_dir(a.out.as_deref(), &run.dir_name)?;
+    let dir = a.out.dir(&run.dir_name, &run.outcome.file_names())?;
     run.outcome.write(&dir)?;
     print!("{}", run.text);
     println!("wrote {} ({elapsed:.2} s)", dir.display());

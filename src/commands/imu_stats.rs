@@ -5,7 +5,7 @@
 
 use crate::analysis::allan::{imu_stats, imu_table, AXES};
 use crate::formats::logs::read_imu;
-use crate::report::{output_dir, write_csv, write_json};
+use crate::report::{write_csv, write_json};
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use serde_json::json;
@@ -21,9 +21,9 @@ pub(crate) struct ImuStatsArgs {
     /// Cluster times per decade of τ.
     #[arg(long, default_value_t = 10)]
     pub points_per_decade: usize,
-    /// Output folder (default: ./auvnav-out/imu-stats-<stem>).
-    #[arg(long)]
-    pub out: Option<PathBuf>,
+    /// Output folder (default: ./auvnav-out/imu-stats-<stem>) and --force.
+    #[command(flatten)]
+    pub out: crate::commands::options::OutArgs,
 }
 
 /// Run the command.
@@ -36,11 +36,12 @@ pub(crate) fn run(a: &ImuStatsArgs) -> Result<()> {
     if !(1..=100).contains(&a.points_per_decade) {
         bail!("--points-per-decade must be between 1 and 100, got {}", a.points_per_decade);
     }
+    a.out.check()?;
     let (rows, acc) = read_imu(&a.imu)?;
     let stats = imu_stats(&rows, a.points_per_decade)
         .with_context(|| format!("{}: {} usable rows: at least 20 with a non-zero specific force are needed", a.imu.display(), rows.len()))?;
     let stem = a.imu.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_else(|| "imu".into());
-    let dir = output_dir(a.out.as_deref(), &format!("imu-stats-{stem}"))?;
+    let dir = a.out.dir(&format!("imu-stats-{stem}"), &["allan.csv", "allan.svg", "summary.json", "imu.toml"])?;
     // allan.csv: τ, then σ per axis (gyros deg/h, accelerometers µg), clusters, relative σ.
     let (dph, ug) = (180.0 / std::f64::consts::PI * 3600.0, 1.0 / 9.80665e-6);
     let header = ["tau_s", "wx_deg_h", "wy_deg_h", "wz_deg_h", "fx_ug", "fy_ug", "fz_ug", "clusters", "rel_sigma"];

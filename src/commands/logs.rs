@@ -5,13 +5,18 @@
 //! and `summary.json`.
 
 use anyhow::Result;
+use crate::commands::options::OutArgs;
 use std::path::Path;
 
-/// Run a process configuration; outputs in `out` (default `./auvnav-out/process-<stem>`),
-/// with `report.html` if `report` and `track_smoothed.csv` if `smooth`.
-pub fn run(config: &Path, out: Option<&Path>, report: bool, smooth: bool) -> Result<()> {
-    let bar = crate::commands::options::busy(format!("process logs {}", config.display()));
+/// Run a process configuration; outputs in `out` (default `./auvnav-out/process-<stem>`; a
+/// previous run's are never overwritten, crate::report::out_dir), with `report.html` if
+/// `report` and `track_smoothed.csv` if `smooth`.
+pub fn run(config: &Path, out: &OutArgs, report: bool, smooth: bool) -> Result<()> {
+    out.check()?;
+    let bar = crate::commands::options::bytes_bar(format!("process logs {}", config.display()));
     let run = crate::report::process::logs(config, smooth);
-    bar.finish_and_clear();
-    crate::commands::process::finish(&run?, out, report)
+    bar.finish();
+    let run = run?;
+    let dir = out.dir(&run.dir_name, &crate::report::RUN_OUTPUTS)?;
+    crate::commands::process::finish(&run, &dir, report)
 }

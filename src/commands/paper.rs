@@ -1,14 +1,12 @@
 //! `auvnav paper`: the seed's simulation, reproduced with statistics.
 
 use crate::analysis::cases::{Case, NoiseCase, Precision};
-use crate::commands::options::{runs_bar, MonitorArgs, TuningArgs};
+use crate::commands::options::{runs_bar, MonitorArgs, OutArgs, TuningArgs, SHARD_OUTPUTS};
 use crate::filters::FilterKind;
 use crate::math::discretize::Discretisation;
 use crate::report::api::PaperOptions;
-use crate::report::output_dir;
 use anyhow::Result;
 use clap::Args;
-use std::path::PathBuf;
 
 #[derive(Debug, Clone, Args)]
 pub(crate) struct PaperArgs {
@@ -56,9 +54,13 @@ pub(crate) struct PaperArgs {
     /// `rms_horizontal_smoothed_m`; position_error_smoothed.csv).
     #[arg(long)]
     pub smooth: bool,
-    /// Output folder (default: ./auvnav-out/paper-<case>).
-    #[arg(long)]
-    pub out: Option<PathBuf>,
+    /// Refuse a study whose Monte Carlo would need more CPU time than this (with its unit;
+    /// the estimate is an upper bound, crate::report::limits; a shard counts its own runs).
+    #[arg(long, default_value = "24 h", allow_hyphen_values = true)]
+    pub max_cpu_time: String,
+    /// Output folder (default: ./auvnav-out/paper-<case>) and --force.
+    #[command(flatten)]
+    pub out: OutArgs,
     /// Compute only shard I of N (e.g. 2/8) of the Monte Carlo runs and write its mergeable
     /// statistics (shard.json, partials.bin) to --out; `auvnav merge` combines the N shards.
     #[arg(long)]
@@ -93,9 +95,12 @@ impl PaperArgs {
 }
 
 pub(crate) fn run(a: &PaperArgs) -> Result<()> {
-    if let Some(s) = &a.shard {
-        let spec = crate::report::shard::ShardSpec::parse(s, a.runs)?;
-        let dir = output_dir(a.out.as_deref(), &format!("paper-shard-{}-of-{}", spec.index, spec.count))?;
+    a.out.check()?;
+    let spec = a.shard.as_deref().map(|s| crate::report::shard::ShardSpec::parse(s, a.runs)).transpose()?;
+    let max_cpu = crate::math::units::parse_option_quantity(&a.max_cpu_time, crate::math::units::Dim::Time, "max-cpu-time")?;
+    crate::report::limits::check_paper(&a.options(), crate::report::limits::runs_computed(a.runs, spec.as_ref().map(|s| s.count)), max_cpu)?;
+    if let Some(spec) = spec {
+        let dir = a.out.dir(&format!("paper-shard-{}-of-{}", spec.index, spec.count), &SHARD_OUTPUTS)?;
         let bar = runs_bar(a.runs.div_ceil(spec.count), "Monte Carlo shard");
         let m = crate::report::paper::shard(&a.options(), spec, crate::commands::merge::study_argv(), &dir, &|n| bar.inc(n));
         bar.finish_and_clear();
@@ -106,20 +111,23 @@ pub(crate) fn run(a: &PaperArgs) -> Result<()> {
     let start = std::time::Instant::now();
     let run = crate::report::paper::run(&a.options(), &|n| bar.inc(n));
     bar.finish_and_clear();
-    write(run?, a.out.as_deref(), start)
+    write(run?, &a.out, start)
 }
 
 /// `auvnav merge` of shards of `paper` study `a`.
-pub(crate) fn merge(a: &PaperArgs, set: crate::report::shard::ShardSet, out: &std::path::Path) -> Result<()> {
+pub(crate) fn merge(a: &PaperArgs, set: crate::report::shard::ShardSet, out: &OutArgs) -> Result<()> {
     let start = std::time::Instant::now();
     let run = crate::report::paper::merge(&a.options(), set, &|_| {})?;
-    write(run, Some(out), start)
+    write(run, out, start)
 }
 
 /// Write a finished run's outputs and print its text.
-fn write(run: crate::report::paper::PaperRun, out: Option<&std::path::Path>, start: std::time::Instant) -> Result<()> {
+fn write(run: crate::report::paper::PaperRun, out: &OutArgs, start: std::time::Instant) -> Result<()> {
     let elapsed = start.elapsed().as_secs_f64();
-    let dir = output_dir(out, &run.dir_name)?;
+    // Every file a paper run may write (the smoothed table only with --smooth).
+    let mut names = run.outcome.file_names();
+    names.extend(["position_error.svg", "position_error_smoothed.csv"].map(String::from));
+    let dir = out.dir(&run.dir_name, &names)?;
     run.outcome.write(&dir)?;
     crate::report::paper::plot(&dir.join("position_error.svg"), &run)?;
     print!("{}", run.text);

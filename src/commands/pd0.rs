@@ -15,7 +15,10 @@ pub(crate) struct Pd0Args {
 }
 
 pub(crate) fn run(a: &Pd0Args) -> Result<()> {
-    let p = read_pd0_file(&a.file)?;
+    let bar = crate::commands::options::bytes_bar(format!("pd0 {}", a.file.display()));
+    let p = read_pd0_file(&a.file);
+    bar.finish();
+    let p = p?;
     match write_rows(&p) {
         Ok(()) => {}
         // A reader that stops early (`| head`) is not an error; the rows it took are right.

@@ -21,7 +21,8 @@
 
 use crate::filters::FilterKind;
 use crate::report::api::{DrOptions, Pd0ProcessOptions};
-use crate::report::output_dir;
+use crate::commands::options::OutArgs;
+use crate::report::RUN_OUTPUTS;
 use anyhow::{anyhow, bail, Result};
 use clap::{Args, Parser, Subcommand};
 use std::ffi::OsString;
@@ -35,9 +36,9 @@ pub(crate) struct ProcessArgs {
     /// Shorthand of `auvnav process logs CONFIG.toml`.
     #[arg(value_name = "CONFIG.toml")]
     pub config: Option<PathBuf>,
-    /// Output folder (with CONFIG.toml).
-    #[arg(long)]
-    pub out: Option<PathBuf>,
+    /// Output folder and --force (with CONFIG.toml).
+    #[command(flatten)]
+    pub out: OutArgs,
     #[command(flatten)]
     pub legacy: LegacyArgs,
 }
@@ -63,9 +64,9 @@ pub(crate) struct LogsArgs {
     /// The configuration file (docs/formats.md, "CSV logs").
     #[arg(value_name = "CONFIG.toml")]
     pub config: PathBuf,
-    /// Output folder (default ./auvnav-out/process-<config stem>).
-    #[arg(long)]
-    pub out: Option<PathBuf>,
+    /// Output folder (default ./auvnav-out/process-<config stem>) and --force.
+    #[command(flatten)]
+    pub out: OutArgs,
     /// Also write report.html: the run on one self-contained page (docs/report.md).
     #[arg(long)]
     pub report: bool,
@@ -116,13 +117,9 @@ pub(crate) struct Pd0ProcessArgs {
     /// gap is listed with its cause.
     #[arg(long, default_value = "30 s", allow_hyphen_values = true)]
     pub max_gap: String,
-    /// Output folder (default ./auvnav-out/process-<file stem>). One that holds a previous
-    /// run's outputs is not overwritten: the run goes to <folder>-2, -3, … unless --force.
-    #[arg(long)]
-    pub out: Option<PathBuf>,
-    /// Replace the outputs of a previous run in the output folder.
-    #[arg(long)]
-    pub force: bool,
+    /// Output folder (default ./auvnav-out/process-<file stem>) and --force.
+    #[command(flatten)]
+    pub out: OutArgs,
     /// Also write report.html: the run on one self-contained page (docs/report.md).
     #[arg(long)]
     pub report: bool,
@@ -177,14 +174,10 @@ pub(crate) struct WaterlinkedArgs {
     pub max_gap: String,
     #[command(flatten)]
     pub dr: DrArgs,
-    /// Output folder (default ./auvnav-out/process-<file stem> or live-<host_port>). One that
-    /// holds a previous run's outputs is not overwritten: the run goes to <folder>-2, -3, …
-    /// unless --force.
-    #[arg(long)]
-    pub out: Option<PathBuf>,
-    /// Replace the outputs of a previous run in the output folder.
-    #[arg(long)]
-    pub force: bool,
+    /// Output folder (default ./auvnav-out/process-<file stem> or live-<host_port>) and
+    /// --force.
+    #[command(flatten)]
+    pub out: OutArgs,
     /// Also write report.html: the run on one self-contained page (docs/report.md).
     #[arg(long)]
     pub report: bool,
@@ -271,10 +264,13 @@ pub(crate) fn rewrite_legacy(a: &ProcessArgs) -> Result<(Vec<OsString>, Option<S
             argv.push(format!("--{name}={v}").into());
         }
     }
-    if let Some(o) = &a.out {
+    if let Some(o) = &a.out.out {
         let mut s = OsString::from("--out=");
         s.push(o);
         argv.push(s);
+    }
+    if a.out.force {
+        argv.push("--force".into());
     }
     Ok((argv, note.map(str::to_string)))
 }
@@ -315,7 +311,7 @@ pub(crate) fn run(a: &ProcessArgs) -> Result<()> {
         }
     };
     match mode {
-        Mode::Logs(l) => crate::commands::logs::run(&l.config, l.out.as_deref(), l.report, l.smooth),
+        Mode::Logs(l) => crate::commands::logs::run(&l.config, &l.out, l.report, l.smooth),
         Mode::Pd0(p) => run_pd0(p),
         Mode::Waterlinked(w) => crate::commands::waterlinked::run(w),
         Mode::Bag(b) => crate::commands::bag::run(b),
@@ -337,9 +333,10 @@ impl DrArgs {
     }
 }
 
-/// Write a processing run's outputs and print its report on stderr.
-pub(crate) fn finish(run: &crate::report::process::ProcessRun, out: Option<&std::path::Path>, report: bool) -> Result<()> {
-    let dir = output_dir(out, &run.dir_name)?;
+/// Write a processing run's outputs into `dir` (chosen by [`OutArgs::dir`] with
+/// [`RUN_OUTPUTS`]) and print its report on stderr.
+pub(crate) fn finish(run: &crate::report::process::ProcessRun, dir: &std::path::Path, report: bool) -> Result<()> {
+    let dir = dir.to_path_buf();
     run.outcome.write(&dir)?;
     crate::report::process::plot(&dir.join("track.svg"), run)?;
     if report {
@@ -364,22 +361,13 @@ pub(crate) fn finish(run: &crate::report::process::ProcessRun, out: Option<&std:
 /// `process pd0 FILE`: decode, dead-reckon, place on the first GPS fix, compare, write.
 pub(crate) fn run_pd0(a: &Pd0ProcessArgs) -> Result<()> {
     let opts = Pd0ProcessOptions { dr: a.dr.options(), max_speed: a.max_speed.clone(), max_gap: a.max_gap.clone() };
-    let bar = crate::commands::options::busy(format!("process pd0 {}", a.file.display()));
+    a.out.check()?;
+    let bar = crate::commands::options::bytes_bar(format!("process pd0 {}", a.file.display()));
     let run = crate::report::process::pd0(&a.file, &opts);
-    bar.finish_and_clear();
+    bar.finish();
     let run = run?;
-    let dir = fresh_out(a.out.as_deref(), &run.dir_name, a.force)?;
-    finish(&run, Some(&dir), a.report)
-}
-
-/// The output folder of a run that must not overwrite a previous one
-/// ([`crate::report::fresh_output_dir`]), with a note on stderr when it is a numbered one.
-pub(crate) fn fresh_out(out: Option<&std::path::Path>, default_name: &str, force: bool) -> Result<PathBuf> {
-    let (dir, taken) = crate::report::fresh_output_dir(out, default_name, force)?;
-    if let Some(t) = taken {
-        eprintln!("auvnav: note: {} holds a previous run's outputs: writing to {} (--force replaces them)", t.display(), dir.display());
-    }
-    Ok(dir)
+    let dir = a.out.dir(&run.dir_name, &RUN_OUTPUTS)?;
+    finish(&run, &dir, a.report)
 }
 
 #[cfg(test)]

@@ -1,8 +1,7 @@
 //! `auvnav simulate SCENARIO.toml`: the full nonlinear SINS/DVL simulation and its Monte Carlo.
 
-use crate::commands::options::runs_bar;
+use crate::commands::options::{runs_bar, OutArgs, SHARD_OUTPUTS};
 use crate::report::api::SimulateOptions;
-use crate::report::output_dir;
 use crate::sim::scenario::Scenario;
 use anyhow::{Context, Result};
 use clap::Args;
@@ -25,9 +24,13 @@ pub(crate) struct SimulateArgs {
     /// scenario's `filter.jacobians`; docs/simulation.md, "EKF inconsistency").
     #[arg(long)]
     pub jacobians: Option<String>,
-    /// Output folder (default: ./auvnav-out/simulate-<scenario>).
-    #[arg(long)]
-    pub out: Option<PathBuf>,
+    /// Refuse a study whose Monte Carlo would need more CPU time than this (with its unit;
+    /// the estimate is an upper bound, crate::report::limits; a shard counts its own runs).
+    #[arg(long, default_value = "24 h", allow_hyphen_values = true)]
+    pub max_cpu_time: String,
+    /// Output folder (default: ./auvnav-out/simulate-<scenario>) and --force.
+    #[command(flatten)]
+    pub out: OutArgs,
     /// Run the RTS smoother after every run: summary.json gains `smoothed`, and
     /// statistics_smoothed.csv is written (docs/smoother.md).
     #[arg(long)]
@@ -47,10 +50,13 @@ pub(crate) struct SimulateArgs {
 pub(crate) fn run(a: &SimulateArgs) -> Result<()> {
     let sc = Scenario::from_file(&a.scenario)?;
     let opts = a.options();
-    if let Some(s) = &a.shard {
-        let spec = crate::report::shard::ShardSpec::parse(s, a.runs)?;
+    a.out.check()?;
+    let spec = a.shard.as_deref().map(|s| crate::report::shard::ShardSpec::parse(s, a.runs)).transpose()?;
+    let max_cpu = crate::math::units::parse_option_quantity(&a.max_cpu_time, crate::math::units::Dim::Time, "max-cpu-time")?;
+    crate::report::limits::check_simulate(&sc, crate::report::limits::runs_computed(a.runs, spec.as_ref().map(|s| s.count)), max_cpu)?;
+    if let Some(spec) = spec {
         let text = std::fs::read_to_string(&a.scenario).with_context(|| format!("cannot read {}", a.scenario.display()))?;
-        let dir = output_dir(a.out.as_deref(), &format!("simulate-{}-shard-{}-of-{}", sc.name, spec.index, spec.count))?;
+        let dir = a.out.dir(&format!("simulate-{}-shard-{}-of-{}", sc.name, spec.index, spec.count), &SHARD_OUTPUTS)?;
         let bar = runs_bar(a.runs.div_ceil(spec.count), "simulate shard");
         let m = crate::report::simulate::shard(sc, &text, &opts, spec, crate::commands::merge::study_argv(), &dir, &|n| bar.inc(n));
         bar.finish_and_clear();
@@ -61,7 +67,7 @@ pub(crate) fn run(a: &SimulateArgs) -> Result<()> {
     let run = crate::report::simulate::run(sc, &opts, &|n| bar.inc(n));
     bar.finish_and_clear();
     let text = if a.report { std::fs::read_to_string(&a.scenario).with_context(|| format!("cannot read {}", a.scenario.display()))? } else { String::new() };
-    write(a, run?, a.out.as_deref(), &text)
+    write(a, run?, &a.out, &text)
 }
 
 impl SimulateArgs {
@@ -73,17 +79,21 @@ impl SimulateArgs {
 
 /// `auvnav merge` of shards of the `simulate` study `a`: the scenario is the text the shards
 /// recorded.
-pub(crate) fn merge(a: &SimulateArgs, set: crate::report::shard::ShardSet, out: &std::path::Path) -> Result<()> {
+pub(crate) fn merge(a: &SimulateArgs, set: crate::report::shard::ShardSet, out: &OutArgs) -> Result<()> {
     let text = set.manifest.inputs.iter().find(|(k, _)| k == "scenario").map(|(_, t)| t.clone()).unwrap_or_default();
     let name = a.scenario.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
     let sc = Scenario::from_str(&text, &name).with_context(|| format!("in the scenario recorded by the shards ({})", a.scenario.display()))?;
     let run = crate::report::simulate::merge(sc, &a.options(), set)?;
-    write(a, run, Some(out), &text)
+    write(a, run, out, &text)
 }
 
 /// Write a finished run's outputs (and report page), print its text, exit by its verdict.
-fn write(a: &SimulateArgs, run: crate::report::simulate::SimulateRun, out: Option<&std::path::Path>, scenario_text: &str) -> Result<()> {
-    let dir = output_dir(out, &format!("simulate-{}", run.scenario.name))?;
+fn write(a: &SimulateArgs, run: crate::report::simulate::SimulateRun, out: &OutArgs, scenario_text: &str) -> Result<()> {
+    // Every file a simulate run may write (the smoothed table only with --smooth, the page
+    // only with --report).
+    let mut names = run.outcome.file_names();
+    names.extend(["position_error.svg", "track.svg", "report.html", "statistics_smoothed.csv"].map(String::from));
+    let dir = out.dir(&format!("simulate-{}", run.scenario.name), &names)?;
     run.outcome.write(&dir)?;
     crate::report::simulate::plot(&dir, &run)?;
     if a.report {

@@ -16,14 +16,15 @@
 //!   `connection_losses`, the time without data a gap of cause "connection lost" when longer
 //!   than `--max-gap`;
 //! - an output folder that holds a previous run's outputs is never overwritten: the run goes
-//!   to `<folder>-2`, `-3`, … unless `--force` ([`crate::report::fresh_output_dir`]);
+//!   to `<folder>-2`, `-3`, … unless `--force` ([`crate::report::out_dir`]);
 //! - a one-line status on stderr about once a second; with `--stream json|gga` each track row
 //!   on stdout too (a JSON object or an NMEA GGA sentence per line, flushed).
 //!
 //! The signal handlers (signal-hook) are installed here, in the binary, for the live run
 //! only; the library sees an [`AtomicBool`] it polls between reads.
 
-use crate::commands::process::{finish, fresh_out, StreamFormat, WaterlinkedArgs};
+use crate::commands::process::{finish, StreamFormat, WaterlinkedArgs};
+use crate::report::RUN_OUTPUTS;
 use crate::formats::waterlinked::source::{End, EXTRAS};
 use crate::math::units::{parse_option_quantity, Dim};
 use crate::nav::track::TrackRow;
@@ -114,12 +115,13 @@ pub(crate) fn run(a: &WaterlinkedArgs) -> Result<()> {
     let opts = WaterlinkedOptions { dr: a.dr.options(), max_attitude_age: a.max_attitude_age.clone(), max_gap: a.max_gap.clone() };
     let Some(h) = &a.tcp else {
         let Some(f) = &a.file else { bail!("give one of --tcp HOST:PORT or --file FILE") };
-        let bar = crate::commands::options::busy(format!("process waterlinked {}", f.display()));
+        a.out.check()?;
+        let bar = crate::commands::options::bytes_bar(format!("process waterlinked {}", f.display()));
         let run = crate::report::process::waterlinked_file(f, &opts);
-        bar.finish_and_clear();
+        bar.finish();
         let run = run?;
-        let dir = fresh_out(a.out.as_deref(), &run.dir_name, a.force)?;
-        return finish(&run, Some(&dir), a.report);
+        let dir = a.out.dir(&run.dir_name, &RUN_OUTPUTS)?;
+        return finish(&run, &dir, a.report);
     };
     let duration = a.duration.as_deref().map(|d| parse_option_quantity(d, Dim::Time, "duration")).transpose()?;
     let idle = parse_option_quantity(a.idle_timeout.as_deref().unwrap_or("10 s"), Dim::Time, "idle-timeout")?;
@@ -133,7 +135,7 @@ pub(crate) fn run(a: &WaterlinkedArgs) -> Result<()> {
     let stop = stop_flag()?;
     let deadline = duration.map(|d| Instant::now() + Duration::from_secs_f64(d));
     let dir_name = format!("live-{}", h.replace([':', '.', '[', ']'], "_"));
-    let dir = fresh_out(a.out.as_deref(), &dir_name, a.force)?;
+    let dir = a.out.dir(&dir_name, &RUN_OUTPUTS)?;
     // The track is written and flushed row by row while the stream runs.
     let mut w = TrackWriter::create(&dir.join("track.csv"), &EXTRAS, true)?;
     let mut stdout = std::io::stdout().lock();
@@ -207,7 +209,7 @@ pub(crate) fn run(a: &WaterlinkedArgs) -> Result<()> {
     };
     let run = crate::report::process::waterlinked(&mut BufReader::new(s), input, &opts)?;
     w.finish()?;
-    finish(&run, Some(&dir), a.report)
+    finish(&run, &dir, a.report)
 }
 
 #[cfg(test)]

@@ -86,7 +86,7 @@ pub fn read_text_file(path: &Path, max_line: usize, max_total: u64) -> Result<St
 pub fn read_text_bytes(path: &Path, max_line: usize, max_total: u64) -> Result<Vec<u8>> {
     let name = path.display().to_string();
     let f = std::fs::File::open(path).map_err(|e| Error::io("read", path, e))?;
-    let mut src = std::io::BufReader::with_capacity(64 << 10, f);
+    let mut src = std::io::BufReader::with_capacity(64 << 10, crate::formats::progress::counting(f));
     let mut out = Vec::new();
     let mut line = Vec::new();
     let (mut offset, mut line_no) = (0u64, 0u64);

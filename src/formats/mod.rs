@@ -10,6 +10,7 @@ pub mod bounded;
 pub mod log_source;
 pub mod logs;
 pub mod pd0;
+pub mod progress;
 pub mod rosbag;
 pub mod waterlinked;
 

@@ -230,9 +230,44 @@ pub const RANGES: &[Range] = &[
     r!("bag.topics.*.lever_arm", Length, -100.0, 100.0, "m"),
 ];
 
+/// Every numeric key of a parameter set of the seed's model (`auvnav paper --params FILE`,
+/// src/paper/params.rs; one set at the top level), with its range (SI). The names are the
+/// file's own (`initial.position` is the σ of δL and δλ, an angle, not a scenario's metres),
+/// so they are a table of their own, checked by [`check_params_toml`]. The relations of the
+/// set (a duration that is a whole number of steps, |latitude| < 89°) stay in
+/// `ParamSet::validate`.
+pub const PARAMS_RANGES: &[Range] = &[
+    r!("earth.radius", Length, 1e6, 1e8, "km"),
+    r!("earth.gravity", Acceleration, 1.0, 30.0, "m/s^2"),
+    r!("earth.rate", AngularRate, 0.0, 1e-3, "rad/s"),
+    r!("scenario.latitude", Angle, -89.0 * DEG, 89.0 * DEG, "deg"),
+    r!("scenario.longitude", Angle, -360.0 * DEG, 360.0 * DEG, "deg"),
+    r!("scenario.speed", Velocity, 0.0, 30.0, "m/s"),
+    r!("scenario.heading", Angle, -360.0 * DEG, 360.0 * DEG, "deg"),
+    r!("scenario.step", Time, 0.0, open, 3600.0, "s"),
+    r!("scenario.duration", Time, 0.0, open, MAX_DURATION, "s"),
+    r!("initial.position", Angle, 0.0, 10.0 * DEG, "deg"),
+    r!("initial.velocity", Velocity, 0.0, 50.0, "m/s"),
+    r!("initial.attitude", Angle, 0.0, 90.0 * DEG, "deg"),
+    r!("gyro.drift_sigma", AngularRate, 0.0, 10.0 * DEG, "deg/s"),
+    r!("gyro.correlation_time", Time, 0.0, open, MAX_CORRELATION_TIME, "s"),
+    r!("accel.sigma", Acceleration, 0.0, 1.0 * crate::math::units::G0, "g"),
+    r!("accel.q_time", Time, 0.0, 3600.0, "s"),
+    r!("dvl.offset_sigma", Velocity, 0.0, 1.0, "m/s"),
+    r!("dvl.offset_correlation_time", Time, 0.0, open, MAX_CORRELATION_TIME, "s"),
+    r!("dvl.drift_angle_sigma", Angle, 0.0, 10.0 * DEG, "deg"),
+    r!("dvl.drift_angle_correlation_time", Time, 0.0, open, MAX_CORRELATION_TIME, "s"),
+    r!("dvl.scale_factor_sigma", Dimensionless, 0.0, 0.1, ""),
+    r!("dvl.noise_sigma", Velocity, 0.0, open, 1.0, "m/s"),
+];
+
 /// The rows of `key`.
 pub fn ranges_of(key: &str) -> impl Iterator<Item = &'static Range> + '_ {
-    RANGES.iter().filter(move |r| r.key == key)
+    rows(RANGES, key)
+}
+
+fn rows<'a>(table: &'static [Range], key: &'a str) -> impl Iterator<Item = &'static Range> + 'a {
+    table.iter().filter(move |r| r.key == key)
 }
 
 impl Range {
@@ -268,10 +303,16 @@ impl Range {
 /// Check every numeric leaf of a parsed scenario file or process configuration against
 /// [`RANGES`]; the error names the key (and, through the caller's context, the file).
 pub fn check_toml(value: &toml::Value) -> Result<()> {
-    walk(value, &mut String::new())
+    walk(value, &mut String::new(), RANGES)
 }
 
-fn walk(v: &toml::Value, path: &mut String) -> Result<()> {
+/// Check every numeric leaf of a parsed parameter file (`paper --params FILE`) against
+/// [`PARAMS_RANGES`]; the error names the key.
+pub fn check_params_toml(value: &toml::Value) -> Result<()> {
+    walk(value, &mut String::new(), PARAMS_RANGES)
+}
+
+fn walk(v: &toml::Value, path: &mut String, table: &'static [Range]) -> Result<()> {
     match v {
         toml::Value::Table(t) => {
             for (k, x) in t {
@@ -282,20 +323,20 @@ fn walk(v: &toml::Value, path: &mut String) -> Result<()> {
                     path.push('.');
                 }
                 path.push_str(if any { "*" } else { k });
-                walk(x, path)?;
+                walk(x, path, table)?;
                 path.truncate(len);
             }
             Ok(())
         }
-        toml::Value::Array(a) => a.iter().try_for_each(|x| walk(x, path)),
+        toml::Value::Array(a) => a.iter().try_for_each(|x| walk(x, path, table)),
         toml::Value::String(s) => {
-            let Some((r, si)) = ranges_of(path).find_map(|r| match r.kind {
+            let Some((r, si)) = rows(table, path).find_map(|r| match r.kind {
                 Kind::Qty(d) => parse_quantity(s, d).ok().map(|si| (r, si)),
                 _ => None,
             }) else {
                 // NaN and ∞ are refused here, naming the key: the deserialiser's own message
                 // names only the table inside a `[[trajectory.segment]]`.
-                if let Some(r) = ranges_of(path).next() {
+                if let Some(r) = rows(table, path).next() {
                     let number = s.trim().split(|c: char| c.is_whitespace()).next().unwrap_or("");
                     if number.parse::<f64>().is_ok_and(|x| !x.is_finite()) {
                         return Err(out_of_range(path, &format!("\"{s}\""), r));
@@ -310,17 +351,17 @@ fn walk(v: &toml::Value, path: &mut String) -> Result<()> {
                 Err(out_of_range(path, &format!("\"{s}\""), r))
             }
         }
-        toml::Value::Integer(i) => number(path, *i as f64, &i.to_string()),
-        toml::Value::Float(x) => number(path, *x, &x.to_string()),
+        toml::Value::Integer(i) => number(path, *i as f64, &i.to_string(), table),
+        toml::Value::Float(x) => number(path, *x, &x.to_string(), table),
         _ => Ok(()),
     }
 }
 
-fn number(path: &str, v: f64, written: &str) -> Result<()> {
+fn number(path: &str, v: f64, written: &str, table: &'static [Range]) -> Result<()> {
     // A bare number where a quantity with a unit is expected is left to the deserialiser
     // ("has no unit"); a dimensionless quantity may be written bare.
     let bare = |r: &&Range| matches!(r.kind, Kind::Number | Kind::Integer | Kind::Qty(Dim::Dimensionless));
-    match ranges_of(path).find(bare) {
+    match rows(table, path).find(bare) {
         Some(r) if !r.contains(v) || (r.kind == Kind::Integer && v.fract() != 0.0) => Err(out_of_range(path, written, r)),
         _ => Ok(()),
     }
@@ -332,8 +373,17 @@ fn out_of_range(path: &str, written: &str, r: &Range) -> Error {
 
 /// The table as Markdown rows `| key | range |`, in [`RANGES`] order (docs/formats.md).
 pub fn markdown_table() -> String {
+    markdown_of(RANGES)
+}
+
+/// [`PARAMS_RANGES`] as Markdown rows, in its order (docs/formats.md, "Valid ranges").
+pub fn params_markdown_table() -> String {
+    markdown_of(PARAMS_RANGES)
+}
+
+fn markdown_of(table: &[Range]) -> String {
     let mut s = String::from("| key | valid range |\n|---|---|\n");
-    for r in RANGES {
+    for r in table {
         s += &format!("| `{}` | {} |\n", r.key, r.describe());
     }
     s
@@ -346,9 +396,33 @@ mod tests {
     #[test]
     fn the_docs_show_every_range_as_the_table_has_it() {
         let docs = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/docs/formats.md")).unwrap();
-        for line in markdown_table().lines().skip(2) {
+        for line in markdown_table().lines().skip(2).chain(params_markdown_table().lines().skip(2)) {
             assert!(docs.contains(line), "docs/formats.md lacks the row {line}");
         }
+    }
+
+    #[test]
+    fn the_built_in_parameter_sets_lie_inside_their_ranges_and_bad_values_name_the_key() {
+        let text = include_str!("../../params/seed.toml");
+        let sets: toml::Value = toml::from_str(text).unwrap();
+        for (name, set) in sets.as_table().unwrap() {
+            check_params_toml(set).unwrap_or_else(|e| panic!("built-in set {name}: {e}"));
+        }
+        // Each row's bound, crossed: the row's own message, naming the key. A value one
+        // hundredth of the span beyond the bound (or 0 for an open lower bound).
+        for r in PARAMS_RANGES {
+            let (table, leaf) = r.key.split_once('.').unwrap();
+            let f = r.factor();
+            let beyond = if r.open_min { r.min } else { r.max + 0.01 * (r.max - r.min).max(1.0) };
+            let unit = if r.unit.is_empty() { String::new() } else { format!(" {}", r.unit) };
+            let t: toml::Value = toml::from_str(&format!("[{table}]\n{leaf} = \"{:e}{unit}\"", beyond / f)).unwrap();
+            let e = check_params_toml(&t).unwrap_err();
+            assert!(matches!(&e, Error::Invalid { key, .. } if key == r.key), "{}: {e}", r.key);
+            assert!(e.to_string().contains(&r.describe()), "{}: {e}", r.key);
+        }
+        // The scenario table does not apply: a scenario's initial.position is metres.
+        let t: toml::Value = toml::from_str("[initial]\nposition = \"5 deg\"").unwrap();
+        assert!(check_params_toml(&t).is_ok());
     }
 
     #[test]

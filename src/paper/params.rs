@@ -183,6 +183,12 @@ pub fn builtin(name: &str) -> Result<ParamSet> {
 pub fn from_file(path: &Path) -> Result<ParamSet> {
     use crate::formats::bounded::{read_text_file, MAX_CONFIG_FILE};
     let text = read_text_file(path, MAX_CONFIG_FILE as usize, MAX_CONFIG_FILE)?;
+    // Every number against its physical range first (src/nav/ranges.rs, PARAMS_RANGES), so
+    // an absurd value is refused naming its key, as in a scenario file.
+    let value: toml::Value = toml::from_str(&text)
+        .map_err(|e| Error::toml(path.display().to_string(), &text, &e))
+        .with_context(|| format!("in parameter file {}", path.display()))?;
+    crate::nav::ranges::check_params_toml(&value).with_context(|| format!("in parameter file {}", path.display()))?;
     let set: ParamSet = toml::from_str(&text)
         .map_err(|e| Error::toml(path.display().to_string(), &text, &e))
         .with_context(|| format!("in parameter file {}", path.display()))?;

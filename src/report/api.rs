@@ -209,6 +209,13 @@ impl Outcome {
         self.tables.iter().find(|t| t.name == name)
     }
 
+    /// The names of the files [`Outcome::write`] writes: `summary.json`, `NAME.csv` per table,
+    /// the other files.
+    pub fn file_names(&self) -> Vec<String> {
+        let tables = self.tables.iter().map(|t| format!("{}.csv", t.name));
+        std::iter::once("summary.json".to_string()).chain(tables).chain(self.files.iter().map(|f| f.0.clone())).collect()
+    }
+
     /// Write `summary.json`, every table as `NAME.csv` and the other files into `dir` (created
     /// if missing), as the command writes them.
     pub fn write(&self, dir: &Path) -> Result<()> {

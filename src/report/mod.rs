@@ -10,6 +10,8 @@ pub(crate) mod paper;
 pub(crate) mod pd0;
 #[cfg(feature = "cli")]
 pub mod html;
+pub mod limits;
+pub mod out_dir;
 #[cfg(feature = "cli")]
 pub mod plot;
 pub(crate) mod process;
@@ -20,59 +22,9 @@ pub mod track_csv;
 pub mod verdict;
 
 use crate::error::{Error, Result};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
-/// The output folder: `out` if given, else `./auvnav-out/<default_name>`; created if missing.
-pub fn output_dir(out: Option<&Path>, default_name: &str) -> Result<PathBuf> {
-    let dir = match out {
-        Some(p) => p.to_path_buf(),
-        None => PathBuf::from("auvnav-out").join(default_name),
-    };
-    std::fs::create_dir_all(&dir).map_err(|e| Error::io("create output folder", &dir, e))?;
-    Ok(dir)
-}
-
-/// The files a processing run writes in its output folder (`--force` removes those of a
-/// previous run before writing).
-pub const RUN_OUTPUTS: [&str; 7] = ["summary.json", "track.csv", "track.geojson", "track.svg", "gps_error.csv", "track_smoothed.csv", "report.html"];
-
-/// True when `dir` holds a previous run's outputs (its `summary.json` or `track.csv`).
-pub fn holds_outputs(dir: &Path) -> bool {
-    dir.join("summary.json").exists() || dir.join("track.csv").exists()
-}
-
-/// The output folder of a run that must not overwrite a previous one: `out` (or
-/// `./auvnav-out/<default_name>`) when it does not hold a previous run's outputs
-/// ([`holds_outputs`]); else, with `force`, the same folder with those outputs
-/// ([`RUN_OUTPUTS`]) removed; else the first of `<folder>-2`, `<folder>-3`, … that holds none.
-/// A folder that exists but holds no outputs (say, the input's own folder) is used as it is.
-/// Returns the folder (created) and, when it is a numbered one, the folder it stands for.
-pub fn fresh_output_dir(out: Option<&Path>, default_name: &str, force: bool) -> Result<(PathBuf, Option<PathBuf>)> {
-    let dir = match out {
-        Some(p) => p.to_path_buf(),
-        None => PathBuf::from("auvnav-out").join(default_name),
-    };
-    if !holds_outputs(&dir) {
-        return Ok((output_dir(Some(&dir), default_name)?, None));
-    }
-    if force {
-        for f in RUN_OUTPUTS {
-            let p = dir.join(f);
-            if p.exists() {
-                std::fs::remove_file(&p).map_err(|e| Error::io("remove previous output", &p, e))?;
-            }
-        }
-        return Ok((dir, None));
-    }
-    let name = dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| default_name.to_string());
-    for k in 2..10_000 {
-        let cand = dir.with_file_name(format!("{name}-{k}"));
-        if !holds_outputs(&cand) {
-            return Ok((output_dir(Some(&cand), default_name)?, Some(dir)));
-        }
-    }
-    Err(Error::invalid("out", format!("--out {}: it and {name}-2 … {name}-9999 all hold previous outputs; give another folder or --force", dir.display())))
-}
+pub use out_dir::{check_output_target, fresh_output_dir, fresh_output_dir_for, holds_outputs, output_dir, RUN_OUTPUTS};
 
 /// `x` with `d` decimals for a message: `n/a` when it is not finite (NaN never reaches a
 /// reader), an exponent beyond 10¹⁵ (never hundreds of digits), no sign on a zero (`0.0`,
@@ -134,28 +86,5 @@ pub fn num(x: f64) -> serde_json::Value {
         serde_json::json!(x)
     } else {
         serde_json::Value::Null
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn a_previous_runs_outputs_are_never_overwritten_without_force() {
-        let base = tempfile::tempdir().unwrap();
-        let d = base.path().join("run");
-        // A folder with no outputs (the input's folder) is used as it is.
-        std::fs::create_dir_all(&d).unwrap();
-        std::fs::write(d.join("input.jsonl"), "x").unwrap();
-        assert_eq!(fresh_output_dir(Some(&d), "x", false).unwrap(), (d.clone(), None));
-        std::fs::write(d.join("summary.json"), "{}").unwrap();
-        let (d2, was) = fresh_output_dir(Some(&d), "x", false).unwrap();
-        assert_eq!((d2.clone(), was), (base.path().join("run-2"), Some(d.clone())));
-        std::fs::write(d2.join("track.csv"), "").unwrap();
-        assert_eq!(fresh_output_dir(Some(&d), "x", false).unwrap().0, base.path().join("run-3"));
-        // --force: the same folder, the previous outputs removed, other files kept.
-        assert_eq!(fresh_output_dir(Some(&d), "x", true).unwrap(), (d.clone(), None));
-        assert!(!d.join("summary.json").exists() && d.join("input.jsonl").exists());
     }
 }

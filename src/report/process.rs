@@ -794,7 +794,7 @@ pub(crate) fn waterlinked(reader: &mut dyn BufRead, input: WlInput, a: &Waterlin
 /// `process waterlinked --file FILE`.
 pub(crate) fn waterlinked_file(path: &Path, a: &WaterlinkedOptions) -> Result<ProcessRun> {
     let fh = std::fs::File::open(path).map_err(|e| Error::io("open", path, e))?;
-    let mut reader = std::io::BufReader::new(fh);
+    let mut reader = std::io::BufReader::new(crate::formats::progress::counting(fh));
     let input = WlInput {
         source: path.display().to_string(),
         live: false,

@@ -119,6 +119,10 @@ pub struct Verdict {
     pub level: Level,
     /// Why, one sentence a reason; empty when `ok`.
     pub reasons: Vec<String>,
+    /// The reasons that made the run fail (those of [`reasons`](Self::reasons) at level
+    /// "failed", in their order): what the exit message quotes, never a degraded reason.
+    #[serde(skip)]
+    pub failing: Vec<String>,
 }
 
 impl Verdict {
@@ -145,7 +149,9 @@ impl Verdict {
             if s.ratio > FAILED_NOISE_RATIO {
                 // First: the reason the exit message quotes is the one that failed the run.
                 self.level = Level::Failed;
-                self.reasons.insert(0, format!("{reason} by more than {FAILED_NOISE_RATIO}×: the aid contradicts the navigation (mounting, units, or a broken sensor?)"));
+                let why = format!("{reason} by more than {FAILED_NOISE_RATIO}×: the aid contradicts the navigation (mounting, units, or a broken sensor?)");
+                self.failing.push(why.clone());
+                self.reasons.insert(0, why);
             } else {
                 self.degrade(reason);
             }
@@ -168,9 +174,13 @@ fn percent(used: usize, read: usize) -> String {
 /// The verdict of a run (module docs for the rules).
 pub fn judge(f: &RunFacts, t: &Thresholds) -> Verdict {
     let mut reasons = Vec::new();
+    let mut failing = Vec::new();
     let mut level = Level::Ok;
     let mut add = |l: Level, why: String| {
         level = level.max(l);
+        if l == Level::Failed {
+            failing.push(why.clone());
+        }
         reasons.push(why);
     };
     if !f.non_finite.is_empty() {
@@ -207,7 +217,7 @@ pub fn judge(f: &RunFacts, t: &Thresholds) -> Verdict {
     if f.longest_rejection_run >= t.max_rejection_run {
         add(Level::Degraded, format!("{} consecutive {name} rejected by the filter (lock-out threshold {})", f.longest_rejection_run, t.max_rejection_run));
     }
-    Verdict { level, reasons }
+    Verdict { level, reasons, failing }
 }
 
 /// The longest run of consecutive items for which `rejected` is true.
@@ -263,7 +273,7 @@ mod tests {
     #[test]
     fn nothing_used_fails_and_a_good_run_is_ok() {
         let t = Thresholds::default();
-        assert_eq!(judge(&facts(100, 100), &t), Verdict { level: Level::Ok, reasons: vec![] });
+        assert_eq!(judge(&facts(100, 100), &t), Verdict { level: Level::Ok, reasons: vec![], failing: vec![] });
         let v = judge(&facts(0, 0), &t);
         assert!(v.failed() && v.reasons[0].contains("no pings read"), "{v:?}");
         let v = judge(&facts(347, 0), &t);

@@ -675,7 +675,7 @@ pub fn read_path(path: &std::path::Path, scan_limit: Option<u64>) -> crate::erro
     if f.metadata().is_ok_and(|m| m.is_dir()) {
         return Err(crate::error::Error::io("read PD0 file", path, std::io::Error::from_raw_os_error(libc::EISDIR)));
     }
-    let p = Reader::new(f, scan_limit).read_all().with_context(|| format!("in PD0 file {name}"))?;
+    let p = Reader::new(crate::formats::progress::counting(f), scan_limit).read_all().with_context(|| format!("in PD0 file {name}"))?;
     if p.ensembles.is_empty() {
         let total = p.stats.bytes_total;
         let why = match (total, p.stats.truncated, p.stats.rejections.first()) {
