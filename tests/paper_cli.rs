@@ -92,6 +92,9 @@ fn parameter_file_errors_name_the_field() {
         ("unknown.toml", good.replace("[gyro]", "[gyro]\nbias = \"1 deg/h\""), "bias"),
         ("negative.toml", good.replace("step = \"10 s\"", "step = \"-10 s\""), "step"),
         ("syntax.toml", good.replace("[dvl]", "[dvl"), "toml"),
+        // Out of its physical range (src/nav/ranges.rs, PARAMS_RANGES): the key and the range.
+        ("range.toml", good.replace("gravity = \"9.80665 m/s^2\"", "gravity = \"300 m/s^2\""), "`earth.gravity` = \"300 m/s^2\" is out of range: 1 … 30 m/s^2"),
+        ("nan.toml", good.replace("drift_sigma = \"4.85e-6 rad/s\"", "drift_sigma = \"nan rad/s\""), "`gyro.drift_sigma`"),
     ];
     for (name, text, needle) in cases {
         let p = dir.join(name);
