@@ -42,10 +42,10 @@ pub fn cpu_seconds(runs: usize, units_per_run: f64, seconds_per_unit: f64) -> f6
     runs as f64 * units_per_run * seconds_per_unit
 }
 
-/// Refuse `runs` runs of `units_per_run` `unit`s at `seconds_per_unit` each when they would
-/// need more than `max_cpu_s` seconds of CPU ([`Error::Invalid`] for key `runs`, the message
-/// says the time needed, the limit and the most runs that fit). A limit that is not a positive
-/// time is refused for key `max-cpu-time`.
+/// Refuse `runs` runs of `units_per_run` `unit`s (`unit` singular: `run-epoch`) at
+/// `seconds_per_unit` each when they would need more than `max_cpu_s` seconds of CPU
+/// ([`Error::Invalid`] for key `runs`; the message says the time needed, the limit and the most
+/// runs that fit). A limit that is not a positive time is refused for key `max-cpu-time`.
 pub fn check_cpu_time(runs: usize, units_per_run: f64, unit: &str, seconds_per_unit: f64, max_cpu_s: f64) -> Result<()> {
     if !(max_cpu_s.is_finite() && max_cpu_s > 0.0) {
         return Err(Error::invalid("max-cpu-time", format!("--max-cpu-time must be a positive time, got {max_cpu_s} s")));
@@ -57,7 +57,7 @@ pub fn check_cpu_time(runs: usize, units_per_run: f64, unit: &str, seconds_per_u
         return Err(Error::invalid(
             "runs",
             format!(
-                "--runs {runs}: {runs} runs × {units_per_run:.0} {unit} × {:.1} µs (a conservative CPU cost a {unit}) would need about {:.1} h of CPU, above the --max-cpu-time limit of {:.1} h; at most {fit:.0} runs fit: raise --max-cpu-time (e.g. \"48 h\"), or split the runs over machines with --shard I/N",
+                "--runs {runs}: {runs} runs × {units_per_run:.0} {unit}s × {:.1} µs (a conservative CPU cost a {unit}) would need about {:.1} h of CPU, above the --max-cpu-time limit of {:.1} h; at most {fit:.0} runs fit: raise --max-cpu-time (e.g. \"48 h\"), or split the runs over machines with --shard I/N",
                 seconds_per_unit * 1e6,
                 need / 3600.0,
                 limit / 3600.0,
@@ -77,19 +77,22 @@ pub fn runs_computed(runs: usize, shard_count: Option<usize>) -> usize {
 }
 
 /// [`check_cpu_time`] of an `auvnav paper` study (module docs): `runs` runs of the parameter
-/// set's epochs, at the shared-gain or the whole-filter cost.
+/// set's epochs, at the shared-gain or the whole-filter cost. The memory limit is checked
+/// first: it cannot be raised, so its message is the one that helps.
 pub fn check_paper(o: &crate::report::api::PaperOptions, runs: usize, max_cpu_s: f64) -> Result<()> {
     use crate::filters::FilterKind;
     let epochs = crate::paper::seed::SeedModel::new(crate::paper::params::resolve(&o.params)?).epochs;
+    crate::report::paper::check_runs_streaming(runs, epochs)?;
     let full = o.gate_probability.is_some() || matches!(o.filter, FilterKind::SageHusa | FilterKind::Vb);
     let cost = if full { PAPER_FULL_FILTER_S } else { PAPER_SHARED_GAIN_S };
-    check_cpu_time(runs, epochs as f64, "run-epochs", cost, max_cpu_s)
+    check_cpu_time(runs, epochs as f64, "run-epoch", cost, max_cpu_s)
 }
 
 /// [`check_cpu_time`] of an `auvnav simulate` study of scenario `sc` (module docs): `runs`
-/// runs of its IMU samples.
+/// runs of its IMU samples, after the memory limit (as [`check_paper`]).
 pub fn check_simulate(sc: &crate::sim::scenario::Scenario, runs: usize, max_cpu_s: f64) -> Result<()> {
-    check_cpu_time(runs, sc.samples() as f64, "IMU samples", SIMULATE_SAMPLE_S, max_cpu_s)
+    crate::analysis::cases::check_runs(runs, sc.epochs)?;
+    check_cpu_time(runs, sc.samples() as f64, "IMU sample", SIMULATE_SAMPLE_S, max_cpu_s)
 }
 
 #[cfg(test)]
@@ -99,13 +102,13 @@ mod tests {
     #[test]
     fn the_limit_falls_where_the_product_crosses_it() {
         // 1 h at 1 s a unit = 3600 units: 36 runs of 100 fit, 37 do not.
-        assert!(check_cpu_time(36, 100.0, "units", 1.0, 3600.0).is_ok());
-        let e = check_cpu_time(37, 100.0, "units", 1.0, 3600.0).unwrap_err();
+        assert!(check_cpu_time(36, 100.0, "unit", 1.0, 3600.0).is_ok());
+        let e = check_cpu_time(37, 100.0, "unit", 1.0, 3600.0).unwrap_err();
         let m = e.to_string();
         assert!(matches!(&e, Error::Invalid { key, .. } if key == "runs"), "{e:?}");
         assert!(m.contains("about 1.0 h of CPU") && m.contains("limit of 1.0 h") && m.contains("at most 36 runs fit"), "{m}");
-        assert!(check_cpu_time(1, 1.0, "units", 1.0, 0.0).unwrap_err().to_string().contains("--max-cpu-time"));
-        assert!(check_cpu_time(1, 1.0, "units", 1.0, f64::NAN).is_err());
+        assert!(check_cpu_time(1, 1.0, "unit", 1.0, 0.0).unwrap_err().to_string().contains("--max-cpu-time"));
+        assert!(check_cpu_time(1, 1.0, "unit", 1.0, f64::NAN).is_err());
         assert_eq!((runs_computed(10, Some(3)), runs_computed(10, None)), (4, 10));
     }
 

@@ -67,7 +67,7 @@ const BYTES_PER_RUN: f64 = 24.0;
 
 /// Refuse a run count whose per-run records cannot fit in [`MC_MEMORY_LIMIT`], saying what it
 /// needs; memory no longer grows with runs × epochs, time still does (the message says how much).
-fn check_runs_streaming(runs: usize, epochs: usize) -> Result<()> {
+pub(crate) fn check_runs_streaming(runs: usize, epochs: usize) -> Result<()> {
     let need = runs as f64 * BYTES_PER_RUN;
     if need > MC_MEMORY_LIMIT {
         return Err(Error::invalid(
