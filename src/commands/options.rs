@@ -92,7 +92,7 @@ impl OutArgs {
     }
 
     /// The folder the outputs `outputs` go to (created), default `./auvnav-out/<default_name>`:
-    /// [`fresh_out`].
+    /// the stderr note of a numbered folder included.
     pub fn dir<S: AsRef<str>>(&self, default_name: &str, outputs: &[S]) -> anyhow::Result<std::path::PathBuf> {
         fresh_out(self.out.as_deref(), default_name, self.force, outputs)
     }
