@@ -14,8 +14,11 @@ pub(crate) struct Pd0Args {
 
 pub(crate) fn run(a: &Pd0Args) -> Result<()> {
     // Rows are written as the ensembles are decoded (bounded memory whatever the file's size).
+    let bar = crate::commands::options::bytes_bar(format!("pd0 {}", a.file.display()));
     let stdout = std::io::stdout();
-    let stats = match write_table(&a.file, stdout.lock()) {
+    let table = write_table(&a.file, stdout.lock());
+    bar.finish();
+    let stats = match table {
         Ok(s) => s,
         // A reader that stops early (`| head`) is not an error; the rows it took are right.
         Err(TableError::Write(e)) if e.kind() == std::io::ErrorKind::BrokenPipe => return Ok(()),

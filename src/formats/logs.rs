@@ -292,10 +292,13 @@ impl<R: std::io::BufRead> Iterator for Rows<R> {
     }
 }
 
-fn read(path: &Path) -> Result<(String, Lines<std::io::BufReader<std::fs::File>>)> {
+/// A log file as read: its bytes counted for the command's progress bar (crate::formats::progress).
+type FileSource = std::io::BufReader<super::progress::Counting<std::fs::File>>;
+
+fn read(path: &Path) -> Result<(String, Lines<FileSource>)> {
     let name = path.display().to_string();
     let f = std::fs::File::open(path).map_err(|e| Error::io("read", path, e))?;
-    Ok((name.clone(), Lines::new(std::io::BufReader::with_capacity(64 << 10, f), &name, true)))
+    Ok((name.clone(), Lines::new(std::io::BufReader::with_capacity(64 << 10, super::progress::counting(f)), &name, true)))
 }
 
 /// Open a log given as bytes (the `parse_*` functions): no line checks.
@@ -454,7 +457,7 @@ fn imu_rows<R: std::io::BufRead>(name: &str, src: Lines<R>) -> Result<(Vec<ImuRo
 
 /// An IMU log read one row at a time (the memory does not grow with the log): the rows
 /// [`read_imu`] returns, in order, with the same accounting in `st` when the end is reached.
-pub struct ImuReader<R: std::io::BufRead = std::io::BufReader<std::fs::File>> {
+pub struct ImuReader<R: std::io::BufRead = FileSource> {
     o: Opened<R>,
     frame: Frame,
     ku: f64,

@@ -202,7 +202,7 @@ pub fn write_table<W: std::io::Write>(path: &Path, mut out: W) -> Result<DecodeS
     if f.metadata().is_ok_and(|m| m.is_dir()) {
         return Err(TableError::Read(crate::error::Error::io("read PD0 file", path, std::io::Error::from_raw_os_error(libc::EISDIR))));
     }
-    let mut reader = Reader::new(f, Some(DEFAULT_SCAN_LIMIT));
+    let mut reader = Reader::new(crate::formats::progress::counting(f), Some(DEFAULT_SCAN_LIMIT));
     let mut buf: Vec<u8> = Vec::with_capacity(FLUSH + 4096);
     let mut first = true;
     loop {
