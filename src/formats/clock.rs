@@ -411,7 +411,7 @@ mod tests {
                 ImuRow { t: t + 0.01, w: Vector3::new(0.0, 0.0, w(t)), f: Vector3::new(-w(t) * v(t), dv(t), 9.8), line: i as u64 }
             })
             .collect();
-        let dvl = (1..600).map(|k| DvlRow { t: k as f64 + late, v: Some(Vector3::new(0.0, v(k as f64), 0.0)), beams: vec![], line: k as u64 }).collect();
+        let dvl = (1..600).map(|k| DvlRow { t: k as f64 + late, v: Some(Vector3::new(0.0, v(k as f64), 0.0)), beams: vec![], water: false, line: k as u64 }).collect();
         (imu, dvl)
     }
 

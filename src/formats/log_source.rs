@@ -420,6 +420,7 @@ impl LogsConfig {
         let beams = self.dvl.beams_model()?;
         let mut nav = NavConfig::new(self.earth, imu, dvl, depth, initial);
         nav.beams = beams;
+        nav.water_track = self.dvl.water_track_model()?;
         nav.filter = self.filter.resolve()?;
         nav.mounting = mounting;
         nav.max_lag = 0.0;
@@ -566,6 +567,20 @@ pub struct LogsRun {
     pub aid_records: Vec<AidRecord>,
     /// DVL rows used beam by beam (module docs, "Beams"; among the rows used).
     pub dvl_per_beam: u64,
+    /// The water-track rows (`track` = `water`, module docs, "Water track") among the DVL
+    /// log's.
+    pub dvl_water: WaterTrackCounts,
+}
+
+/// What became of the DVL log's water-track rows (among the DVL log's accounting).
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize)]
+pub struct WaterTrackCounts {
+    /// Water-track rows the reader accepted.
+    pub rows: u64,
+    /// Of those, used by the filter (updated or forced).
+    pub used: u64,
+    /// Not used, by reason (the DVL log's reasons).
+    pub rejected: std::collections::BTreeMap<String, u64>,
 }
 
 /// Which log a fix or range came from.
@@ -684,6 +699,7 @@ pub fn run_logs(setup: &LogsSetup, mut epoch: impl FnMut(Option<&UpdateRecord>, 
         ));
     }
     let mut dvl_per_beam = 0u64;
+    let mut dvl_water = WaterTrackCounts { rows: dvl_rows.iter().filter(|r| r.water).count() as u64, ..Default::default() };
     if n_imu < 4 {
         return Err(log_error(&setup.imu, None, format!("{}: fewer than 4 usable IMU rows", setup.imu.display())));
     }
@@ -725,6 +741,17 @@ pub fn run_logs(setup: &LogsSetup, mut epoch: impl FnMut(Option<&UpdateRecord>, 
         None => f64::NEG_INFINITY,
         Some(window) => t_first + window + 1e-9,
     };
+    // A water-track row needs the current states: refused before the run, at the first one.
+    if let (Some(r), Err(e)) = (dvl_rows.iter().find(|r| r.water), nav.water_track_ready()) {
+        return Err(log_error(&setup.dvl, Some(r.line), format!("{} line {}: `track` = water: {e}", setup.dvl.display(), r.line)));
+    }
+    // A DVL row not used, counted also among the water-track ones when it is one.
+    fn dvl_unuse(st: &mut LogStats, wt: &mut WaterTrackCounts, line: u64, water: bool, reason: &str, detail: String) {
+        if water {
+            *wt.rejected.entry(reason.to_string()).or_default() += 1;
+        }
+        st.unuse(At::Line(line), reason, detail);
+    }
     let mut started = nav.is_aligned();
     if started {
         epoch(None, &nav, "start");
@@ -736,7 +763,7 @@ pub fn run_logs(setup: &LogsSetup, mut epoch: impl FnMut(Option<&UpdateRecord>, 
     let nominal = cfg.dvl.interval;
     let (mut j, mut k, mut a) = (0usize, 0usize, 0usize);
     // Lines of the DVL rows that wait in the engine's queue, in order.
-    let mut dvl_lines: std::collections::VecDeque<(u64, bool)> = std::collections::VecDeque::new();
+    let mut dvl_lines: std::collections::VecDeque<(u64, bool, bool)> = std::collections::VecDeque::new();
     // The same for the fixes and ranges.
     let mut aid_lines: std::collections::VecDeque<(AidSource, u64, Option<Event>)> = std::collections::VecDeque::new();
     let mut aid_records = Vec::new();
@@ -814,20 +841,22 @@ pub fn run_logs(setup: &LogsSetup, mut epoch: impl FnMut(Option<&UpdateRecord>, 
         } else {
             let r: &DvlRow = &dvl_rows[j];
             j += 1;
+            let w = r.water;
             if r.t > t_imu_end + 1e-9 {
-                dvl_st.unuse(At::Line(r.line), "after the end of the IMU log", format!("time {} s after the last IMU row", r.t));
+                dvl_unuse(&mut dvl_st, &mut dvl_water, r.line, w, "after the end of the IMU log", format!("time {} s after the last IMU row", r.t));
                 continue;
             }
             if r.t <= align_end {
-                // The in-motion alignment uses the window's velocities (counted used).
+                // The in-motion alignment uses the window's bottom-track velocities (counted used).
                 match (in_motion, r.v) {
+                    (true, _) if w => dvl_unuse(&mut dvl_st, &mut dvl_water, r.line, w, "water track during the alignment window", "the in-motion alignment needs bottom track".into()),
                     (true, Some(v)) => {
                         if let Err(e) = nav.dvl(&DvlEvent { t: r.t, velocity: Some(v), covariance: None }) {
                             dvl_st.unuse(At::Line(r.line), "refused by the navigator", e.to_string());
                         }
                     }
                     (true, None) => dvl_st.unuse(At::Line(r.line), "invalid (no bottom lock)", "valid = 0: not used by the in-motion alignment"),
-                    _ => dvl_st.unuse(At::Line(r.line), "during the alignment window", format!("time {} s before the navigation start", r.t)),
+                    _ => dvl_unuse(&mut dvl_st, &mut dvl_water, r.line, w, "during the alignment window", format!("time {} s before the navigation start", r.t)),
                 }
                 continue;
             }
@@ -837,7 +866,7 @@ pub fn run_logs(setup: &LogsSetup, mut epoch: impl FnMut(Option<&UpdateRecord>, 
                 }
             }
             last_dvl_t = Some(r.t);
-            let per_beam = setup.nav.beams.as_ref().and_then(|b| {
+            let per_beam = setup.nav.beams.as_ref().filter(|_| !w).and_then(|b| {
                 let locked = r.beams.iter().filter(|x| x.is_some()).count();
                 let too_few = r.v.is_none() || locked < b.min_beams_for_3d;
                 (b.per_beam && locked >= b.min_per_beam() && too_few).then(|| {
@@ -848,11 +877,12 @@ pub fn run_logs(setup: &LogsSetup, mut epoch: impl FnMut(Option<&UpdateRecord>, 
             });
             let pushed = match &per_beam {
                 Some(e) => nav.dvl_beams(e),
+                None if w => nav.dvl_water(&DvlEvent { t: r.t, velocity: r.v, covariance: None }),
                 None => nav.dvl(&DvlEvent { t: r.t, velocity: r.v, covariance: None }),
             };
             match pushed {
-                Ok(()) => dvl_lines.push_back((r.line, r.v.is_some() || per_beam.is_some())),
-                Err(e) => dvl_st.unuse(At::Line(r.line), "refused by the navigator", e.to_string()),
+                Ok(()) => dvl_lines.push_back((r.line, r.v.is_some() || per_beam.is_some(), w)),
+                Err(e) => dvl_unuse(&mut dvl_st, &mut dvl_water, r.line, w, "refused by the navigator", e.to_string()),
             }
         }
         // Records of the DVL rows (and the fixes and ranges) applied by this event.
@@ -867,30 +897,33 @@ pub fn run_logs(setup: &LogsSetup, mut epoch: impl FnMut(Option<&UpdateRecord>, 
             }
         }
         for rec in recs {
-            let (line, _) = dvl_lines.pop_front().unwrap_or((0, true));
+            let (line, _, w) = dvl_lines.pop_front().unwrap_or((0, true, false));
             max_abs_lag = max_abs_lag.max(rec.lag.abs());
             use crate::nav::UpdateStatus as S;
             let beams = rec.aid == Aid::DvlBeams;
             match rec.status {
-                S::Updated | S::Forced => dvl_per_beam += beams as u64,
+                S::Updated | S::Forced => {
+                    dvl_per_beam += beams as u64;
+                    if w {
+                        dvl_water.used += 1;
+                    }
+                }
                 S::Rejected(crate::filters::RejectReason::Chi2) if beams => {
                     dvl_st.unuse(At::Line(line), "rejected by the χ² gate (per beam)", format!("NIS {:.1} of the locked beams", rec.nis))
                 }
                 S::Rejected(_) | S::Failed if beams => dvl_st.unuse(At::Line(line), "filter update failed (per beam)", "the per-beam update failed"),
                 S::Unused if beams => {}
-                S::NoBottomLock => dvl_st.unuse(At::Line(line), "invalid (no bottom lock)", "valid = 0: the filter coasts"),
-                S::Rejected(crate::filters::RejectReason::Chi2) => {
-                    dvl_st.unuse(At::Line(line), "rejected by the χ² gate", format!("NIS {:.1}", rec.nis))
-                }
-                S::Rejected(_) | S::Failed => dvl_st.unuse(At::Line(line), "filter update failed", "the Kalman update failed"),
+                S::NoBottomLock => dvl_unuse(&mut dvl_st, &mut dvl_water, line, w, "invalid (no bottom lock)", "valid = 0: the filter coasts".into()),
+                S::Rejected(crate::filters::RejectReason::Chi2) => dvl_unuse(&mut dvl_st, &mut dvl_water, line, w, "rejected by the χ² gate", format!("NIS {:.1}", rec.nis)),
+                S::Rejected(_) | S::Failed => dvl_unuse(&mut dvl_st, &mut dvl_water, line, w, "filter update failed", "the Kalman update failed".into()),
                 S::Unused | S::Propagated => {}
             }
             epoch(Some(&rec), &nav, rec.status.name());
         }
     }
     // DVL rows still waiting (beyond the last IMU row) were not applied.
-    for (line, _) in dvl_lines {
-        dvl_st.unuse(At::Line(line), "after the end of the IMU log", "no IMU row reached its time");
+    for (line, _, w) in dvl_lines {
+        dvl_unuse(&mut dvl_st, &mut dvl_water, line, w, "after the end of the IMU log", "no IMU row reached its time".into());
     }
     for (src, line, _) in aid_lines {
         aid_st.get_mut(src).unuse(At::Line(line), "after the end of the IMU log", "no IMU row reached its time");
@@ -918,6 +951,7 @@ pub fn run_logs(setup: &LogsSetup, mut epoch: impl FnMut(Option<&UpdateRecord>, 
         heading_declination,
         aid_records,
         dvl_per_beam,
+        dvl_water,
     })
 }
 

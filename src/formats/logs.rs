@@ -5,9 +5,11 @@
 //! - IMU: `time_s, wx, wy, wz, fx, fy, fz` — angular rate ω_ib^b and specific force f^b,
 //!   each the mean over the interval that ends at `time_s`; directives `frame`,
 //!   `angular_rate_unit`, `specific_force_unit`;
-//! - DVL: `time_s, vx, vy, vz, valid [, beam1 … beamN]` — bottom-track velocity of the
-//!   transducer head in the body frame, valid 1/0 (or true/false), optional per-beam
-//!   velocities (empty where a beam is invalid); directives `frame`, `velocity_unit`;
+//! - DVL: `time_s, vx, vy, vz, valid [, track] [, beam1 … beamN]` — velocity of the
+//!   transducer head in the body frame, valid 1/0 (or true/false), optional `track`
+//!   `bottom`/`water` (over the seabed, or through the water: water track; without the column
+//!   every row is bottom track), optional per-beam velocities (empty where a beam is
+//!   invalid); directives `frame`, `velocity_unit`;
 //! - depth: `time_s, depth` — depth positive down; directive `depth_unit`;
 //! - position fixes (USBL, GPS): `time_s, lat, lon, sigma_north, sigma_east` — the antenna's
 //!   or transponder's position and its 1σ per axis; directives `angle_unit`, `length_unit`;
@@ -103,6 +105,9 @@ pub struct DvlRow {
     pub v: Option<Vector3<f64>>,
     /// Per-beam velocities as given (None where empty), m/s.
     pub beams: Vec<Option<f64>>,
+    /// A water-track ping (`track` = `water`: the velocity through the water); else bottom
+    /// track.
+    pub water: bool,
     /// Line in the file.
     pub line: u64,
 }
@@ -526,10 +531,13 @@ fn dvl_rows<R: std::io::BufRead>(name: &str, src: Lines<R>) -> Result<(Vec<DvlRo
     let o = open(name, src, &head)?;
     let frame = o.frame()?;
     let kv = o.unit("velocity_unit", Dim::Velocity)?;
-    let n_beams = o.header.len() - head.len();
-    for (i, h) in o.header[head.len()..].iter().enumerate() {
+    // An optional `track` column right after `valid`, then the beams.
+    let track = o.header.get(head.len()).is_some_and(|h| h == "track");
+    let b0 = head.len() + track as usize;
+    let n_beams = o.header.len() - b0;
+    for (i, h) in o.header[b0..].iter().enumerate() {
         if *h != format!("beam{}", i + 1) {
-            return Err(bad(&o.name, None, format!("{}: extra column `{h}`: columns after `valid` must be beam1, beam2, …", o.name)));
+            return Err(bad(&o.name, None, format!("{}: extra column `{h}`: columns after `valid` must be `track` (optional), then beam1, beam2, …", o.name)));
         }
     }
     let ncol = o.header.len();
@@ -558,6 +566,14 @@ fn dvl_rows<R: std::io::BufRead>(name: &str, src: Lines<R>) -> Result<(Vec<DvlRo
                 continue;
             }
         };
+        let water = match track.then(|| rec.get(5).unwrap_or("").to_ascii_lowercase()).as_deref() {
+            None | Some("bottom") => false,
+            Some("water") => true,
+            Some(s) => {
+                st.reject(At::Line(*line), "bad track", format!("`track` = \"{s}\": expected bottom or water"));
+                continue;
+            }
+        };
         // An invalid ping's velocity columns may hold anything (placeholders, NaN): only
         // its time must be good.
         let x = match numbers(rec, if valid { 0..4 } else { 0..1 }, &o.header) {
@@ -570,7 +586,7 @@ fn dvl_rows<R: std::io::BufRead>(name: &str, src: Lines<R>) -> Result<(Vec<DvlRo
         let mut beams = Vec::with_capacity(n_beams);
         let mut bad = None;
         for i in 0..n_beams {
-            let s = rec.get(5 + i).unwrap_or("");
+            let s = rec.get(b0 + i).unwrap_or("");
             if s.is_empty() {
                 beams.push(None);
                 continue;
@@ -602,7 +618,7 @@ fn dvl_rows<R: std::io::BufRead>(name: &str, src: Lines<R>) -> Result<(Vec<DvlRo
         };
         last = Some(x[0]);
         st.records_used += 1;
-        out.push(DvlRow { t: x[0], v, beams, line: *line });
+        out.push(DvlRow { t: x[0], v, beams, water, line: *line });
     }
     Ok((out, st))
 }

@@ -1991,9 +1991,7 @@ impl Navigator {
     /// water in the DVL frame. Refused (a configuration error) unless the configuration has
     /// `[dvl.water_track]` and the state block `current` (crate::nav::layout).
     pub fn dvl_water(&mut self, e: &DvlEvent) -> Result<(), NavError> {
-        if self.cfg.water_track.is_none() || self.cfg.filter.layout.current.is_none() {
-            return Err(NavError::Config("a water-track DVL ping needs `[dvl.water_track]` and the state block \"current\" in `filter.states` (add \"current\" and `[filter.current]`)".into()));
-        }
+        self.water_track_ready()?;
         let rotated;
         let e = match &self.cfg.mounting.dvl {
             None => e,
@@ -2016,6 +2014,15 @@ impl Navigator {
             return Ok(());
         }
         with_core!(&mut self.inner, c => c.aid(Pending::Water(*e)), _a => unreachable!())
+    }
+
+    /// Whether this configuration takes water-track pings ([`Navigator::dvl_water`]): the
+    /// configuration error it refuses them with, naming what to add, else Ok.
+    pub fn water_track_ready(&self) -> Result<(), NavError> {
+        if self.cfg.water_track.is_none() || self.cfg.filter.layout.current.is_none() {
+            return Err(NavError::Config("a water-track DVL ping needs `[dvl.water_track]` and the state block \"current\" in `filter.states` (add \"current\" and `[filter.current]`)".into()));
+        }
+        Ok(())
     }
 
     /// The estimated ocean current ĉ (east, north, m/s) and its covariance (the current
