@@ -330,6 +330,22 @@ pub(crate) fn logs(config: &Path, smooth: bool) -> Result<ProcessRun> {
     if let (Some(cal), Some(o)) = (nav.calibration(), summary.as_object_mut()) {
         o.insert("calibration".into(), json!(cal));
     }
+    // Water track (the DVL log's `track` column, docs/formats.md): its rows' accounting and
+    // the estimated ocean current with its σ, also among the calibration estimates.
+    if let (true, Some(o)) = (run.dvl_water.rows > 0 || nav.current().is_some(), summary.as_object_mut()) {
+        o.insert("dvl_water_track".into(), json!(run.dvl_water));
+        if let Some((c, p)) = nav.current() {
+            let (se, sn) = (p[(0, 0)].sqrt(), p[(1, 1)].sqrt());
+            o.insert(
+                "ocean_current".into(),
+                json!({"east_mps": c.x, "north_mps": c.y, "sigma_east_mps": se, "sigma_north_mps": sn, "correlation": p[(0, 1)] / (se * sn)}),
+            );
+            if let Some(cal) = o.get_mut("calibration").and_then(|v| v.as_array_mut()) {
+                cal.push(json!({"name": "current_east", "unit": "m/s", "value": c.x, "sigma": se}));
+                cal.push(json!({"name": "current_north", "unit": "m/s", "value": c.y, "sigma": sn}));
+            }
+        }
+    }
     let verdict = noise_and_verdict(&records, verdict, &mut summary, &mut text);
     let mut tables = vec![track_table(&track, &LOGS_EXTRAS)];
     if !run.aid_records.is_empty() {
