@@ -47,6 +47,13 @@
 //! only; `start.heading`/`pitch`/`roll`: given. `start.velocity` (vehicle frame) starts a vehicle
 //! under way ([`StartAttitude`]).
 //!
+//! Water track. A DVL row marked `track` = `water` (crate::formats::logs) is the velocity
+//! through the water, v_w^b = C_n^b (v^n − c^n), and goes to [`Navigator::dvl_water`]; it needs
+//! `[dvl.water_track]` and the state block `current` (the configuration is refused at the first
+//! such row, before the run, with the navigator's message). Water rows are not used by the
+//! in-motion alignment nor beam by beam; [`LogsRun::dvl_water`] counts them (used, and not
+//! used by reason, among the DVL log's accounting).
+//!
 //! Beams. With `[dvl.beams]` (crate::aiding::beams) the DVL log's `beam1 … beamN` columns are
 //! used: a row with at least two beam velocities (one with `dvl.beams.vertical = "inflate"`)
 //! that is `valid = 0`, or has fewer beams than
