@@ -900,6 +900,21 @@ mod tests {
         assert!(st.messages[0].contains("line 5"), "{}", st.messages[0]);
     }
 
+    /// The `track` column: `bottom`/`water` (any case) read per row, another value rejected
+    /// with its reason and line, the beams after it still read; without the column every row
+    /// is bottom track.
+    #[test]
+    fn dvl_track_column_marks_water_rows() {
+        let text = "# frame = rfu\n# velocity_unit = m/s\ntime_s,vx,vy,vz,valid,track,beam1\n1,0,1,0,1,bottom,0.5\n2,0,1,0,1,Water,\n3,0,1,0,0,water,\n4,0,1,0,1,sideways,0.5\n";
+        let (rows, st) = parse_dvl("d.csv", text.as_bytes()).unwrap();
+        assert_eq!(rows.iter().map(|r| r.water).collect::<Vec<_>>(), [false, true, true]);
+        assert_eq!((rows[0].beams.clone(), rows[2].v), (vec![Some(0.5)], None));
+        assert_eq!((st.records_read, st.records_used, st.rejected.get("bad track")), (4, 3, Some(&1)));
+        assert!(st.messages[0].contains("line 7") && st.messages[0].contains("sideways"), "{}", st.messages[0]);
+        let (rows, _) = parse_dvl("d.csv", b"# frame = rfu\n# velocity_unit = m/s\ntime_s,vx,vy,vz,valid\n1,0,1,0,1\n").unwrap();
+        assert!(!rows[0].water);
+    }
+
     /// Units by hand: 1 deg = π/180 rad, 1 ft = 0.3048 m; a travel time of 0.5 s at
     /// 1500 m/s is 750 m; bad rows are counted with their reason.
     #[test]
