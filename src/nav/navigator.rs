@@ -1962,29 +1962,7 @@ impl Navigator {
 
     /// A DVL ping.
     pub fn dvl(&mut self, e: &DvlEvent) -> Result<(), NavError> {
-        // The DVL's axes into the vehicle's: v^v = C_d^v v^d, R^v = C_d^v R^d C_d^vᵀ.
-        let rotated;
-        let e = match &self.cfg.mounting.dvl {
-            None => e,
-            Some(c) => {
-                rotated = DvlEvent { velocity: e.velocity.map(|v| c * v), covariance: e.covariance.map(|r| c * r * c.transpose()), ..*e };
-                &rotated
-            }
-        };
-        if let Some(v) = &e.velocity {
-            check_vec("DVL ping", e.t, "velocity", v.as_slice())?;
-        }
-        if let Some(c) = &e.covariance {
-            check_vec("DVL ping", e.t, "covariance", c.as_slice())?;
-            let sym = (c - c.transpose()).abs().max() <= 1e-9 * c.abs().max();
-            if !sym || c.cholesky().is_none() {
-                return Err(NavError::Covariance { what: "DVL ping", t: e.t });
-            }
-        }
-        if self.aiding_during_alignment(Pending::Dvl(*e))? {
-            return Ok(());
-        }
-        with_core!(&mut self.inner, c => c.aid(Pending::Dvl(*e)), _a => unreachable!())
+        self.dvl_ping(e, "DVL ping", Pending::Dvl)
     }
 
     /// A DVL water-track ping (crate::aiding::dvl, "Water track"): the velocity through the
@@ -1992,6 +1970,12 @@ impl Navigator {
     /// `[dvl.water_track]` and the state block `current` (crate::nav::layout).
     pub fn dvl_water(&mut self, e: &DvlEvent) -> Result<(), NavError> {
         self.water_track_ready()?;
+        self.dvl_ping(e, "DVL water-track ping", Pending::Water)
+    }
+
+    /// A bottom- or water-track ping (`pending` says which): the DVL's axes into the
+    /// vehicle's, v^v = C_d^v v^d, R^v = C_d^v R^d C_d^vᵀ; values and covariance checked.
+    fn dvl_ping(&mut self, e: &DvlEvent, what: &'static str, pending: fn(DvlEvent) -> Pending) -> Result<(), NavError> {
         let rotated;
         let e = match &self.cfg.mounting.dvl {
             None => e,
@@ -2001,19 +1985,19 @@ impl Navigator {
             }
         };
         if let Some(v) = &e.velocity {
-            check_vec("DVL water-track ping", e.t, "velocity", v.as_slice())?;
+            check_vec(what, e.t, "velocity", v.as_slice())?;
         }
         if let Some(c) = &e.covariance {
-            check_vec("DVL water-track ping", e.t, "covariance", c.as_slice())?;
+            check_vec(what, e.t, "covariance", c.as_slice())?;
             let sym = (c - c.transpose()).abs().max() <= 1e-9 * c.abs().max();
             if !sym || c.cholesky().is_none() {
-                return Err(NavError::Covariance { what: "DVL water-track ping", t: e.t });
+                return Err(NavError::Covariance { what, t: e.t });
             }
         }
-        if self.aiding_during_alignment(Pending::Water(*e))? {
+        if self.aiding_during_alignment(pending(*e))? {
             return Ok(());
         }
-        with_core!(&mut self.inner, c => c.aid(Pending::Water(*e)), _a => unreachable!())
+        with_core!(&mut self.inner, c => c.aid(pending(*e)), _a => unreachable!())
     }
 
     /// Whether this configuration takes water-track pings ([`Navigator::dvl_water`]): the
