@@ -9,16 +9,12 @@
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 const PEAK_LIMIT_KB: i64 = 200 * 1024;
 
-struct Outcome {
-    code: i32,
-    stderr: String,
-    peak_kb: i64,
-}
+mod hostile_common;
+use hostile_common::{run_measured, Measured as Outcome};
 
 fn tmp(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("auvnav-hostile-{}-{name}", std::process::id()));
@@ -27,39 +23,10 @@ fn tmp(name: &str) -> PathBuf {
     d
 }
 
-/// Run `auvnav args…`, killed after `limit`; its exit code, stderr and peak RSS.
+/// Run `auvnav args…`, killed after `limit`; its exit code, stderr and peak RSS
+/// (hostile_common::run_measured).
 fn run(args: &[&str], limit: Duration) -> Outcome {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_auvnav"))
-        .args(args)
-        .stdin(Stdio::null())
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let mut err = child.stderr.take().unwrap();
-    let reader = std::thread::spawn(move || {
-        let mut s = String::new();
-        let _ = std::io::Read::read_to_string(&mut err, &mut s);
-        s
-    });
-    let pid = child.id() as libc::pid_t;
-    let start = Instant::now();
-    let (status, ru) = loop {
-        let mut status = 0;
-        // SAFETY: a zeroed rusage is a valid out-parameter; wait4 on our own child's pid.
-        let mut ru: libc::rusage = unsafe { std::mem::zeroed() };
-        let r = unsafe { libc::wait4(pid, &mut status, libc::WNOHANG, &mut ru) };
-        if r == pid {
-            break (status, ru);
-        }
-        if start.elapsed() > limit {
-            let _ = child.kill();
-            panic!("auvnav {args:?} still running after {limit:?}");
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    };
-    let code = if libc::WIFEXITED(status) { libc::WEXITSTATUS(status) } else { 128 + libc::WTERMSIG(status) };
-    Outcome { code, stderr: reader.join().unwrap(), peak_kb: ru.ru_maxrss }
+    run_measured(args, None, limit)
 }
 
 fn expect(o: &Outcome, code: i32, words: &[&str]) {

@@ -19,21 +19,12 @@ fn bin() -> &'static str {
     env!("CARGO_BIN_EXE_auvnav")
 }
 
-/// Peak resident memory (kB) and exit code of `auvnav ARGS`, stdout to `stdout`.
+/// Peak resident memory (kB) and exit code of `auvnav ARGS`, stdout to `stdout`
+/// (hostile_common::run_measured: wait4's ru_maxrss of the child).
 fn peak_rss_kb(args: &[&str], stdout: &Path) -> (i64, i32) {
-    let child = std::process::Command::new(bin())
-        .args(args)
-        .stdout(std::fs::File::create(stdout).unwrap())
-        .stderr(std::process::Stdio::null())
-        .spawn()
-        .unwrap();
-    let mut status = 0;
-    // SAFETY: a zeroed rusage is a valid value of the plain C struct; wait4 on our own child.
-    let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
-    let pid = unsafe { libc::wait4(child.id() as libc::pid_t, &mut status, 0, &mut usage) };
-    assert_eq!(pid, child.id() as libc::pid_t);
-    assert!(libc::WIFEXITED(status), "auvnav {args:?}: status {status}");
-    (usage.ru_maxrss, libc::WEXITSTATUS(status))
+    let m = hostile_common::run_measured(args, Some(stdout), std::time::Duration::from_secs(600));
+    assert!(m.code < 128, "auvnav {args:?}: ended by signal {}: {}", m.code - 128, m.stderr);
+    (m.peak_kb, m.code)
 }
 
 /// An at-rest IMU log of `rows` rows at 100 Hz with a slow oscillation of the forward specific

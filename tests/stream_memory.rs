@@ -7,6 +7,8 @@
 //! kernel's own count) at two mission lengths six times apart, which must not grow with the
 //! length (the stored truth alone grew it by 48 bytes an IMU sample: ≈ 50 MB here).
 
+mod hostile_common;
+
 use auvnav::filters::FilterKind;
 use auvnav::sim::closed_loop::{self, RunOptions};
 use auvnav::sim::scenario::Scenario;
@@ -106,24 +108,16 @@ fn the_day_long_scenario_is_24_hours_at_200_hz_with_a_1_hz_dvl() {
     assert!((sc.profile.duration - 86_400.0).abs() < 0.01, "{}", sc.profile.duration);
 }
 
-/// Peak resident memory (kB) of `auvnav simulate` on `text`: the kernel's ru_maxrss of the child.
+/// Peak resident memory (kB) of `auvnav simulate` on `text`: the kernel's ru_maxrss of the child
+/// (hostile_common::run_measured).
 fn peak_rss_kb(text: &str, dir: &Path, name: &str) -> i64 {
     let scenario = dir.join(format!("{name}.toml"));
     std::fs::write(&scenario, text).unwrap();
-    let child = std::process::Command::new(env!("CARGO_BIN_EXE_auvnav"))
-        .args(["simulate", scenario.to_str().unwrap(), "--runs", "1", "--out"])
-        .arg(dir.join(name))
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::null())
-        .spawn()
-        .unwrap();
-    let mut status = 0;
-    // SAFETY: a zeroed rusage is a valid value of the plain C struct; wait4 on our own child.
-    let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
-    let pid = unsafe { libc::wait4(child.id() as libc::pid_t, &mut status, 0, &mut usage) };
-    assert_eq!(pid, child.id() as libc::pid_t);
-    assert!(libc::WIFEXITED(status) && libc::WEXITSTATUS(status) == 0, "auvnav simulate {name}: status {status}");
-    usage.ru_maxrss
+    let out = dir.join(name);
+    let args = ["simulate", scenario.to_str().unwrap(), "--runs", "1", "--out", out.to_str().unwrap()];
+    let m = hostile_common::run_measured(&args, None, std::time::Duration::from_secs(900));
+    assert_eq!(m.code, 0, "auvnav simulate {name}: {}", m.stderr);
+    m.peak_kb
 }
 
 #[test]

@@ -48,6 +48,11 @@ pub(crate) struct CompareArgs {
     pub tuning: TuningArgs,
     #[command(flatten)]
     pub monitor: MonitorArgs,
+    /// Refuse a study whose Monte Carlo would need more CPU time than this (with its unit;
+    /// the estimate is an upper bound over every filter, crate::report::limits; a shard counts
+    /// its own runs).
+    #[arg(long, default_value = "24 h", allow_hyphen_values = true)]
+    pub max_cpu_time: String,
 }
 
 impl CompareArgs {
@@ -71,8 +76,10 @@ impl CompareArgs {
 pub(crate) fn run(a: &CompareArgs) -> Result<()> {
     let opts = a.options();
     a.out.check()?;
-    if let Some(s) = &a.shard {
-        let spec = crate::report::shard::ShardSpec::parse(s, a.runs)?;
+    let spec = a.shard.as_deref().map(|s| crate::report::shard::ShardSpec::parse(s, a.runs)).transpose()?;
+    let max_cpu = crate::math::units::parse_option_quantity(&a.max_cpu_time, crate::math::units::Dim::Time, "max-cpu-time")?;
+    crate::report::limits::check_compare(&opts, crate::report::limits::runs_computed(a.runs, spec.as_ref().map(|s| s.count)), max_cpu)?;
+    if let Some(spec) = spec {
         let dir = a.out.dir(&format!("compare-shard-{}-of-{}", spec.index, spec.count), &SHARD_OUTPUTS)?;
         let m = crate::report::compare::shard(&opts, spec, crate::commands::merge::study_argv(), &dir)?;
         println!("{}", crate::commands::merge::wrote_shard(&m, &dir));

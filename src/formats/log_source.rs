@@ -1298,13 +1298,24 @@ impl<'a> ImuSource<'a> {
     }
 }
 
-/// The median of the intervals between rows, as `sort` then the element at n/2 gives it, from
-/// the count of each distinct interval (a log on a clock has few distinct intervals; a
-/// jittered one as many as rows: then this holds them all, 2 × 8 bytes and a tree node each).
+/// The most distinct intervals (or bins) [`MedianOfIntervals`] holds.
+const MEDIAN_CAP: usize = 4096;
+
+/// The median of the intervals between rows in bounded memory. A log on a clock has few
+/// distinct intervals: while there are at most [`MEDIAN_CAP`] the count of each is kept and
+/// the median is exact, as `sort` then the element at n/2 gives it. A jittered clock has as
+/// many as rows: past the cap the intervals are counted in bins of width w = 1 µs (intervals
+/// in [k w, (k+1) w) share bin k), w doubled (two bins merged into one) until at most
+/// [`MEDIAN_CAP`] bins remain, and the median is the midpoint of the bin holding the element
+/// at n/2 — within w/2 of the exact one (w = 1 µs for any clock whose intervals spread over
+/// less than 4 ms; the unit test checks it against the sort). The state is at most
+/// [`MEDIAN_CAP`] tree nodes whatever the log's length.
 #[derive(Default)]
 struct MedianOfIntervals {
     counts: std::collections::BTreeMap<u64, u64>,
     n: u64,
+    /// The bin width, s, once binned (None: exact).
+    width: Option<f64>,
 }
 
 impl MedianOfIntervals {
@@ -1318,21 +1329,106 @@ impl MedianOfIntervals {
         }
     }
 
-    fn push(&mut self, x: f64) {
-        *self.counts.entry(Self::key(x)).or_default() += 1;
-        self.n += 1;
+    fn unkey(k: u64) -> f64 {
+        f64::from_bits(if k >> 63 == 1 { k & !(1 << 63) } else { !k })
     }
 
-    /// The element at n/2 of the sorted intervals (NaN when there is none).
+    /// Bin k as an ordered key (k's sign bit flipped).
+    fn bin(x: f64, w: f64) -> u64 {
+        ((x / w).floor() as i64 as u64) ^ (1 << 63)
+    }
+
+    fn push(&mut self, x: f64) {
+        let k = match self.width {
+            None => Self::key(x),
+            Some(w) => Self::bin(x, w),
+        };
+        *self.counts.entry(k).or_default() += 1;
+        self.n += 1;
+        if self.counts.len() > MEDIAN_CAP {
+            self.coarsen();
+        }
+    }
+
+    /// Exact → bins of 1 µs, or bins of w → bins of 2w, until within the cap.
+    fn coarsen(&mut self) {
+        while self.counts.len() > MEDIAN_CAP {
+            let old = std::mem::take(&mut self.counts);
+            let w = match self.width {
+                None => {
+                    for (k, c) in old {
+                        *self.counts.entry(Self::bin(Self::unkey(k), 1e-6)).or_default() += c;
+                    }
+                    1e-6
+                }
+                Some(w) => {
+                    for (k, c) in old {
+                        let b = ((k ^ (1 << 63)) as i64).div_euclid(2);
+                        *self.counts.entry(b as u64 ^ (1 << 63)).or_default() += c;
+                    }
+                    2.0 * w
+                }
+            };
+            self.width = Some(w);
+        }
+    }
+
+    /// The element at n/2 of the sorted intervals, or the midpoint of its bin (NaN when there
+    /// is none).
     fn median(&self) -> f64 {
         let mut rank = self.n / 2;
         for (&k, &c) in &self.counts {
             if rank < c {
-                let b = if k >> 63 == 1 { k & !(1 << 63) } else { !k };
-                return f64::from_bits(b);
+                return match self.width {
+                    None => Self::unkey(k),
+                    Some(w) => (((k ^ (1 << 63)) as i64) as f64 + 0.5) * w,
+                };
             }
             rank -= c;
         }
         f64::NAN
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The oracle: sort, then the element at n/2.
+    fn sorted_median(xs: &[f64]) -> f64 {
+        let mut v = xs.to_vec();
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    }
+
+    #[test]
+    fn median_of_intervals_is_exact_on_a_clock_and_bounded_on_a_jittered_one() {
+        // A clock with a few distinct intervals (rounding of 1/200 s, a dropped row): exact.
+        let xs: Vec<f64> = (0..10_000).map(|i| [0.005, 0.005000000000000001, 0.004999999999999999, 0.01][i % 7 % 4]).collect();
+        let mut m = MedianOfIntervals::default();
+        xs.iter().for_each(|&x| m.push(x));
+        assert_eq!((m.median().to_bits(), m.width), (sorted_median(&xs).to_bits(), None));
+        // A jittered 100 Hz clock (±200 µs uniform, a fixed LCG): as many distinct intervals
+        // as rows, held in at most MEDIAN_CAP bins of 1 µs, the median within w/2.
+        let mut s = 0x2545_f491_4f6c_dd1du64;
+        let mut u = || {
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let xs: Vec<f64> = (0..1_000_000).map(|_| 0.01 + 400e-6 * (u() - 0.5)).collect();
+        let mut m = MedianOfIntervals::default();
+        xs.iter().for_each(|&x| m.push(x));
+        assert!(m.counts.len() <= MEDIAN_CAP);
+        assert_eq!(m.width, Some(1e-6));
+        let exact = sorted_median(&xs);
+        assert!((m.median() - exact).abs() <= 0.5e-6 + 1e-15, "{} vs {exact}", m.median());
+        // Intervals spread over seconds (an irregular clock): the bins widen, the bound holds.
+        let xs: Vec<f64> = (0..200_000).map(|_| 0.01 + 5.0 * u() * u()).collect();
+        let mut m = MedianOfIntervals::default();
+        xs.iter().for_each(|&x| m.push(x));
+        let w = m.width.expect("binned");
+        assert!(m.counts.len() <= MEDIAN_CAP && w > 1e-6, "{} bins of {w}", m.counts.len());
+        let exact = sorted_median(&xs);
+        assert!((m.median() - exact).abs() <= 0.5 * w + 1e-12, "{} vs {exact}, w {w}", m.median());
     }
 }

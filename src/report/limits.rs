@@ -18,6 +18,16 @@
 //!   filter's share): 16.8 s of user CPU for the 17.3 M samples of a 24 h run at 200 Hz
 //!   (docs/simulation.md), ≈ 1 µs a sample; the bound is [`SIMULATE_SAMPLE_S`] = 3 µs.
 //!
+//! - `compare`: every filter's Monte Carlo on the same case, each at its own unit and cost:
+//!   the seed cases (two with `--case seed`) run the six filters and `kf-true` over the seed's
+//!   epochs, the adaptive ones (Sage–Husa, VB) at [`PAPER_FULL_FILTER_S`] and the others at
+//!   [`PAPER_SHARED_GAIN_S`] (compare runs no gate, so they share their gain as in `paper`);
+//!   `--case huang2018` runs its three reference filters and the six over its
+//!   [`crate::analysis::huang2018::STEPS`] steps, bounded at [`PAPER_FULL_FILTER_S`] (a 4-state
+//!   filter, far cheaper than the 13-state one the bound is for); `--scenario` runs the six
+//!   filters' closed loops at [`SIMULATE_SAMPLE_S`] an IMU sample. The refusal names the
+//!   units summed over the filters and their mean cost ([`check_compare`]).
+//!
 //! The limit is `--max-cpu-time` (with its unit, default "24 h" of CPU, [`DEFAULT_MAX_CPU_S`]); the
 //! runs a shard computes (`--shard I/N`: ⌈runs / N⌉) count, not the study's, so a study beyond
 //! one machine's day is split over machines rather than refused.
@@ -95,6 +105,44 @@ pub fn check_simulate(sc: &crate::sim::scenario::Scenario, runs: usize, max_cpu_
     check_cpu_time(runs, sc.samples() as f64, "IMU sample", SIMULATE_SAMPLE_S, max_cpu_s)
 }
 
+/// The CPU work of one run of an `auvnav compare` study (module docs): (units summed over
+/// every filter's Monte Carlo, their CPU cost summed, s; the unit's name).
+pub fn compare_work(o: &crate::report::api::CompareOptions) -> Result<(f64, f64, &'static str)> {
+    use crate::filters::FilterKind;
+    use crate::report::compare::CompareCase;
+    let adaptive = |k: FilterKind| matches!(k, FilterKind::SageHusa | FilterKind::Vb);
+    if let Some(path) = &o.scenario {
+        let samples = crate::sim::scenario::Scenario::from_file(path)?.samples() as f64;
+        let n = FilterKind::ALL.len() as f64;
+        return Ok((n * samples, n * samples * SIMULATE_SAMPLE_S, "filter IMU sample"));
+    }
+    if o.case == CompareCase::Huang2018 {
+        // Three reference filters (nominal, true, true varying noise), then every kind.
+        let n = (3 + FilterKind::ALL.len()) as f64;
+        let steps = crate::analysis::huang2018::STEPS as f64;
+        return Ok((n * steps, n * steps * PAPER_FULL_FILTER_S, "filter run-epoch"));
+    }
+    let epochs = crate::paper::seed::SeedModel::new(crate::paper::params::resolve(&o.params)?).epochs as f64;
+    let cases = if o.case == CompareCase::Seed { 2.0 } else { 1.0 };
+    // Every kind, then `kf-true` (the Joseph filter: a shared gain).
+    let per_case: f64 = FilterKind::ALL.iter().map(|&k| if adaptive(k) { PAPER_FULL_FILTER_S } else { PAPER_SHARED_GAIN_S }).sum::<f64>() + PAPER_SHARED_GAIN_S;
+    let filters = (FilterKind::ALL.len() + 1) as f64;
+    Ok((cases * filters * epochs, cases * epochs * per_case, "filter run-epoch"))
+}
+
+/// [`check_cpu_time`] of an `auvnav compare` study (module docs): `runs` runs of every
+/// filter's Monte Carlo ([`compare_work`]), at their mean cost a unit, after the memory
+/// limit of the study's `o.runs` (as [`check_paper`]; the comparison checks it again).
+pub fn check_compare(o: &crate::report::api::CompareOptions, runs: usize, max_cpu_s: f64) -> Result<()> {
+    let epochs = match &o.scenario {
+        Some(p) => crate::sim::scenario::Scenario::from_file(p)?.epochs,
+        None => 1500,
+    };
+    crate::analysis::cases::check_runs(o.runs, epochs)?;
+    let (units, cost, unit) = compare_work(o)?;
+    check_cpu_time(runs, units, unit, cost / units, max_cpu_s)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -128,5 +176,44 @@ mod tests {
         assert!(check_paper(&gated, full + 1, DEFAULT_MAX_CPU_S).is_err());
         // Raising the limit takes effect.
         assert!(check_paper(&gated, full + 1, 2.0 * DEFAULT_MAX_CPU_S).is_ok());
+    }
+
+    #[test]
+    fn compare_sums_its_filters_work() {
+        use crate::filters::FilterKind;
+        use crate::report::api::{CompareCase, CompareOptions};
+        // Oracle: the sum written out by hand. Seed case: 2 noise cases × (4 shared-gain
+        // kinds + kf-true at 1 µs, Sage–Husa and VB at 20 µs) × the seed's epochs.
+        let o = CompareOptions::default();
+        assert_eq!(o.case, CompareCase::Seed);
+        let epochs = crate::paper::seed::SeedModel::new(crate::paper::params::resolve(&o.params).unwrap()).epochs as f64;
+        let (units, cost, _) = compare_work(&o).unwrap();
+        assert_eq!(FilterKind::ALL.len(), 6);
+        assert_eq!(units, 2.0 * 7.0 * epochs);
+        assert!((cost - 2.0 * epochs * (5.0 * 1e-6 + 2.0 * 20e-6)).abs() < 1e-12 * cost);
+        // The boundary: ⌊limit / cost a run⌋ runs fit, one more is refused naming `runs`.
+        let fit = (DEFAULT_MAX_CPU_S / cost).floor() as usize;
+        assert!(check_compare(&o, fit, DEFAULT_MAX_CPU_S).is_ok());
+        let e = check_compare(&o, fit + 1, DEFAULT_MAX_CPU_S).unwrap_err();
+        assert!(matches!(&e, Error::Invalid { key, .. } if key == "runs"), "{e:?}");
+        assert!(e.to_string().contains(&format!("at most {fit} runs fit")), "{e}");
+        // One noise case is half the work; Huang's 9 filters × 1000 steps at 20 µs.
+        let one = CompareOptions { case: CompareCase::Matched, ..o.clone() };
+        assert_eq!(compare_work(&one).unwrap().0, units / 2.0);
+        let h = CompareOptions { case: CompareCase::Huang2018, ..o.clone() };
+        let (hu, hc, _) = compare_work(&h).unwrap();
+        assert_eq!(hu, 9.0 * 1000.0);
+        assert!((hc - 9.0 * 1000.0 * 20e-6).abs() < 1e-12);
+        // A scenario: 6 closed loops of its IMU samples at 3 µs.
+        let sc = std::path::PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios/seed-straight.toml"));
+        {
+            let samples = crate::sim::scenario::Scenario::from_file(&sc).unwrap().samples() as f64;
+            let s = CompareOptions { scenario: Some(sc), ..o.clone() };
+            let (su, scost, unit) = compare_work(&s).unwrap();
+            assert_eq!((su, unit), (6.0 * samples, "filter IMU sample"));
+            assert!((scost - su * 3e-6).abs() < 1e-9 * scost);
+        }
+        // Raising the limit takes effect.
+        assert!(check_compare(&o, fit + 1, 2.0 * DEFAULT_MAX_CPU_S).is_ok());
     }
 }

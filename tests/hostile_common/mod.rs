@@ -48,3 +48,52 @@ pub fn tmp(prefix: &str, name: &str) -> PathBuf {
 pub fn auvnav(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_auvnav")).args(args).stdin(std::process::Stdio::null()).output().unwrap()
 }
+
+/// A child run of the binary as [`run_measured`] saw it.
+pub struct Measured {
+    /// The exit code (128 + the signal's number when a signal ended it).
+    pub code: i32,
+    /// Its standard error.
+    pub stderr: String,
+    /// Peak resident memory, kB: the kernel's `ru_maxrss` of the child, from wait4.
+    pub peak_kb: i64,
+}
+
+/// Run `auvnav args…` (stdin closed, stdout into the file `stdout` or discarded, stderr
+/// captured), waited for with wait4 so that its peak resident memory is the kernel's count of
+/// that child alone; killed, and the test failed, if still running after `limit`. The one
+/// peak-memory helper of the tests (hostile_inputs, stream_logs, stream_memory).
+pub fn run_measured(args: &[&str], stdout: Option<&std::path::Path>, limit: std::time::Duration) -> Measured {
+    use std::process::Stdio;
+    let out = match stdout {
+        Some(p) => Stdio::from(std::fs::File::create(p).unwrap()),
+        None => Stdio::null(),
+    };
+    let mut child = Command::new(env!("CARGO_BIN_EXE_auvnav")).args(args).stdin(Stdio::null()).stdout(out).stderr(Stdio::piped()).spawn().unwrap();
+    let mut err = child.stderr.take().unwrap();
+    let reader = std::thread::spawn(move || {
+        let mut s = String::new();
+        let _ = std::io::Read::read_to_string(&mut err, &mut s);
+        s
+    });
+    let pid = child.id() as libc::pid_t;
+    let start = std::time::Instant::now();
+    let (status, ru) = loop {
+        let mut status = 0;
+        // SAFETY: a zeroed rusage is a valid out-parameter; wait4 on our own child's pid.
+        let mut ru: libc::rusage = unsafe { std::mem::zeroed() };
+        let r = unsafe { libc::wait4(pid, &mut status, libc::WNOHANG, &mut ru) };
+        if r == pid {
+            break (status, ru);
+        }
+        assert!(r == 0, "wait4 on auvnav {args:?}: {}", std::io::Error::last_os_error());
+        if start.elapsed() > limit {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("auvnav {args:?} still running after {limit:?}");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    };
+    let code = if libc::WIFEXITED(status) { libc::WEXITSTATUS(status) } else { 128 + libc::WTERMSIG(status) };
+    Measured { code, stderr: reader.join().unwrap(), peak_kb: ru.ru_maxrss }
+}
