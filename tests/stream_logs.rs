@@ -30,6 +30,11 @@ fn peak_rss_kb(args: &[&str], stdout: &Path) -> (i64, i32) {
 /// An at-rest IMU log of `rows` rows at 100 Hz with a slow oscillation of the forward specific
 /// force, a 1 Hz DVL log and their configuration, in `dir`.
 fn write_logs(dir: &Path, rows: usize) {
+    write_logs_dvl(dir, rows, 100)
+}
+
+/// [`write_logs`] with a DVL row every `every` IMU rows (100: 1 Hz; 1: 100 Hz).
+fn write_logs_dvl(dir: &Path, rows: usize, every: usize) {
     std::fs::create_dir_all(dir).unwrap();
     let mut imu = std::io::BufWriter::new(std::fs::File::create(dir.join("imu.csv")).unwrap());
     writeln!(imu, "# frame = rfu\n# angular_rate_unit = rad/s\n# specific_force_unit = m/s^2\ntime_s,wx,wy,wz,fx,fy,fz").unwrap();
@@ -40,8 +45,12 @@ fn write_logs(dir: &Path, rows: usize) {
     imu.flush().unwrap();
     let mut dvl = std::io::BufWriter::new(std::fs::File::create(dir.join("dvl.csv")).unwrap());
     writeln!(dvl, "# frame = rfu\n# velocity_unit = m/s\ntime_s,vx,vy,vz,valid").unwrap();
-    for k in 1..rows / 100 {
-        writeln!(dvl, "{k}.0,0,0.0000,0,1").unwrap();
+    for k in 1..rows / every {
+        if every == 100 {
+            writeln!(dvl, "{k}.0,0,0.0000,0,1").unwrap();
+        } else {
+            writeln!(dvl, "{:.2},0,0.0000,0,1", (k * every) as f64 * 0.01).unwrap();
+        }
     }
     dvl.flush().unwrap();
     std::fs::write(
@@ -67,7 +76,8 @@ position = "0 m"
 velocity = "0 m/s"
 attitude = "0.01 deg"
 "#,
-        ),
+        )
+        .replace("interval = \"1 s\"", &format!("interval = \"{} s\"", every as f64 * 0.01)),
     )
     .unwrap();
 }
@@ -90,6 +100,33 @@ fn peak_memory_of_process_logs_does_not_grow_with_the_imu_log() {
     // The DVL log and the track (one row a second) grow ten times too: a few MB at most.
     assert!(rss[1] < 64 * 1024, "1e6 IMU rows: peak {} kB", rss[1]);
     assert!(rss[1] < rss[0] + 12 * 1024, "peak {} kB at 1e5 rows, {} kB at 1e6", rss[0], rss[1]);
+}
+
+#[test]
+fn peak_memory_of_process_logs_does_not_grow_with_the_dvl_log() {
+    // The same 1e6 IMU rows (1e4 s at 100 Hz) with a DVL at 10 Hz (1e5 rows) and at 100 Hz
+    // (1e6 rows: as many track rows, update records, GeoJSON positions and figure points).
+    // Before the outputs and the DVL log were streamed each DVL epoch kept ≈ 650 bytes:
+    // 0.6 GB here.
+    let dir = tempfile::tempdir().unwrap();
+    let mut rss = Vec::new();
+    for every in [10usize, 1] {
+        let d = dir.path().join(format!("every{every}"));
+        write_logs_dvl(&d, 1_000_000, every);
+        let out = d.join("out");
+        let (kb, code) = peak_rss_kb(&["process", "logs", d.join("config.toml").to_str().unwrap(), "--report", "--out", out.to_str().unwrap()], &d.join("stdout"));
+        assert!(code == 0 || code == 3, "a DVL row every {every} IMU rows: exit {code}");
+        let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+        let dvl_rows = 1_000_000 / every - 1;
+        assert_eq!(s["logs"]["dvl"]["records_read"], dvl_rows, "every {every}");
+        // Every DVL epoch is a track row (and the start and end rows), all written.
+        let lines = std::io::BufRead::lines(std::io::BufReader::new(std::fs::File::open(out.join("track.csv")).unwrap())).count();
+        assert!(lines > dvl_rows, "{lines} track.csv lines for {dvl_rows} DVL rows");
+        rss.push(kb);
+        std::fs::remove_dir_all(&d).unwrap();
+    }
+    assert!(rss[1] < 64 * 1024, "1e6 DVL rows: peak {} kB", rss[1]);
+    assert!(rss[1] < rss[0] + 6 * 1024, "peak {} kB at 1e5 DVL rows, {} kB at 1e6", rss[0], rss[1]);
 }
 
 #[test]

@@ -97,6 +97,12 @@ fn aid_name(aid: Aid) -> (&'static str, &'static str, f64) {
     }
 }
 
+/// The aid's name in the check's outputs (`dvl`, `fix`, …): the key of the NIS means given to
+/// [`NoiseCheck::finish`].
+pub fn aid_key(aid: Aid) -> &'static str {
+    aid_name(aid).0
+}
+
 fn median(v: &mut [f64]) -> f64 {
     v.sort_by(f64::total_cmp);
     let n = v.len();

@@ -14,7 +14,7 @@ use std::path::Path;
 pub fn run(config: &Path, out: &OutArgs, report: bool, smooth: bool) -> Result<()> {
     out.check()?;
     let bar = crate::commands::options::bytes_bar(format!("process logs {}", config.display()));
-    let run = crate::report::process::logs(config, smooth);
+    let run = crate::report::process::logs(config, smooth, true);
     bar.finish();
     let run = run?;
     let dir = out.dir(&run.dir_name, &crate::report::RUN_OUTPUTS)?;

@@ -338,6 +338,9 @@ impl DrArgs {
 pub(crate) fn finish(run: &crate::report::process::ProcessRun, dir: &std::path::Path, report: bool) -> Result<()> {
     let dir = dir.to_path_buf();
     run.outcome.write(&dir)?;
+    if let Some(spill) = &run.spill {
+        spill.move_into(&dir)?;
+    }
     crate::report::process::plot(&dir.join("track.svg"), run)?;
     if report {
         let p = run.page.as_ref().ok_or_else(|| anyhow::anyhow!("--report: this mode has no report page"))?;

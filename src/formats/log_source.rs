@@ -69,9 +69,13 @@
 //! (crate::formats::clock::estimate_dvl_offset_streamed, a sliding window of the rows); and
 //! the IMU clock's accounting — and a sixth time by the run, which turns each row into its
 //! event as the merge asks for it. A log that is not a regular file (a FIFO, a device) cannot
-//! be read twice: its rows are kept from the first reading. The DVL, depth, fix, range and
-//! heading logs (a few rows a second) are read whole, each row a few dozen bytes; the track
-//! keeps one row per DVL epoch.
+//! be read twice: its rows are kept from the first reading. The DVL and depth logs are read
+//! the same way (crate::formats::logs::DvlReader, DepthReader; a FIFO's rows kept from the
+//! first reading): once for their readers' accounting and what the checks before the run need
+//! (the first row's beam columns, the first water-track row, the first depth), once for the
+//! clock estimate — which holds at most [`CLOCK_ROWS`] DVL rows, the log's first, without
+//! their beams — and once by the run, merged with the IMU rows one row ahead each. The fix,
+//! range and heading logs (a fix every few seconds) are read whole.
 //!
 //! Keys that do not apply to recorded data are refused with the key named: the simulation's
 //! `[dvl]` error injections (`misalignment`, `outages`, `dropout_probability`,
@@ -79,7 +83,7 @@
 //! sensor's `bias` (a per-run draw of the simulation; the engine has no depth-bias state).
 
 use super::accounting::At;
-use super::logs::{read_depth, read_dvl, read_fixes, read_headings, read_ranges, DepthRow, DvlRow, ImuReader, ImuRow, LogStats};
+use super::logs::{read_fixes, read_headings, read_ranges, DepthReader, DepthRow, DvlReader, DvlRow, ImuReader, ImuRow, LogStats};
 use crate::aiding::range::Beacon;
 use crate::aiding::depth::{DepthModel, DepthSpec};
 use crate::aiding::dvl::DvlSpec;
@@ -674,39 +678,56 @@ pub fn run_logs(setup: &LogsSetup, mut epoch: impl FnMut(Option<&UpdateRecord>, 
     let imu = ImuSource::open(&setup.imu, off.imu)?;
     let mut imu_st = imu.st.clone();
     let (n_imu, t_first_row, t_last_row, median) = (imu.n, imu.t_first, imu.t_last, imu.median);
-    let (mut dvl_rows, mut dvl_st) = read_dvl(&setup.dvl)?;
-    let (mut depth_rows, mut depth_st) = match &setup.depth {
-        Some(p) => {
-            let (r, st) = read_depth(p)?;
-            (r, Some(st))
+    // The DVL and depth logs likewise (module docs, "Memory"): here their readers'
+    // accounting and what the checks before the run need of them.
+    let (mut dvl_first_line, mut dvl_beam_columns, mut dvl_first_water, mut dvl_water_rows) = (None, 0usize, None, 0u64);
+    let dvl = Passes::<DvlReader>::open(&setup.dvl, off.dvl, |r| {
+        dvl_first_line.get_or_insert(r.line);
+        dvl_beam_columns = r.beams.len();
+        if r.water {
+            dvl_first_water.get_or_insert(r.line);
+            dvl_water_rows += 1;
         }
-        None => (Vec::new(), None),
-    };
-    // The clocks: every row onto the common clock (a zero offset leaves the times as read).
-    if off.dvl != 0.0 {
-        dvl_rows.iter_mut().for_each(|r| r.t += off.dvl);
-    }
-    if off.depth != 0.0 {
-        depth_rows.iter_mut().for_each(|r| r.t += off.depth);
-    }
+    })?;
+    let mut dvl_st = dvl.st.clone();
+    let mut first_depth = None;
+    let depth = setup.depth.as_deref().map(|p| Passes::<DepthReader>::open(p, off.depth, |r| {
+        first_depth.get_or_insert(r.depth);
+    })).transpose()?;
+    let mut depth_st = depth.as_ref().map(|d| d.st.clone());
+    // The clock estimate holds its DVL rows (their beams dropped): at most CLOCK_ROWS, the
+    // log's first.
+    let clock_rows = dvl
+        .rows()?
+        .take(CLOCK_ROWS)
+        .map(|r| {
+            r.map(|mut r| {
+                r.beams = Vec::new();
+                r
+            })
+        })
+        .collect::<Result<Vec<DvlRow>>>()?;
     let dvl_clock = super::clock::estimate_dvl_offset_streamed(
         n_imu,
         (t_first_row, t_last_row, median),
         || imu.rows(),
-        &dvl_rows,
+        &clock_rows,
         &setup.nav.mounting,
         super::clock::MAX_OFFSET,
     )?;
+    drop(clock_rows);
     let (aid_rows, mut aid_st) = aid_events(setup)?;
-    if let Some((b, r)) = setup.nav.beams.as_ref().and_then(|b| dvl_rows.iter().find(|r| r.beams.len() > b.directions.len()).map(|r| (b, r))) {
-        return Err(log_error(
-            &setup.dvl,
-            Some(r.line),
-            format!("{} line {}: {} beam columns, but `dvl.beams.count` = {}", setup.dvl.display(), r.line, r.beams.len(), b.directions.len()),
-        ));
+    if let (Some(b), Some(line)) = (setup.nav.beams.as_ref(), dvl_first_line) {
+        if dvl_beam_columns > b.directions.len() {
+            return Err(log_error(
+                &setup.dvl,
+                Some(line),
+                format!("{} line {line}: {dvl_beam_columns} beam columns, but `dvl.beams.count` = {}", setup.dvl.display(), b.directions.len()),
+            ));
+        }
     }
     let mut dvl_per_beam = 0u64;
-    let mut dvl_water = WaterTrackCounts { rows: dvl_rows.iter().filter(|r| r.water).count() as u64, ..Default::default() };
+    let mut dvl_water = WaterTrackCounts { rows: dvl_water_rows, ..Default::default() };
     if n_imu < 4 {
         return Err(log_error(&setup.imu, None, format!("{}: fewer than 4 usable IMU rows", setup.imu.display())));
     }
@@ -719,7 +740,7 @@ pub fn run_logs(setup: &LogsSetup, mut epoch: impl FnMut(Option<&UpdateRecord>, 
     // row's own interval).
     cfg.max_imu_gap = max_gap + dt_nominal * (1.0 + 1e-6);
     let (lat, lon, depth0) = setup.position;
-    let depth0 = if depth0.is_finite() { depth0 } else { depth_rows.first().map(|d| d.depth).unwrap_or(0.0) };
+    let depth0 = if depth0.is_finite() { depth0 } else { first_depth.unwrap_or(0.0) };
     let t_first = imu_first.t - imu_first.dt;
     if let Some(window) = setup.attitude.window() {
         if window >= imu_last.t - t_first {
@@ -749,8 +770,8 @@ pub fn run_logs(setup: &LogsSetup, mut epoch: impl FnMut(Option<&UpdateRecord>, 
         Some(window) => t_first + window + 1e-9,
     };
     // A water-track row needs the current states: refused before the run, at the first one.
-    if let (Some(r), Err(e)) = (dvl_rows.iter().find(|r| r.water), nav.water_track_ready()) {
-        return Err(log_error(&setup.dvl, Some(r.line), format!("{} line {}: `track` = water: {e}", setup.dvl.display(), r.line)));
+    if let (Some(line), Err(e)) = (dvl_first_water, nav.water_track_ready()) {
+        return Err(log_error(&setup.dvl, Some(line), format!("{} line {line}: `track` = water: {e}", setup.dvl.display())));
     }
     // A DVL row not used, counted also among the water-track ones when it is one.
     fn dvl_unuse(st: &mut LogStats, wt: &mut WaterTrackCounts, line: u64, water: bool, reason: &str, detail: String) {
@@ -768,7 +789,15 @@ pub fn run_logs(setup: &LogsSetup, mut epoch: impl FnMut(Option<&UpdateRecord>, 
     let mut dvl_gaps = Vec::new();
     let mut last_dvl_t: Option<f64> = None;
     let nominal = cfg.dvl.interval;
-    let (mut j, mut k, mut a) = (0usize, 0usize, 0usize);
+    let mut a = 0usize;
+    // The DVL and depth rows, one ahead, as the merge takes them.
+    let mut dvl_iter = dvl.rows()?;
+    let mut dvl_next = dvl_iter.next().transpose()?;
+    let mut depth_iter = match &depth {
+        Some(d) => d.rows()?,
+        None => Box::new(std::iter::empty()),
+    };
+    let mut depth_next = depth_iter.next().transpose()?;
     // Lines of the DVL rows that wait in the engine's queue, in order.
     let mut dvl_lines: std::collections::VecDeque<(u64, bool, bool)> = std::collections::VecDeque::new();
     // The same for the fixes and ranges.
@@ -789,8 +818,8 @@ pub fn run_logs(setup: &LogsSetup, mut epoch: impl FnMut(Option<&UpdateRecord>, 
     let mut imu_next = next_imu()?;
     loop {
         let ti = imu_next.map(|e| e.0.t).unwrap_or(f64::INFINITY);
-        let tk = depth_rows.get(k).map(|d| d.t).unwrap_or(f64::INFINITY);
-        let tj = dvl_rows.get(j).map(|d| d.t).unwrap_or(f64::INFINITY);
+        let tk = depth_next.as_ref().map(|d| d.t).unwrap_or(f64::INFINITY);
+        let tj = dvl_next.as_ref().map(|d| d.t).unwrap_or(f64::INFINITY);
         let ta = aid_rows.get(a).map(|e| e.0).unwrap_or(f64::INFINITY);
         if ti.is_infinite() && tk.is_infinite() && tj.is_infinite() && ta.is_infinite() {
             break;
@@ -831,8 +860,8 @@ pub fn run_logs(setup: &LogsSetup, mut epoch: impl FnMut(Option<&UpdateRecord>, 
                 epoch(None, &nav, "start");
             }
         } else if tk <= tj {
-            let d: &DepthRow = &depth_rows[k];
-            k += 1;
+            let d: DepthRow = depth_next.take().expect("a depth row is next");
+            depth_next = depth_iter.next().transpose()?;
             let st = depth_st.as_mut().expect("depth rows have stats");
             if d.t > t_imu_end + 1e-9 {
                 st.unuse(At::Line(d.line), "after the end of the IMU log", format!("time {} s after the last IMU row", d.t));
@@ -846,8 +875,9 @@ pub fn run_logs(setup: &LogsSetup, mut epoch: impl FnMut(Option<&UpdateRecord>, 
                 st.unuse(At::Line(d.line), "refused by the navigator", e.to_string());
             }
         } else {
-            let r: &DvlRow = &dvl_rows[j];
-            j += 1;
+            let r: DvlRow = dvl_next.take().expect("a DVL row is next");
+            dvl_next = dvl_iter.next().transpose()?;
+            let r = &r;
             let w = r.water;
             if r.t > t_imu_end + 1e-9 {
                 dvl_unuse(&mut dvl_st, &mut dvl_water, r.line, w, "after the end of the IMU log", format!("time {} s after the last IMU row", r.t));
@@ -1291,6 +1321,101 @@ impl<'a> ImuSource<'a> {
             r.map(|mut r| {
                 if offset != 0.0 {
                     r.t += offset;
+                }
+                r
+            })
+        })))
+    }
+}
+
+/// The most DVL rows the clock estimate (crate::formats::clock) holds: the log's first
+/// 100 000 (28 h of a 1 Hz DVL); a longer log's estimate is that of its first rows.
+pub const CLOCK_ROWS: usize = 100_000;
+
+/// A log read row by row ([`DvlReader`], [`DepthReader`]) for [`Passes`].
+trait RowLog: Sized {
+    type Row: Clone;
+    fn open_path(path: &Path) -> Result<Self>;
+    fn next_row(&mut self) -> Result<Option<Self::Row>>;
+    fn into_stats(self) -> LogStats;
+    /// Add `offset` to the row's time.
+    fn shift(row: &mut Self::Row, offset: f64);
+}
+
+impl RowLog for DvlReader {
+    type Row = DvlRow;
+    fn open_path(path: &Path) -> Result<Self> {
+        DvlReader::open_path(path)
+    }
+    fn next_row(&mut self) -> Result<Option<DvlRow>> {
+        DvlReader::next_row(self)
+    }
+    fn into_stats(self) -> LogStats {
+        self.st
+    }
+    fn shift(row: &mut DvlRow, offset: f64) {
+        row.t += offset;
+    }
+}
+
+impl RowLog for DepthReader {
+    type Row = DepthRow;
+    fn open_path(path: &Path) -> Result<Self> {
+        DepthReader::open_path(path)
+    }
+    fn next_row(&mut self) -> Result<Option<DepthRow>> {
+        DepthReader::next_row(self)
+    }
+    fn into_stats(self) -> LogStats {
+        self.st
+    }
+    fn shift(row: &mut DepthRow, offset: f64) {
+        row.t += offset;
+    }
+}
+
+/// An aiding log (DVL, depth) as the run reads it, as [`ImuSource`] the IMU log: a regular
+/// file is read again from its start for each pass, one row in memory; anything else (a FIFO)
+/// cannot be read twice, so its rows are kept from the first reading.
+struct Passes<'a, L: RowLog> {
+    path: &'a Path,
+    /// Added to each row's time (not when 0: the times as read).
+    offset: f64,
+    memory: Option<Vec<L::Row>>,
+    /// The reader's accounting, from the first reading.
+    st: LogStats,
+}
+
+impl<'a, L: RowLog + 'a> Passes<'a, L> {
+    /// Read the log once (its reader's errors and accounting), calling `each` with every row
+    /// (on the common clock).
+    fn open(path: &'a Path, offset: f64, mut each: impl FnMut(&L::Row)) -> Result<Passes<'a, L>> {
+        let regular = std::fs::metadata(path).map(|m| m.is_file()).unwrap_or(false);
+        let mut rdr = L::open_path(path)?;
+        let mut memory = (!regular).then(Vec::new);
+        while let Some(mut r) = rdr.next_row()? {
+            if offset != 0.0 {
+                L::shift(&mut r, offset);
+            }
+            each(&r);
+            if let Some(m) = memory.as_mut() {
+                m.push(r);
+            }
+        }
+        Ok(Passes { path, offset, memory, st: rdr.into_stats() })
+    }
+
+    /// The rows from the first, again (the reader's rejections are not counted again).
+    fn rows(&self) -> Result<Box<dyn Iterator<Item = Result<L::Row>> + '_>> {
+        if let Some(m) = &self.memory {
+            return Ok(Box::new(m.iter().map(|r| Ok(r.clone()))));
+        }
+        let mut rdr = L::open_path(self.path)?;
+        let offset = self.offset;
+        Ok(Box::new(std::iter::from_fn(move || rdr.next_row().transpose()).map(move |r| {
+            r.map(|mut r| {
+                if offset != 0.0 {
+                    L::shift(&mut r, offset);
                 }
                 r
             })

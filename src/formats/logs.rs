@@ -527,100 +527,145 @@ pub fn parse_dvl(name: &str, bytes: &[u8]) -> Result<(Vec<DvlRow>, LogStats)> {
 }
 
 fn dvl_rows<R: std::io::BufRead>(name: &str, src: Lines<R>) -> Result<(Vec<DvlRow>, LogStats)> {
-    let head = ["time_s", "vx", "vy", "vz", "valid"];
-    let o = open(name, src, &head)?;
-    let frame = o.frame()?;
-    let kv = o.unit("velocity_unit", Dim::Velocity)?;
-    // An optional `track` column right after `valid`, then the beams.
-    let track = o.header.get(head.len()).is_some_and(|h| h == "track");
-    let b0 = head.len() + track as usize;
-    let n_beams = o.header.len() - b0;
-    for (i, h) in o.header[b0..].iter().enumerate() {
-        if *h != format!("beam{}", i + 1) {
-            return Err(bad(&o.name, None, format!("{}: extra column `{h}`: columns after `valid` must be `track` (optional), then beam1, beam2, …", o.name)));
-        }
-    }
-    let ncol = o.header.len();
-    let mut st = LogStats::new(o.name.clone());
+    let mut rdr = DvlReader::open(name, src)?;
     let mut out = Vec::new();
-    let mut last = None;
-    for row in o.rows {
-        let (line, r) = &row?;
-        st.records_read += 1;
-        let rec = match r {
-            Ok(r) => r,
-            Err(e) => {
-                st.reject(At::Line(*line), "unreadable row", e);
-                continue;
+    while let Some(r) = rdr.next_row()? {
+        out.push(r);
+    }
+    Ok((out, rdr.st))
+}
+
+/// A DVL log read one row at a time (the memory does not grow with the log): the rows
+/// [`read_dvl`] returns, in order, with the same accounting in `st` when the end is reached.
+pub struct DvlReader<R: std::io::BufRead = FileSource> {
+    o: Opened<R>,
+    frame: Frame,
+    kv: f64,
+    /// Whether the `track` column is there; the first beam column; the beam columns.
+    track: bool,
+    b0: usize,
+    n_beams: usize,
+    last: Option<f64>,
+    /// The accounting of the rows read so far.
+    pub st: LogStats,
+}
+
+impl DvlReader {
+    /// Open the DVL log at `path` (directives and header checked; errors as [`read_dvl`]'s).
+    pub fn open_path(path: &Path) -> Result<DvlReader> {
+        let (name, lines) = read(path)?;
+        DvlReader::open(&name, lines)
+    }
+}
+
+impl<R: std::io::BufRead> DvlReader<R> {
+    fn open(name: &str, src: Lines<R>) -> Result<DvlReader<R>> {
+        let head = ["time_s", "vx", "vy", "vz", "valid"];
+        let o = open(name, src, &head)?;
+        let frame = o.frame()?;
+        let kv = o.unit("velocity_unit", Dim::Velocity)?;
+        // An optional `track` column right after `valid`, then the beams.
+        let track = o.header.get(head.len()).is_some_and(|h| h == "track");
+        let b0 = head.len() + track as usize;
+        let n_beams = o.header.len() - b0;
+        for (i, h) in o.header[b0..].iter().enumerate() {
+            if *h != format!("beam{}", i + 1) {
+                return Err(bad(&o.name, None, format!("{}: extra column `{h}`: columns after `valid` must be `track` (optional), then beam1, beam2, …", o.name)));
             }
-        };
-        if rec.len() != ncol {
-            st.reject(At::Line(*line), "wrong column count", format!("{} columns, expected {ncol}", rec.len()));
-            continue;
         }
-        let valid = match rec.get(4).unwrap_or("").to_ascii_lowercase().as_str() {
-            "1" | "true" => true,
-            "0" | "false" => false,
-            s => {
-                st.reject(At::Line(*line), "not a number", format!("`valid` = \"{s}\": expected 1/0 or true/false"));
+        let st = LogStats::new(o.name.clone());
+        Ok(DvlReader { o, frame, kv, track, b0, n_beams, last: None, st })
+    }
+
+    /// The beam columns of the log (every row's [`DvlRow::beams`] has this many).
+    pub fn beam_columns(&self) -> usize {
+        self.n_beams
+    }
+
+    /// The next row accepted (the rejected ones are counted in `st` on the way), `None` at the
+    /// end of the log.
+    pub fn next_row(&mut self) -> Result<Option<DvlRow>> {
+        let (frame, kv, track, b0, n_beams) = (self.frame, self.kv, self.track, self.b0, self.n_beams);
+        let ncol = self.o.header.len();
+        let st = &mut self.st;
+        while let Some(row) = self.o.rows.next() {
+            let (line, r) = &row?;
+            st.records_read += 1;
+            let rec = match r {
+                Ok(r) => r,
+                Err(e) => {
+                    st.reject(At::Line(*line), "unreadable row", e);
+                    continue;
+                }
+            };
+            if rec.len() != ncol {
+                st.reject(At::Line(*line), "wrong column count", format!("{} columns, expected {ncol}", rec.len()));
                 continue;
             }
-        };
-        let water = match track.then(|| rec.get(5).unwrap_or("").to_ascii_lowercase()).as_deref() {
-            None | Some("bottom") => false,
-            Some("water") => true,
-            Some(s) => {
-                st.reject(At::Line(*line), "bad track", format!("`track` = \"{s}\": expected bottom or water"));
-                continue;
+            let valid = match rec.get(4).unwrap_or("").to_ascii_lowercase().as_str() {
+                "1" | "true" => true,
+                "0" | "false" => false,
+                s => {
+                    st.reject(At::Line(*line), "not a number", format!("`valid` = \"{s}\": expected 1/0 or true/false"));
+                    continue;
+                }
+            };
+            let water = match track.then(|| rec.get(5).unwrap_or("").to_ascii_lowercase()).as_deref() {
+                None | Some("bottom") => false,
+                Some("water") => true,
+                Some(s) => {
+                    st.reject(At::Line(*line), "bad track", format!("`track` = \"{s}\": expected bottom or water"));
+                    continue;
+                }
+            };
+            // An invalid ping's velocity columns may hold anything (placeholders, NaN): only
+            // its time must be good.
+            let x = match numbers(rec, if valid { 0..4 } else { 0..1 }, &self.o.header) {
+                Ok(x) => x,
+                Err((reason, d)) => {
+                    st.reject(At::Line(*line), reason, d);
+                    continue;
+                }
+            };
+            let mut beams = Vec::with_capacity(n_beams);
+            let mut bad = None;
+            for i in 0..n_beams {
+                let s = rec.get(b0 + i).unwrap_or("");
+                if s.is_empty() {
+                    beams.push(None);
+                    continue;
+                }
+                match s.parse::<f64>() {
+                    Ok(b) if b.is_finite() && (b * kv).abs() <= MAX_SPEED => beams.push(Some(b * kv)),
+                    Ok(b) if !b.is_finite() => bad = Some(("non-finite value", format!("`beam{}` = {s}", i + 1))),
+                    Ok(_) => bad = Some(("value out of range", format!("`beam{}` = {s}", i + 1))),
+                    Err(_) => bad = Some(("not a number", format!("`beam{}` = \"{s}\"", i + 1))),
+                }
             }
-        };
-        // An invalid ping's velocity columns may hold anything (placeholders, NaN): only
-        // its time must be good.
-        let x = match numbers(rec, if valid { 0..4 } else { 0..1 }, &o.header) {
-            Ok(x) => x,
-            Err((reason, d)) => {
+            if let Some((reason, d)) = bad {
                 st.reject(At::Line(*line), reason, d);
                 continue;
             }
-        };
-        let mut beams = Vec::with_capacity(n_beams);
-        let mut bad = None;
-        for i in 0..n_beams {
-            let s = rec.get(b0 + i).unwrap_or("");
-            if s.is_empty() {
-                beams.push(None);
+            if let Err((reason, d)) = check_time(x[0], self.last) {
+                st.reject(At::Line(*line), reason, d);
                 continue;
             }
-            match s.parse::<f64>() {
-                Ok(b) if b.is_finite() && (b * kv).abs() <= MAX_SPEED => beams.push(Some(b * kv)),
-                Ok(b) if !b.is_finite() => bad = Some(("non-finite value", format!("`beam{}` = {s}", i + 1))),
-                Ok(_) => bad = Some(("value out of range", format!("`beam{}` = {s}", i + 1))),
-                Err(_) => bad = Some(("not a number", format!("`beam{}` = \"{s}\"", i + 1))),
-            }
+            let v = if valid {
+                let v = frame.to_rfu([x[1] * kv, x[2] * kv, x[3] * kv]);
+                if v.norm() > MAX_SPEED {
+                    st.reject(At::Line(*line), "value out of range", format!("speed {:.3} m/s above {MAX_SPEED} m/s", v.norm()));
+                    continue;
+                }
+                Some(v)
+            } else {
+                None
+            };
+            self.last = Some(x[0]);
+            st.records_used += 1;
+            return Ok(Some(DvlRow { t: x[0], v, beams, water, line: *line }));
         }
-        if let Some((reason, d)) = bad {
-            st.reject(At::Line(*line), reason, d);
-            continue;
-        }
-        if let Err((reason, d)) = check_time(x[0], last) {
-            st.reject(At::Line(*line), reason, d);
-            continue;
-        }
-        let v = if valid {
-            let v = frame.to_rfu([x[1] * kv, x[2] * kv, x[3] * kv]);
-            if v.norm() > MAX_SPEED {
-                st.reject(At::Line(*line), "value out of range", format!("speed {:.3} m/s above {MAX_SPEED} m/s", v.norm()));
-                continue;
-            }
-            Some(v)
-        } else {
-            None
-        };
-        last = Some(x[0]);
-        st.records_used += 1;
-        out.push(DvlRow { t: x[0], v, beams, water, line: *line });
+        Ok(None)
     }
-    Ok((out, st))
 }
 
 /// Read a depth log: the rows accepted and the accounting of the rest.
@@ -635,26 +680,59 @@ pub fn parse_depth(name: &str, bytes: &[u8]) -> Result<(Vec<DepthRow>, LogStats)
 }
 
 fn depth_rows<R: std::io::BufRead>(name: &str, src: Lines<R>) -> Result<(Vec<DepthRow>, LogStats)> {
-    let head = ["time_s", "depth"];
-    let o = open(name, src, &head)?;
-    let kd = o.unit("depth_unit", Dim::Length)?;
-    let mut st = LogStats::new(o.name.clone());
+    let mut rdr = DepthReader::open(name, src)?;
     let mut out = Vec::new();
-    let mut last = None;
-    for row in o.rows {
-        let (line, r) = &row?;
-        st.records_read += 1;
-        let Some(x) = numeric_row(&mut st, *line, r, head.len(), &o.header, last) else { continue };
-        let d = x[1] * kd;
-        if !(DEPTH_RANGE.0..=DEPTH_RANGE.1).contains(&d) {
-            st.reject(At::Line(*line), "value out of range", format!("depth {d} m outside {} … {} m", DEPTH_RANGE.0, DEPTH_RANGE.1));
-            continue;
-        }
-        last = Some(x[0]);
-        st.records_used += 1;
-        out.push(DepthRow { t: x[0], depth: d, line: *line });
+    while let Some(r) = rdr.next_row()? {
+        out.push(r);
     }
-    Ok((out, st))
+    Ok((out, rdr.st))
+}
+
+/// A depth log read one row at a time: the rows [`read_depth`] returns, in order, with the same
+/// accounting in `st` when the end is reached.
+pub struct DepthReader<R: std::io::BufRead = FileSource> {
+    o: Opened<R>,
+    kd: f64,
+    last: Option<f64>,
+    /// The accounting of the rows read so far.
+    pub st: LogStats,
+}
+
+impl DepthReader {
+    /// Open the depth log at `path` (directives and header checked; errors as [`read_depth`]'s).
+    pub fn open_path(path: &Path) -> Result<DepthReader> {
+        let (name, lines) = read(path)?;
+        DepthReader::open(&name, lines)
+    }
+}
+
+impl<R: std::io::BufRead> DepthReader<R> {
+    fn open(name: &str, src: Lines<R>) -> Result<DepthReader<R>> {
+        let o = open(name, src, &["time_s", "depth"])?;
+        let kd = o.unit("depth_unit", Dim::Length)?;
+        let st = LogStats::new(o.name.clone());
+        Ok(DepthReader { o, kd, last: None, st })
+    }
+
+    /// The next row accepted (the rejected ones counted in `st`), `None` at the end.
+    pub fn next_row(&mut self) -> Result<Option<DepthRow>> {
+        let kd = self.kd;
+        let st = &mut self.st;
+        while let Some(row) = self.o.rows.next() {
+            let (line, r) = &row?;
+            st.records_read += 1;
+            let Some(x) = numeric_row(st, *line, r, 2, &self.o.header, self.last) else { continue };
+            let d = x[1] * kd;
+            if !(DEPTH_RANGE.0..=DEPTH_RANGE.1).contains(&d) {
+                st.reject(At::Line(*line), "value out of range", format!("depth {d} m outside {} … {} m", DEPTH_RANGE.0, DEPTH_RANGE.1));
+                continue;
+            }
+            self.last = Some(x[0]);
+            st.records_used += 1;
+            return Ok(Some(DepthRow { t: x[0], depth: d, line: *line }));
+        }
+        Ok(None)
+    }
 }
 
 /// Read a position-fix log (USBL or GPS): the rows accepted and the accounting of the rest.

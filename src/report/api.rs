@@ -427,7 +427,7 @@ pub fn identify(o: &IdentifyOptions) -> Result<Outcome> {
 /// IMU + DVL (+ depth) CSV logs through the engine (`auvnav process logs CONFIG.toml`):
 /// `summary.json`, `track`, `track.geojson`.
 pub fn process_logs(config: &Path) -> Result<Outcome> {
-    Ok(crate::report::process::logs(config, false)?.outcome)
+    Ok(crate::report::process::logs(config, false, false)?.outcome)
 }
 
 /// Options of [`process_pd0`] (`auvnav process pd0 FILE`).

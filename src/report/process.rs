@@ -26,7 +26,7 @@ use crate::report::summary::{run_facts, summary, TrackStats};
 use crate::report::verdict::{judge, Thresholds, Verdict};
 use crate::report::num;
 use crate::nav::dr_driver::{Gap, GapCause};
-use crate::report::track_csv::{geojson, geojson_parts, segments, track_table};
+use crate::report::track_csv::{geojson, geojson_parts, segments, track_table, GeoJsonStream, Thinned, TrackWriter, MAX_DRAWN_POINTS};
 use serde_json::json;
 use std::collections::BTreeMap;
 use std::io::BufRead;
@@ -51,6 +51,30 @@ pub(crate) struct ProcessRun {
     pub page: Option<PageInputs>,
     /// The run's verdict (crate::report::verdict), already in the summary.
     pub verdict: Verdict,
+    /// Outputs written as they were produced, waiting in a spill folder ([`Spill`]).
+    pub spill: Option<Spill>,
+}
+
+/// Outputs of a run written row by row as the run produced them (`process logs`: track.csv and
+/// track.geojson), in a temporary folder until [`Spill::move_into`] puts them in the output
+/// folder — so a run that fails leaves no output folder behind, as before.
+pub(crate) struct Spill {
+    dir: tempfile::TempDir,
+    /// The files' names.
+    pub files: Vec<String>,
+}
+
+impl Spill {
+    /// Move (or copy, across file systems) the files into `out`.
+    pub fn move_into(&self, out: &Path) -> Result<()> {
+        for f in &self.files {
+            let (from, to) = (self.dir.path().join(f), out.join(f));
+            if std::fs::rename(&from, &to).is_err() {
+                std::fs::copy(&from, &to).map_err(|e| Error::io("write", &to, e))?;
+            }
+        }
+        Ok(())
+    }
 }
 
 /// What a run hands the report page (crate::report::html): the track, the update records,
@@ -69,6 +93,58 @@ pub(crate) struct PageInputs {
     /// The mode (`process logs`, `process pd0`): pd0's records are its track rows' velocity
     /// updates (crate::report::html::ReportPage::from_dead_reckoning).
     pub mode: &'static str,
+}
+
+/// Where `process logs` puts its track rows: kept (the library's outcome), or written to a
+/// [`Spill`] folder as they come (track.csv, flushed at least each second, and track.geojson).
+enum TrackSink {
+    Memory(Vec<TrackRow>),
+    Spill { dir: tempfile::TempDir, csv: TrackWriter, geo: GeoJsonStream, flushed: Instant },
+}
+
+impl TrackSink {
+    /// A spill folder with track.csv and track.geojson begun (one GeoJSON line per `props`).
+    fn spill(props: &[serde_json::Value]) -> Result<TrackSink> {
+        let dir = tempfile::Builder::new().prefix("auvnav-track-").tempdir().map_err(|e| Error::io("create spill folder", std::env::temp_dir(), e))?;
+        let csv = TrackWriter::create(&dir.path().join("track.csv"), &LOGS_EXTRAS, false)?;
+        let geo = GeoJsonStream::create(&dir.path().join("track.geojson"), props)?;
+        Ok(TrackSink::Spill { dir, csv, geo, flushed: Instant::now() })
+    }
+
+    fn row(&mut self, r: TrackRow) -> Result<()> {
+        match self {
+            TrackSink::Memory(v) => v.push(r),
+            TrackSink::Spill { csv, geo, flushed, .. } => {
+                csv.write(&r)?;
+                geo.position(r.lon_deg, r.lat_deg)?;
+                if flushed.elapsed() >= Duration::from_secs(1) {
+                    csv.flush()?;
+                    geo.flush()?;
+                    *flushed = Instant::now();
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The kept track, or the spill with its files finished (`smoothed`: the GeoJSON's second
+    /// line).
+    fn finish(self, smoothed: Option<&[TrackRow]>) -> Result<(Option<Vec<TrackRow>>, Option<Spill>)> {
+        match self {
+            TrackSink::Memory(v) => Ok((Some(v), None)),
+            TrackSink::Spill { dir, csv, mut geo, .. } => {
+                csv.finish()?;
+                if let Some(rows) = smoothed {
+                    geo.next_line()?;
+                    for r in rows {
+                        geo.position(r.lon_deg, r.lat_deg)?;
+                    }
+                }
+                geo.finish()?;
+                Ok((None, Some(Spill { dir, files: vec!["track.csv".into(), "track.geojson".into()] })))
+            }
+        }
+    }
 }
 
 fn stem(p: &Path, default: &str) -> String {
@@ -158,8 +234,7 @@ fn aid_table(records: &[crate::formats::log_source::AidRecord], smoothed: Option
 /// the printout for each flagged aid, `noise_check` in the summary, and the verdict's noise
 /// rule (crate::report::verdict::Verdict::noise) applied before the verdict goes into the
 /// summary. Shared by `process logs` and `process bag`.
-fn noise_and_verdict(records: &[crate::nav::UpdateRecord], mut verdict: Verdict, summary: &mut serde_json::Value, text: &mut String) -> Verdict {
-    let noise = crate::analysis::noise_check::NoiseCheck::of(records);
+fn noise_and_verdict(noise: Vec<crate::analysis::noise_check::NoiseSuggestion>, mut verdict: Verdict, summary: &mut serde_json::Value, text: &mut String) -> Verdict {
     for s in noise.iter().filter(|s| s.flagged) {
         *text += &format!("{}\n", s.line());
     }
@@ -171,7 +246,17 @@ fn noise_and_verdict(records: &[crate::nav::UpdateRecord], mut verdict: Verdict,
 
 /// `process logs CONFIG.toml`.
 /// With `smooth`, the RTS-smoothed track too (`track_smoothed`, summary `smoothed`).
-pub(crate) fn logs(config: &Path, smooth: bool) -> Result<ProcessRun> {
+///
+/// Memory. With `spill` (the command) nothing grows with the log's length but what the
+/// engine keeps (the fix records; with `smooth` the smoother's store and its track): each
+/// track row is written to track.csv (flushed at least each second) and its position to
+/// track.geojson (crate::report::track_csv::GeoJsonStream) as the navigator produces it, in a
+/// [`Spill`] folder; the summary's track statistics are accumulated row by row
+/// (crate::report::summary::TrackStats) and the noise check record by record; the figure and
+/// the report page draw at most [`MAX_DRAWN_POINTS`] points of each line and the page at most
+/// as many update records ([`Thinned`]: evenly spaced, with the first and last). Without
+/// (the library's [`crate::report::api::process_logs`]) the track is a table of the outcome.
+pub(crate) fn logs(config: &Path, smooth: bool, spill: bool) -> Result<ProcessRun> {
     use crate::formats::bounded::{read_text_file, MAX_CONFIG_FILE};
     let text = read_text_file(config, MAX_CONFIG_FILE as usize, MAX_CONFIG_FILE)?;
     let cfg = LogsConfig::from_str(&text, &config.display().to_string())?;
@@ -182,20 +267,46 @@ pub(crate) fn logs(config: &Path, smooth: bool) -> Result<ProcessRun> {
     let dir_name = format!("process-{}", stem(config, "logs"));
     let (lat0, lon0, _) = setup.position;
     let frame = LocalFrame::new(lat0.to_degrees(), lon0.to_degrees());
-    let mut track: Vec<TrackRow> = Vec::new();
+    let geo_props = json!({"name": "SINS/DVL", "source": config.display().to_string(), "stroke": "#1f77b4"});
+    let smooth_props = json!({"name": "SINS/DVL smoothed (RTS)", "source": config.display().to_string(), "stroke": "#d62728"});
+    let mut sink = match spill {
+        true => {
+            let props: Vec<serde_json::Value> = std::iter::once(geo_props.clone()).chain(smooth.then(|| smooth_props.clone())).collect();
+            TrackSink::spill(&props)?
+        }
+        false => TrackSink::Memory(Vec::new()),
+    };
+    let mut stats = TrackStats::default();
+    let (mut fig, mut page_track, mut page_records) = (Thinned::new(MAX_DRAWN_POINTS), Thinned::new(MAX_DRAWN_POINTS), Thinned::new(MAX_DRAWN_POINTS));
+    let mut noise = crate::analysis::noise_check::NoiseCheck::new();
+    let mut nis: BTreeMap<&'static str, (f64, usize)> = BTreeMap::new();
     let mut epochs: BTreeMap<&'static str, usize> = BTreeMap::new();
-    let mut records = Vec::new();
+    let mut sink_error = None;
     let mut run = run_logs(&setup, |rec, nav, status| {
         if let Some(sol) = nav.solution() {
             let mut row = TrackRow::from_solution(&sol, rec, status, &frame);
             row.extras = vec![sol.sigma_tilt[0].to_degrees(), sol.sigma_tilt[1].to_degrees()];
-            track.push(row);
+            stats.push(&row);
+            fig.push((row.east_m, row.north_m));
             if let Some(r) = rec {
-                records.push(*r);
+                page_records.push(*r);
+                noise.push(r);
+                if r.nis.is_finite() {
+                    let e = nis.entry(crate::analysis::noise_check::aid_key(r.aid)).or_insert((0.0, 0));
+                    e.0 += r.nis;
+                    e.1 += 1;
+                }
                 *epochs.entry(r.status.name()).or_default() += 1;
+            }
+            page_track.push(row.clone());
+            if sink_error.is_none() {
+                sink_error = sink.row(row).err();
             }
         }
     })?;
+    if let Some(e) = sink_error {
+        return Err(e);
+    }
     // With smoothing: the smoothed track, and each fix's, range's and heading's residual
     // against it (crate::nav::smoothing::aid_residual), beside the forward innovation.
     let (smoothed, smoothed_residuals) = if smooth {
@@ -211,14 +322,23 @@ pub(crate) fn logs(config: &Path, smooth: bool) -> Result<ProcessRun> {
     let nav = &run.navigator;
     let sol = nav.solution().expect("aligned");
     let counts = nav.counts();
-    let mut geo_lines = vec![(json!({"name": "SINS/DVL", "source": config.display().to_string(), "stroke": "#1f77b4"}), coords(&track))];
     let title = format!("{} — SINS/DVL", config.file_name().map(|s| s.to_string_lossy()).unwrap_or_default());
-    let mut figure = (title, vec![("SINS/DVL closed loop", xy(&track))]);
+    let mut figure = (title, vec![("SINS/DVL closed loop", fig.finish())]);
     if let Some((rows, _)) = &smoothed {
-        geo_lines.push((json!({"name": "SINS/DVL smoothed (RTS)", "source": config.display().to_string(), "stroke": "#d62728"}), coords(rows)));
-        figure.1.push(("RTS smoothed", xy(rows)));
+        figure.1.push(("RTS smoothed", Thinned::of(rows.iter().map(|r| (r.east_m, r.north_m)), MAX_DRAWN_POINTS, |_| false)));
     }
-    let geo = geojson(&geo_lines);
+    // The track's outputs: spilled (track.csv and track.geojson written), or in memory.
+    let (track, spill) = sink.finish(smoothed.as_ref().map(|(rows, _)| rows.as_slice()))?;
+    let geo = match &track {
+        Some(track) => {
+            let mut geo_lines = vec![(geo_props, coords(track))];
+            if let Some((rows, _)) = &smoothed {
+                geo_lines.push((smooth_props, coords(rows)));
+            }
+            Some(geojson(&geo_lines))
+        }
+        None => None,
+    };
     let fix_metrics = |src: AidSource| FixResiduals::of_smoothed(&run.aid_records, src, smoothed_residuals.as_deref());
 
     let logs: Vec<&LogStats> =
@@ -243,12 +363,11 @@ pub(crate) fn logs(config: &Path, smooth: bool) -> Result<ProcessRun> {
             }
         }
     }
-    let stats = TrackStats::of(&track);
     let read: usize = logs.iter().map(|s| s.records_read).sum();
     let used: usize = logs.iter().map(|s| s.records_used).sum();
     let dist = stats.distance_m;
-    let (t_a, t_b) = (track[0].t, track.last().unwrap().t);
-    let first = &track[0];
+    let first = stats.first.clone().expect("the run's start row");
+    let (t_a, t_b) = (first.t, stats.last.as_ref().map(|r| r.t).unwrap_or(first.t));
     let f = &nav.config().filter;
     let s = &sol.sensors;
     let verdict = judge(&run_facts("DVL rows", run.dvl.records_read, run.dvl.records_used, Some(&run.imu), &stats), &Thresholds::default());
@@ -346,8 +465,8 @@ pub(crate) fn logs(config: &Path, smooth: bool) -> Result<ProcessRun> {
             }
         }
     }
-    let verdict = noise_and_verdict(&records, verdict, &mut summary, &mut text);
-    let mut tables = vec![track_table(&track, &LOGS_EXTRAS)];
+    let verdict = noise_and_verdict(noise.finish(&nis), verdict, &mut summary, &mut text);
+    let mut tables: Vec<Table> = track.iter().map(|t| track_table(t, &LOGS_EXTRAS)).collect();
     if !run.aid_records.is_empty() {
         tables.push(aid_table(&run.aid_records, smoothed_residuals.as_deref()));
     }
@@ -357,10 +476,11 @@ pub(crate) fn logs(config: &Path, smooth: bool) -> Result<ProcessRun> {
         t.name = "track_smoothed".into();
         tables.push(t);
     }
-    let outcome = Outcome { summary, tables, files: vec![("track.geojson".into(), geo)] };
+    let outcome = Outcome { summary, tables, files: geo.map(|g| ("track.geojson".into(), g)).into_iter().collect() };
     let gate_probability = nav.config().filter.gate.probability;
+    let (track, records) = (page_track.finish(), page_records.finish());
     let page = Some(PageInputs { track, records, frame, gate_probability, config: (config.display().to_string(), config_text), mode: "process logs" });
-    Ok(ProcessRun { outcome, dir_name, figure, text, page, verdict })
+    Ok(ProcessRun { outcome, dir_name, figure, text, page, verdict, spill })
 }
 
 /// `process bag BAG --config CONFIG.toml`: a ROS 2 bag through the one engine
@@ -458,12 +578,12 @@ pub(crate) fn bag(bag: &Path, config: &Path) -> Result<ProcessRun> {
             text += &format!("  rejected: {m}\n");
         }
     }
-    let verdict = noise_and_verdict(&records, verdict, &mut summary, &mut text);
+    let verdict = noise_and_verdict(crate::analysis::noise_check::NoiseCheck::of(&records), verdict, &mut summary, &mut text);
     let stem_name = bag.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_else(|| "bag".into());
     let outcome = Outcome { summary, tables: vec![track_table(&track, &LOGS_EXTRAS)], files: vec![("track.geojson".into(), geo)] };
     let gate_probability = f.gate.probability;
     let page = Some(PageInputs { track, records, frame, gate_probability, config: (config.display().to_string(), config_text), mode: "process bag" });
-    Ok(ProcessRun { outcome, dir_name: format!("bag-{stem_name}"), figure, text, page, verdict })
+    Ok(ProcessRun { outcome, dir_name: format!("bag-{stem_name}"), figure, text, page, verdict, spill: None })
 }
 
 /// Read and decode a PD0 file; an unreadable file, or one without a single checksum-valid
@@ -650,7 +770,7 @@ pub(crate) fn pd0(file: &Path, a: &Pd0ProcessOptions) -> Result<ProcessRun> {
         mode: "process pd0",
     };
     let outcome = Outcome { summary: s, tables, files: vec![("track.geojson".into(), geo)] };
-    Ok(ProcessRun { outcome, dir_name, figure, text, page: Some(page), verdict })
+    Ok(ProcessRun { outcome, dir_name, figure, text, page: Some(page), verdict, spill: None })
 }
 
 /// Where a Water Linked stream comes from and when a live one stops.
@@ -804,7 +924,7 @@ pub(crate) fn waterlinked(reader: &mut dyn BufRead, input: WlInput, a: &Waterlin
         mode: "process waterlinked",
     };
     let outcome = Outcome { summary: s, tables: vec![track_table(&track, &extras)], files: vec![("track.geojson".into(), geo)] };
-    Ok(ProcessRun { outcome, dir_name: input.dir_name, figure, text, page: Some(page), verdict })
+    Ok(ProcessRun { outcome, dir_name: input.dir_name, figure, text, page: Some(page), verdict, spill: None })
 }
 
 /// `process waterlinked --file FILE`.
@@ -828,7 +948,10 @@ pub(crate) fn waterlinked_file(path: &Path, a: &WaterlinkedOptions) -> Result<Pr
 #[cfg(feature = "cli")]
 pub(crate) fn plot(path: &Path, run: &ProcessRun) -> Result<()> {
     use crate::report::plot::{track_plot, PALETTE};
+    // At most MAX_DRAWN_POINTS points a line, every break (a gap) and part end kept.
+    let thin: Vec<Vec<(f64, f64)>> =
+        run.figure.1.iter().map(|(_, pts)| Thinned::of(pts.iter().copied(), MAX_DRAWN_POINTS, |p| !(p.0.is_finite() && p.1.is_finite()))).collect();
     let lines: Vec<(&str, &[(f64, f64)], _)> =
-        run.figure.1.iter().enumerate().map(|(i, (label, pts))| (*label, pts.as_slice(), PALETTE[i])).collect();
+        run.figure.1.iter().zip(&thin).enumerate().map(|(i, ((label, _), pts))| (*label, pts.as_slice(), PALETTE[i])).collect();
     track_plot(path, &run.figure.0, &lines)
 }

@@ -35,6 +35,11 @@ impl TrackWriter {
         Ok(())
     }
 
+    /// Flush what was written so far (the file readable up to the last row).
+    pub fn flush(&mut self) -> Result<()> {
+        self.w.flush().map_err(|e| Error::write(&self.path, e))
+    }
+
     /// Flush the file.
     pub fn finish(mut self) -> Result<()> {
         self.w.flush().map_err(|e| Error::write(&self.path, e))
@@ -94,16 +99,106 @@ pub(crate) fn geojson(lines: &[(serde_json::Value, Vec<serde_json::Value>)]) -> 
 pub(crate) fn geojson_parts(lines: &[(serde_json::Value, Vec<Vec<serde_json::Value>>)]) -> String {
     let features: Vec<serde_json::Value> = lines
         .iter()
-        .map(|(props, parts)| {
-            let geometry = match parts.as_slice() {
-                [one] => serde_json::json!({"type": "LineString", "coordinates": one}),
-                _ => serde_json::json!({"type": "MultiLineString", "coordinates": parts}),
-            };
-            serde_json::json!({"type": "Feature", "properties": props, "geometry": geometry})
+        .map(|(props, parts)| match parts.as_slice() {
+            [one] => feature(props, "LineString", serde_json::json!(one)),
+            _ => feature(props, "MultiLineString", serde_json::json!(parts)),
         })
         .collect();
+    collection(features)
+}
+
+/// A GeoJSON feature of `kind` with its coordinates.
+fn feature(props: &serde_json::Value, kind: &str, coordinates: serde_json::Value) -> serde_json::Value {
+    let geometry = serde_json::json!({"type": kind, "coordinates": coordinates});
+    serde_json::json!({"type": "Feature", "properties": props, "geometry": geometry})
+}
+
+/// The features as a collection, pretty JSON text.
+fn collection(features: Vec<serde_json::Value>) -> String {
     let v = serde_json::json!({"type": "FeatureCollection", "features": features});
     serde_json::to_string_pretty(&v).unwrap_or_default() + "\n"
+}
+
+/// `track.geojson` written as the positions arrive, one LineString feature per line, the text
+/// byte for byte that of [`geojson`] on the whole lines: the collection is printed once with a
+/// placeholder for each line's coordinates, and each position is printed where its
+/// placeholder was, with the indentation the pretty printer gives it. Only the current
+/// position is in memory.
+pub struct GeoJsonStream {
+    w: std::io::BufWriter<std::fs::File>,
+    path: PathBuf,
+    /// The text between the placeholders (one more than the lines), and each placeholder's
+    /// indentation.
+    pieces: Vec<String>,
+    indent: Vec<String>,
+    /// The line being written, and its positions so far.
+    line: usize,
+    count: u64,
+}
+
+impl GeoJsonStream {
+    /// Create `path` for one line per properties in `props`, and begin the first.
+    pub fn create(path: &Path, props: &[serde_json::Value]) -> Result<GeoJsonStream> {
+        let mark = |i: usize| format!("@@auvnav-coordinates-{i}@@");
+        let features = props.iter().enumerate().map(|(i, p)| feature(p, "LineString", serde_json::json!(mark(i)))).collect();
+        let mut text = collection(features);
+        let (mut pieces, mut indent) = (Vec::new(), Vec::new());
+        for i in 0..props.len() {
+            let m = format!("\"{}\"", mark(i));
+            let at = text.find(&m).ok_or_else(|| Error::invalid("properties", "a GeoJSON line's properties hold its placeholder"))?;
+            let line_start = text[..at].rfind('\n').map(|k| k + 1).unwrap_or(0);
+            indent.push(text[line_start..at].chars().take_while(|c| *c == ' ').collect());
+            pieces.push(text[..at].to_string());
+            text = text[at + m.len()..].to_string();
+        }
+        pieces.push(text);
+        use std::io::Write;
+        let f = std::fs::File::create(path).map_err(|e| Error::write(path, e))?;
+        let mut w = std::io::BufWriter::new(f);
+        w.write_all(pieces[0].as_bytes()).map_err(|e| Error::write(path, e))?;
+        Ok(GeoJsonStream { w, path: path.to_path_buf(), pieces, indent, line: 0, count: 0 })
+    }
+
+    /// The next position of the current line (RFC 7946: [lon, lat], degrees).
+    pub fn position(&mut self, lon_deg: f64, lat_deg: f64) -> Result<()> {
+        use std::io::Write;
+        let item = serde_json::to_string_pretty(&serde_json::json!([lon_deg, lat_deg])).unwrap_or_default();
+        let pad = format!("{}  ", self.indent[self.line]);
+        let mut out = String::from(if self.count == 0 { "[\n" } else { ",\n" });
+        for (k, l) in item.lines().enumerate() {
+            if k > 0 {
+                out.push('\n');
+            }
+            out.push_str(&pad);
+            out.push_str(l);
+        }
+        self.count += 1;
+        self.w.write_all(out.as_bytes()).map_err(|e| Error::write(&self.path, e))
+    }
+
+    /// End the current line and begin the next (or end the file after the last).
+    pub fn next_line(&mut self) -> Result<()> {
+        use std::io::Write;
+        let close = if self.count == 0 { "[]".to_string() } else { format!("\n{}]", self.indent[self.line]) };
+        self.line += 1;
+        self.count = 0;
+        let piece = &self.pieces[self.line];
+        self.w.write_all(close.as_bytes()).and_then(|_| self.w.write_all(piece.as_bytes())).map_err(|e| Error::write(&self.path, e))
+    }
+
+    /// Flush what was written so far.
+    pub fn flush(&mut self) -> Result<()> {
+        use std::io::Write;
+        self.w.flush().map_err(|e| Error::write(&self.path, e))
+    }
+
+    /// End the lines not yet ended and flush.
+    pub fn finish(mut self) -> Result<()> {
+        while self.line + 1 < self.pieces.len() {
+            self.next_line()?;
+        }
+        self.flush()
+    }
 }
 
 /// The parts of a dead-reckoned track between its gaps: a row of status `gap` (position held,
@@ -132,6 +227,97 @@ pub fn segments(track: &[TrackRow]) -> Vec<&[TrackRow]> {
         out.push(&track[start..]);
     }
     out
+}
+
+/// The most points a drawn line keeps ([`Thinned`]): the figure's lines (`track.svg`) and the
+/// report page's track and updates.
+pub const MAX_DRAWN_POINTS: usize = 5000;
+
+/// A line's points (track rows, update records, figure points) thinned as they arrive, in
+/// memory that does not grow with the line: every point while there are at most `max`; past
+/// that the points at every s-th index, s doubled (every other kept point dropped) each time
+/// more than `max` are kept — evenly spaced in index, so in time for a regular clock — plus,
+/// always, the first and last point of each part and each break between parts
+/// ([`Thinned::push_break`]: a gap of a dead-reckoned track). A line of at most `max` points
+/// comes out whole. Kept: at most `max` points, and the ends of each part and its break.
+#[derive(Debug, Clone)]
+pub struct Thinned<T> {
+    max: usize,
+    stride: u64,
+    n: u64,
+    /// (index, point, pinned: a part's end or a break).
+    kept: Vec<(u64, T, bool)>,
+    pinned: usize,
+    last: Option<(u64, T)>,
+    part_start: bool,
+}
+
+impl<T: Clone> Thinned<T> {
+    /// Keep at most `max` (≥ 2) points besides the parts' ends and breaks.
+    pub fn new(max: usize) -> Thinned<T> {
+        Thinned { max: max.max(2), stride: 1, n: 0, kept: Vec::new(), pinned: 0, last: None, part_start: true }
+    }
+
+    /// The next point.
+    pub fn push(&mut self, x: T) {
+        let i = self.n;
+        self.n += 1;
+        let pin = std::mem::replace(&mut self.part_start, false);
+        if pin || i % self.stride == 0 {
+            self.kept.push((i, x.clone(), pin));
+            self.pinned += pin as usize;
+        }
+        self.last = Some((i, x));
+        while self.kept.len() - self.pinned > self.max {
+            self.stride *= 2;
+            let s = self.stride;
+            self.kept.retain(|(i, _, pin)| *pin || i % s == 0);
+        }
+    }
+
+    /// End the current part (its last point kept) and keep `sep`, the break; the next point
+    /// begins a new part.
+    pub fn push_break(&mut self, sep: T) {
+        self.close_part();
+        let i = self.n;
+        self.n += 1;
+        self.kept.push((i, sep, true));
+        self.pinned += 1;
+        self.part_start = true;
+    }
+
+    fn close_part(&mut self) {
+        if let Some((i, x)) = self.last.take() {
+            if self.kept.last().map(|k| k.0) != Some(i) {
+                self.kept.push((i, x, true));
+                self.pinned += 1;
+            }
+        }
+    }
+
+    /// Points (and breaks) seen.
+    pub fn seen(&self) -> u64 {
+        self.n
+    }
+
+    /// The points kept, in order.
+    pub fn finish(mut self) -> Vec<T> {
+        self.close_part();
+        self.kept.into_iter().map(|k| k.1).collect()
+    }
+
+    /// [`Thinned`] of a whole line.
+    pub fn of(points: impl IntoIterator<Item = T>, max: usize, is_break: impl Fn(&T) -> bool) -> Vec<T> {
+        let mut t = Thinned::new(max);
+        for p in points {
+            if is_break(&p) {
+                t.push_break(p);
+            } else {
+                t.push(p);
+            }
+        }
+        t.finish()
+    }
 }
 
 #[cfg(test)]
@@ -207,5 +393,77 @@ mod tests {
         assert_eq!(g["features"][0]["geometry"]["type"], "MultiLineString");
         let g: serde_json::Value = serde_json::from_str(&geojson(&[(serde_json::json!({}), vec![])])).unwrap();
         assert_eq!(g["features"][0]["geometry"]["type"], "LineString");
+    }
+
+    #[test]
+    fn thinning_keeps_short_lines_whole_and_every_break_and_part_end_of_long_ones() {
+        let nan = |p: &(f64, f64)| !(p.0.is_finite() && p.1.is_finite());
+        // A line of at most `max` points comes out whole (the figure of a short log is unchanged).
+        let line: Vec<(f64, f64)> = (0..500).map(|i| (i as f64, (i as f64).sin())).collect();
+        assert_eq!(Thinned::of(line.clone(), 500, nan), line);
+        // A long line in parts (breaks at irregular places), thinned to 1000.
+        let mut pts = Vec::new();
+        let mut parts: Vec<Vec<(f64, f64)>> = vec![Vec::new()];
+        for i in 0..100_000u64 {
+            if i % 9973 == 17 || i == 50_001 || i == 50_003 {
+                pts.push((f64::NAN, f64::NAN));
+                parts.push(Vec::new());
+                continue;
+            }
+            let p = (i as f64, (i % 101) as f64);
+            pts.push(p);
+            parts.last_mut().unwrap().push(p);
+        }
+        let thin = Thinned::of(pts.clone(), 1000, nan);
+        // Oracle: the undecimated line's parts (split at its breaks, as track_csv::segments and
+        // the plot split them): the thinned line has as many, each with the same first and last
+        // point, its points a subsequence of the part's, evenly spaced.
+        let split = |v: &[(f64, f64)]| -> Vec<Vec<(f64, f64)>> { v.split(nan).map(|s| s.to_vec()).collect() };
+        let got = split(&thin);
+        assert_eq!(got.len(), parts.len());
+        let pinned = 3 * parts.len();
+        assert!(thin.len() <= 1000 + pinned, "{} points", thin.len());
+        assert!(thin.len() > 500, "{} points", thin.len());
+        for (g, p) in got.iter().zip(&parts) {
+            assert_eq!((g.first(), g.last()), (p.first(), p.last()));
+            let mut it = p.iter();
+            assert!(g.iter().all(|x| it.any(|y| y == x)), "not a subsequence");
+        }
+        let idx: Vec<u64> = thin.iter().filter(|p| !nan(p)).map(|p| p.0 as u64).collect();
+        let stride = 128;
+        assert!(idx.iter().filter(|&&i| i % stride != 0).count() <= 2 * parts.len(), "not on the stride");
+        // Bounded as it goes: the memory at the end is that of the kept points.
+        let mut t = Thinned::new(1000);
+        for i in 0..1_000_000u64 {
+            t.push(i);
+        }
+        assert!(t.kept.len() <= 1001 && t.seen() == 1_000_000);
+        let v = t.finish();
+        assert_eq!((v[0], *v.last().unwrap()), (0, 999_999));
+    }
+
+    #[test]
+    fn the_geojson_stream_is_the_whole_texts_bytes() {
+        // Oracle: geojson() of the whole lines, serde_json's own pretty printer.
+        let dir = tempfile::tempdir().unwrap();
+        let props = [serde_json::json!({"name": "a \"quoted\" line", "stroke": "#1f77b4"}), serde_json::json!({"name": "empty"}), serde_json::json!({"name": "b"})];
+        let lines: [Vec<(f64, f64)>; 3] = [(0..7).map(|i| (120.0 + i as f64 * 1e-7, 30.5 - i as f64 * 3e-9)).collect(), vec![], vec![(f64::NAN, 1.0), (-0.0, 2.5e-12)]];
+        let p = dir.path().join("t.geojson");
+        let mut g = GeoJsonStream::create(&p, &props).unwrap();
+        for (k, l) in lines.iter().enumerate() {
+            if k > 0 {
+                g.next_line().unwrap();
+            }
+            for &(lon, lat) in l {
+                g.position(lon, lat).unwrap();
+            }
+        }
+        g.finish().unwrap();
+        let whole: Vec<(serde_json::Value, Vec<serde_json::Value>)> = props
+            .iter()
+            .zip(&lines)
+            .map(|(p, l)| (p.clone(), l.iter().map(|&(lon, lat)| serde_json::json!([lon, lat])).collect()))
+            .collect();
+        assert_eq!(std::fs::read_to_string(&p).unwrap(), geojson(&whole));
     }
 }
