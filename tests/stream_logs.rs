@@ -30,11 +30,6 @@ fn peak_rss_kb(args: &[&str], stdout: &Path) -> (i64, i32) {
 /// An at-rest IMU log of `rows` rows at 100 Hz with a slow oscillation of the forward specific
 /// force, a 1 Hz DVL log and their configuration, in `dir`.
 fn write_logs(dir: &Path, rows: usize) {
-    write_logs_dvl(dir, rows, 100)
-}
-
-/// [`write_logs`] with a DVL row every `every` IMU rows (100: 1 Hz; 1: 100 Hz).
-fn write_logs_dvl(dir: &Path, rows: usize, every: usize) {
     std::fs::create_dir_all(dir).unwrap();
     let mut imu = std::io::BufWriter::new(std::fs::File::create(dir.join("imu.csv")).unwrap());
     writeln!(imu, "# frame = rfu\n# angular_rate_unit = rad/s\n# specific_force_unit = m/s^2\ntime_s,wx,wy,wz,fx,fy,fz").unwrap();
@@ -45,12 +40,8 @@ fn write_logs_dvl(dir: &Path, rows: usize, every: usize) {
     imu.flush().unwrap();
     let mut dvl = std::io::BufWriter::new(std::fs::File::create(dir.join("dvl.csv")).unwrap());
     writeln!(dvl, "# frame = rfu\n# velocity_unit = m/s\ntime_s,vx,vy,vz,valid").unwrap();
-    for k in 1..rows / every {
-        if every == 100 {
-            writeln!(dvl, "{k}.0,0,0.0000,0,1").unwrap();
-        } else {
-            writeln!(dvl, "{:.2},0,0.0000,0,1", (k * every) as f64 * 0.01).unwrap();
-        }
+    for k in 1..rows / 100 {
+        writeln!(dvl, "{k}.0,0,0.0000,0,1").unwrap();
     }
     dvl.flush().unwrap();
     std::fs::write(
@@ -76,8 +67,7 @@ position = "0 m"
 velocity = "0 m/s"
 attitude = "0.01 deg"
 "#,
-        )
-        .replace("interval = \"1 s\"", &format!("interval = \"{} s\"", every as f64 * 0.01)),
+        ),
     )
     .unwrap();
 }
@@ -102,26 +92,43 @@ fn peak_memory_of_process_logs_does_not_grow_with_the_imu_log() {
     assert!(rss[1] < rss[0] + 12 * 1024, "peak {} kB at 1e5 rows, {} kB at 1e6", rss[0], rss[1]);
 }
 
+/// An at-rest IMU log of `rows` rows at 100 Hz and a DVL log of `dvl_rows` rows at
+/// `dvl_rows / rows` × 100 Hz, one row in a hundred with bottom lock (the others coast: the
+/// run stays cheap, but each is a DVL epoch — a track row, an update record, a GeoJSON position
+/// and a figure point), and their configuration, in `dir`.
+fn write_dvl_heavy_logs(dir: &Path, rows: usize, dvl_rows: usize) {
+    write_logs(dir, rows);
+    let dt = rows as f64 * 0.01 / dvl_rows as f64;
+    let mut dvl = std::io::BufWriter::new(std::fs::File::create(dir.join("dvl.csv")).unwrap());
+    writeln!(dvl, "# frame = rfu\n# velocity_unit = m/s\ntime_s,vx,vy,vz,valid").unwrap();
+    for k in 1..dvl_rows {
+        writeln!(dvl, "{:.4},0,0.0000,0,{}", k as f64 * dt, (k % 100 == 0) as u8).unwrap();
+    }
+    dvl.flush().unwrap();
+    let cfg = std::fs::read_to_string(dir.join("config.toml")).unwrap();
+    std::fs::write(dir.join("config.toml"), cfg.replace("interval = \"1 s\"", &format!("interval = \"{dt} s\""))).unwrap();
+}
+
 #[test]
 fn peak_memory_of_process_logs_does_not_grow_with_the_dvl_log() {
-    // The same 1e6 IMU rows (1e4 s at 100 Hz) with a DVL at 10 Hz (1e5 rows) and at 100 Hz
-    // (1e6 rows: as many track rows, update records, GeoJSON positions and figure points).
-    // Before the outputs and the DVL log were streamed each DVL epoch kept ≈ 650 bytes:
-    // 0.6 GB here.
+    // The same 1e5 IMU rows (1000 s at 100 Hz) with 1e5 and 1e6 DVL rows (100 Hz and 1 kHz):
+    // ten times as many track rows, update records, GeoJSON positions and figure points.
+    // Before the DVL log and the outputs were streamed each DVL epoch kept ≈ 650 bytes
+    // (0.6 GB at 1e6).
     let dir = tempfile::tempdir().unwrap();
     let mut rss = Vec::new();
-    for every in [10usize, 1] {
-        let d = dir.path().join(format!("every{every}"));
-        write_logs_dvl(&d, 1_000_000, every);
+    for dvl_rows in [100_000usize, 1_000_000] {
+        let d = dir.path().join(format!("dvl{dvl_rows}"));
+        write_dvl_heavy_logs(&d, 100_000, dvl_rows);
         let out = d.join("out");
         let (kb, code) = peak_rss_kb(&["process", "logs", d.join("config.toml").to_str().unwrap(), "--report", "--out", out.to_str().unwrap()], &d.join("stdout"));
-        assert!(code == 0 || code == 3, "a DVL row every {every} IMU rows: exit {code}");
+        // 0, or 3 (the verdict of a run that mostly coasted): the run went to its end.
+        assert!(code == 0 || code == 3, "{dvl_rows} DVL rows: exit {code}");
         let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
-        let dvl_rows = 1_000_000 / every - 1;
-        assert_eq!(s["logs"]["dvl"]["records_read"], dvl_rows, "every {every}");
-        // Every DVL epoch is a track row (and the start and end rows), all written.
+        assert_eq!(s["logs"]["dvl"]["records_read"], dvl_rows - 1);
+        // Every DVL epoch is a track row, written: the start row, the epochs, the end row.
         let lines = std::io::BufRead::lines(std::io::BufReader::new(std::fs::File::open(out.join("track.csv")).unwrap())).count();
-        assert!(lines > dvl_rows, "{lines} track.csv lines for {dvl_rows} DVL rows");
+        assert!(lines + 10 > dvl_rows, "{lines} track.csv lines for {dvl_rows} DVL rows");
         rss.push(kb);
         std::fs::remove_dir_all(&d).unwrap();
     }

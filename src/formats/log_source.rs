@@ -65,7 +65,9 @@
 //!
 //! Memory. The IMU log, by far the longest, is never held in memory: it is read row by row
 //! (crate::formats::logs::ImuReader, one line in memory) five times — its reader's accounting,
-//! count, first and last times and median interval; the three grids of the DVL clock estimate
+//! count, first and last times and median interval (with more than 4096 distinct intervals,
+//! a jittered clock, once more for the exact median: `MedianOfIntervals`); the three grids of
+//! the DVL clock estimate
 //! (crate::formats::clock::estimate_dvl_offset_streamed, a sliding window of the rows); and
 //! the IMU clock's accounting — and a sixth time by the run, which turns each row into its
 //! event as the merge asks for it. A log that is not a regular file (a FIFO, a device) cannot
@@ -1306,8 +1308,17 @@ impl<'a> ImuSource<'a> {
                 m.push(r);
             }
         }
-        let median = intervals.median();
-        Ok(ImuSource { path, offset, memory, st: rdr.st, n, t_first, t_last, median })
+        let mut src = ImuSource { path, offset, memory, st: rdr.st, n, t_first, t_last, median: intervals.median() };
+        // A jittered clock's median bin, exactly, from a second reading (MedianOfIntervals).
+        if intervals.shift.is_some() {
+            let mut prev: Option<f64> = None;
+            let again = src.rows()?.filter_map(move |r| match r {
+                Ok(r) => prev.replace(r.t).map(|p| Ok(r.t - p)),
+                Err(e) => Some(Err(e)),
+            });
+            src.median = intervals.refine(again)?;
+        }
+        Ok(src)
     }
 
     /// The rows from the first, again (the reader's rejections are not counted again).
@@ -1429,18 +1440,20 @@ const MEDIAN_CAP: usize = 4096;
 /// The median of the intervals between rows in bounded memory. A log on a clock has few
 /// distinct intervals: while there are at most [`MEDIAN_CAP`] the count of each is kept and
 /// the median is exact, as `sort` then the element at n/2 gives it. A jittered clock has as
-/// many as rows: past the cap the intervals are counted in bins of width w = 1 µs (intervals
-/// in [k w, (k+1) w) share bin k), w doubled (two bins merged into one) until at most
-/// [`MEDIAN_CAP`] bins remain, and the median is the midpoint of the bin holding the element
-/// at n/2 — within w/2 of the exact one (w = 1 µs for any clock whose intervals spread over
-/// less than 4 ms; the unit test checks it against the sort). The state is at most
-/// [`MEDIAN_CAP`] tree nodes whatever the log's length.
+/// many as rows: past the cap the intervals are counted in bins of width w = 1 µs · 2^s
+/// (bin ⌊⌊x / 1 µs⌋ / 2^s⌋), s raised (two bins merged into one) until at most [`MEDIAN_CAP`]
+/// bins remain; [`MedianOfIntervals::median`] is then the midpoint of the bin holding the
+/// element at n/2 (within w/2 of it), and [`MedianOfIntervals::refine`], given the intervals
+/// again (a second reading of the log), keeps that bin's intervals exactly and returns the
+/// exact median — unless the one bin holds more than [`MEDIAN_CAP`] distinct intervals (not
+/// a clock: a hostile log), when it stays the midpoint. The state is at most [`MEDIAN_CAP`]
+/// tree nodes whatever the log's length (the unit test checks both against the sort).
 #[derive(Default)]
 struct MedianOfIntervals {
     counts: std::collections::BTreeMap<u64, u64>,
     n: u64,
-    /// The bin width, s, once binned (None: exact).
-    width: Option<f64>,
+    /// s, once binned (None: exact).
+    shift: Option<u32>,
 }
 
 impl MedianOfIntervals {
@@ -1458,15 +1471,16 @@ impl MedianOfIntervals {
         f64::from_bits(if k >> 63 == 1 { k & !(1 << 63) } else { !k })
     }
 
-    /// Bin k as an ordered key (k's sign bit flipped).
-    fn bin(x: f64, w: f64) -> u64 {
-        ((x / w).floor() as i64 as u64) ^ (1 << 63)
+    /// The bin of `x` at shift `s`, as an ordered key (the bin's sign bit flipped).
+    fn bin(x: f64, s: u32) -> u64 {
+        let us = (x / 1e-6).floor() as i64;
+        (us.div_euclid(1i64 << s.min(62)) as u64) ^ (1 << 63)
     }
 
     fn push(&mut self, x: f64) {
-        let k = match self.width {
+        let k = match self.shift {
             None => Self::key(x),
-            Some(w) => Self::bin(x, w),
+            Some(s) => Self::bin(x, s),
         };
         *self.counts.entry(k).or_default() += 1;
         self.n += 1;
@@ -1475,43 +1489,73 @@ impl MedianOfIntervals {
         }
     }
 
-    /// Exact → bins of 1 µs, or bins of w → bins of 2w, until within the cap.
+    /// Exact → bins of 1 µs, or shift s → s + 1, until within the cap.
     fn coarsen(&mut self) {
         while self.counts.len() > MEDIAN_CAP {
             let old = std::mem::take(&mut self.counts);
-            let w = match self.width {
+            let s = match self.shift {
                 None => {
                     for (k, c) in old {
-                        *self.counts.entry(Self::bin(Self::unkey(k), 1e-6)).or_default() += c;
+                        *self.counts.entry(Self::bin(Self::unkey(k), 0)).or_default() += c;
                     }
-                    1e-6
+                    0
                 }
-                Some(w) => {
+                Some(s) => {
                     for (k, c) in old {
                         let b = ((k ^ (1 << 63)) as i64).div_euclid(2);
                         *self.counts.entry(b as u64 ^ (1 << 63)).or_default() += c;
                     }
-                    2.0 * w
+                    s + 1
                 }
             };
-            self.width = Some(w);
+            self.shift = Some(s);
         }
+    }
+
+    /// The key holding the element at n/2 and that element's rank among the key's.
+    fn median_key(&self) -> Option<(u64, u64)> {
+        let mut rank = self.n / 2;
+        for (&k, &c) in &self.counts {
+            if rank < c {
+                return Some((k, rank));
+            }
+            rank -= c;
+        }
+        None
     }
 
     /// The element at n/2 of the sorted intervals, or the midpoint of its bin (NaN when there
     /// is none).
     fn median(&self) -> f64 {
-        let mut rank = self.n / 2;
-        for (&k, &c) in &self.counts {
+        match (self.median_key(), self.shift) {
+            (None, _) => f64::NAN,
+            (Some((k, _)), None) => Self::unkey(k),
+            (Some((k, _)), Some(s)) => (((k ^ (1 << 63)) as i64) as f64 + 0.5) * 1e-6 * (1u64 << s.min(62)) as f64,
+        }
+    }
+
+    /// The exact median from the same intervals read again, in any order (module docs of
+    /// [`MedianOfIntervals`]); [`MedianOfIntervals::median`] when exact already.
+    fn refine(&self, intervals: impl Iterator<Item = Result<f64>>) -> Result<f64> {
+        let (Some(s), Some((target, rank))) = (self.shift, self.median_key()) else { return Ok(self.median()) };
+        let mut exact = MedianOfIntervals::default();
+        for x in intervals {
+            let x = x?;
+            if Self::bin(x, s) == target {
+                *exact.counts.entry(Self::key(x)).or_default() += 1;
+                if exact.counts.len() > MEDIAN_CAP {
+                    return Ok(self.median());
+                }
+            }
+        }
+        let mut rank = rank;
+        for (&k, &c) in &exact.counts {
             if rank < c {
-                return match self.width {
-                    None => Self::unkey(k),
-                    Some(w) => (((k ^ (1 << 63)) as i64) as f64 + 0.5) * w,
-                };
+                return Ok(Self::unkey(k));
             }
             rank -= c;
         }
-        f64::NAN
+        Ok(self.median())
     }
 }
 
@@ -1528,32 +1572,45 @@ mod tests {
 
     #[test]
     fn median_of_intervals_is_exact_on_a_clock_and_bounded_on_a_jittered_one() {
+        let fed = |xs: &[f64]| {
+            let mut m = MedianOfIntervals::default();
+            xs.iter().for_each(|&x| m.push(x));
+            m
+        };
+        let again = |xs: &[f64]| xs.iter().map(|&x| Ok(x)).collect::<Vec<Result<f64>>>().into_iter();
         // A clock with a few distinct intervals (rounding of 1/200 s, a dropped row): exact.
         let xs: Vec<f64> = (0..10_000).map(|i| [0.005, 0.005000000000000001, 0.004999999999999999, 0.01][i % 7 % 4]).collect();
-        let mut m = MedianOfIntervals::default();
-        xs.iter().for_each(|&x| m.push(x));
-        assert_eq!((m.median().to_bits(), m.width), (sorted_median(&xs).to_bits(), None));
+        let m = fed(&xs);
+        assert_eq!((m.median().to_bits(), m.shift), (sorted_median(&xs).to_bits(), None));
+        assert_eq!(m.refine(again(&xs)).unwrap().to_bits(), sorted_median(&xs).to_bits());
         // A jittered 100 Hz clock (±200 µs uniform, a fixed LCG): as many distinct intervals
-        // as rows, held in at most MEDIAN_CAP bins of 1 µs, the median within w/2.
-        let mut s = 0x2545_f491_4f6c_dd1du64;
+        // as rows, held in at most MEDIAN_CAP bins of 1 µs, the median within w/2, and exact
+        // after the second reading.
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
         let mut u = || {
-            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            (s >> 11) as f64 / (1u64 << 53) as f64
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
         };
         let xs: Vec<f64> = (0..1_000_000).map(|_| 0.01 + 400e-6 * (u() - 0.5)).collect();
-        let mut m = MedianOfIntervals::default();
-        xs.iter().for_each(|&x| m.push(x));
+        let m = fed(&xs);
         assert!(m.counts.len() <= MEDIAN_CAP);
-        assert_eq!(m.width, Some(1e-6));
+        assert_eq!(m.shift, Some(0));
         let exact = sorted_median(&xs);
         assert!((m.median() - exact).abs() <= 0.5e-6 + 1e-15, "{} vs {exact}", m.median());
-        // Intervals spread over seconds (an irregular clock): the bins widen, the bound holds.
+        assert_eq!(m.refine(again(&xs)).unwrap().to_bits(), exact.to_bits());
+        // Intervals spread over seconds (an irregular clock): the bins widen, the bound holds,
+        // the second reading is exact.
         let xs: Vec<f64> = (0..200_000).map(|_| 0.01 + 5.0 * u() * u()).collect();
-        let mut m = MedianOfIntervals::default();
-        xs.iter().for_each(|&x| m.push(x));
-        let w = m.width.expect("binned");
-        assert!(m.counts.len() <= MEDIAN_CAP && w > 1e-6, "{} bins of {w}", m.counts.len());
+        let m = fed(&xs);
+        let s = m.shift.expect("binned");
+        let w = 1e-6 * (1u64 << s) as f64;
+        assert!(m.counts.len() <= MEDIAN_CAP && s > 0, "{} bins of {w}", m.counts.len());
         let exact = sorted_median(&xs);
         assert!((m.median() - exact).abs() <= 0.5 * w + 1e-12, "{} vs {exact}, w {w}", m.median());
+        assert_eq!(m.refine(again(&xs)).unwrap().to_bits(), exact.to_bits());
+        // A bin with more distinct intervals than the cap (no clock does that): the midpoint.
+        let xs: Vec<f64> = (0..20_000).map(|i| 0.01 + 1e-10 * i as f64).chain((0..20_000).map(|i| i as f64 * 1e-3)).collect();
+        let m = fed(&xs);
+        assert_eq!(m.refine(again(&xs)).unwrap().to_bits(), m.median().to_bits());
     }
 }

@@ -288,9 +288,18 @@ impl<T: Clone> Thinned<T> {
 
     fn close_part(&mut self) {
         if let Some((i, x)) = self.last.take() {
-            if self.kept.last().map(|k| k.0) != Some(i) {
-                self.kept.push((i, x, true));
-                self.pinned += 1;
+            match self.kept.last_mut() {
+                // Kept already (on the stride): pin it, or a coarser stride would drop it.
+                Some(k) if k.0 == i => {
+                    if !k.2 {
+                        k.2 = true;
+                        self.pinned += 1;
+                    }
+                }
+                _ => {
+                    self.kept.push((i, x, true));
+                    self.pinned += 1;
+                }
             }
         }
     }
