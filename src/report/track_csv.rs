@@ -120,7 +120,7 @@ fn collection(features: Vec<serde_json::Value>) -> String {
 }
 
 /// `track.geojson` written as the positions arrive, one LineString feature per line, the text
-/// byte for byte that of [`geojson`] on the whole lines: the collection is printed once with a
+/// byte for byte that of `geojson` on the whole lines: the collection is printed once with a
 /// placeholder for each line's coordinates, and each position is printed where its
 /// placeholder was, with the indentation the pretty printer gives it. Only the current
 /// position is in memory.
