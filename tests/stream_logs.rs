@@ -19,21 +19,12 @@ fn bin() -> &'static str {
     env!("CARGO_BIN_EXE_auvnav")
 }
 
-/// Peak resident memory (kB) and exit code of `auvnav ARGS`, stdout to `stdout`.
+/// Peak resident memory (kB) and exit code of `auvnav ARGS`, stdout to `stdout`
+/// (hostile_common::run_measured: wait4's ru_maxrss of the child).
 fn peak_rss_kb(args: &[&str], stdout: &Path) -> (i64, i32) {
-    let child = std::process::Command::new(bin())
-        .args(args)
-        .stdout(std::fs::File::create(stdout).unwrap())
-        .stderr(std::process::Stdio::null())
-        .spawn()
-        .unwrap();
-    let mut status = 0;
-    // SAFETY: a zeroed rusage is a valid value of the plain C struct; wait4 on our own child.
-    let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
-    let pid = unsafe { libc::wait4(child.id() as libc::pid_t, &mut status, 0, &mut usage) };
-    assert_eq!(pid, child.id() as libc::pid_t);
-    assert!(libc::WIFEXITED(status), "auvnav {args:?}: status {status}");
-    (usage.ru_maxrss, libc::WEXITSTATUS(status))
+    let m = hostile_common::run_measured(args, Some(stdout), std::time::Duration::from_secs(600));
+    assert!(m.code < 128, "auvnav {args:?}: ended by signal {}: {}", m.code - 128, m.stderr);
+    (m.peak_kb, m.code)
 }
 
 /// An at-rest IMU log of `rows` rows at 100 Hz with a slow oscillation of the forward specific
@@ -99,6 +90,50 @@ fn peak_memory_of_process_logs_does_not_grow_with_the_imu_log() {
     // The DVL log and the track (one row a second) grow ten times too: a few MB at most.
     assert!(rss[1] < 64 * 1024, "1e6 IMU rows: peak {} kB", rss[1]);
     assert!(rss[1] < rss[0] + 12 * 1024, "peak {} kB at 1e5 rows, {} kB at 1e6", rss[0], rss[1]);
+}
+
+/// An at-rest IMU log of `rows` rows at 100 Hz and a DVL log of `dvl_rows` rows at
+/// `dvl_rows / rows` × 100 Hz, one row in a hundred with bottom lock (the others coast: the
+/// run stays cheap, but each is a DVL epoch — a track row, an update record, a GeoJSON position
+/// and a figure point), and their configuration, in `dir`.
+fn write_dvl_heavy_logs(dir: &Path, rows: usize, dvl_rows: usize) {
+    write_logs(dir, rows);
+    let dt = rows as f64 * 0.01 / dvl_rows as f64;
+    let mut dvl = std::io::BufWriter::new(std::fs::File::create(dir.join("dvl.csv")).unwrap());
+    writeln!(dvl, "# frame = rfu\n# velocity_unit = m/s\ntime_s,vx,vy,vz,valid").unwrap();
+    for k in 1..dvl_rows {
+        writeln!(dvl, "{:.4},0,0.0000,0,{}", k as f64 * dt, (k % 100 == 0) as u8).unwrap();
+    }
+    dvl.flush().unwrap();
+    let cfg = std::fs::read_to_string(dir.join("config.toml")).unwrap();
+    std::fs::write(dir.join("config.toml"), cfg.replace("interval = \"1 s\"", &format!("interval = \"{dt} s\""))).unwrap();
+}
+
+#[test]
+fn peak_memory_of_process_logs_does_not_grow_with_the_dvl_log() {
+    // The same 1e5 IMU rows (1000 s at 100 Hz) with 1e5 and 1e6 DVL rows (100 Hz and 1 kHz):
+    // ten times as many track rows, update records, GeoJSON positions and figure points.
+    // Before the DVL log and the outputs were streamed each DVL epoch kept ≈ 650 bytes
+    // (0.6 GB at 1e6).
+    let dir = tempfile::tempdir().unwrap();
+    let mut rss = Vec::new();
+    for dvl_rows in [100_000usize, 1_000_000] {
+        let d = dir.path().join(format!("dvl{dvl_rows}"));
+        write_dvl_heavy_logs(&d, 100_000, dvl_rows);
+        let out = d.join("out");
+        let (kb, code) = peak_rss_kb(&["process", "logs", d.join("config.toml").to_str().unwrap(), "--report", "--out", out.to_str().unwrap()], &d.join("stdout"));
+        // 0, or 3 (the verdict of a run that mostly coasted): the run went to its end.
+        assert!(code == 0 || code == 3, "{dvl_rows} DVL rows: exit {code}");
+        let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+        assert_eq!(s["logs"]["dvl"]["records_read"], dvl_rows - 1);
+        // Every DVL epoch is a track row, written: the start row, the epochs, the end row.
+        let lines = std::io::BufRead::lines(std::io::BufReader::new(std::fs::File::open(out.join("track.csv")).unwrap())).count();
+        assert!(lines + 10 > dvl_rows, "{lines} track.csv lines for {dvl_rows} DVL rows");
+        rss.push(kb);
+        std::fs::remove_dir_all(&d).unwrap();
+    }
+    assert!(rss[1] < 64 * 1024, "1e6 DVL rows: peak {} kB", rss[1]);
+    assert!(rss[1] < rss[0] + 6 * 1024, "peak {} kB at 1e5 DVL rows, {} kB at 1e6", rss[0], rss[1]);
 }
 
 #[test]

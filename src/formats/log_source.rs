@@ -65,13 +65,19 @@
 //!
 //! Memory. The IMU log, by far the longest, is never held in memory: it is read row by row
 //! (crate::formats::logs::ImuReader, one line in memory) five times — its reader's accounting,
-//! count, first and last times and median interval; the three grids of the DVL clock estimate
+//! count, first and last times and median interval (with more than 4096 distinct intervals,
+//! a jittered clock, once more for the exact median: `MedianOfIntervals`); the three grids of
+//! the DVL clock estimate
 //! (crate::formats::clock::estimate_dvl_offset_streamed, a sliding window of the rows); and
 //! the IMU clock's accounting — and a sixth time by the run, which turns each row into its
 //! event as the merge asks for it. A log that is not a regular file (a FIFO, a device) cannot
-//! be read twice: its rows are kept from the first reading. The DVL, depth, fix, range and
-//! heading logs (a few rows a second) are read whole, each row a few dozen bytes; the track
-//! keeps one row per DVL epoch.
+//! be read twice: its rows are kept from the first reading. The DVL and depth logs are read
+//! the same way (crate::formats::logs::DvlReader, DepthReader; a FIFO's rows kept from the
+//! first reading): once for their readers' accounting and what the checks before the run need
+//! (the first row's beam columns, the first water-track row, the first depth), once for the
+//! clock estimate — which holds at most [`CLOCK_ROWS`] DVL rows, the log's first, without
+//! their beams — and once by the run, merged with the IMU rows one row ahead each. The fix,
+//! range and heading logs (a fix every few seconds) are read whole.
 //!
 //! Keys that do not apply to recorded data are refused with the key named: the simulation's
 //! `[dvl]` error injections (`misalignment`, `outages`, `dropout_probability`,
@@ -79,7 +85,7 @@
 //! sensor's `bias` (a per-run draw of the simulation; the engine has no depth-bias state).
 
 use super::accounting::At;
-use super::logs::{read_depth, read_dvl, read_fixes, read_headings, read_ranges, DepthRow, DvlRow, ImuReader, ImuRow, LogStats};
+use super::logs::{read_fixes, read_headings, read_ranges, DepthReader, DepthRow, DvlReader, DvlRow, ImuReader, ImuRow, LogStats};
 use crate::aiding::range::Beacon;
 use crate::aiding::depth::{DepthModel, DepthSpec};
 use crate::aiding::dvl::DvlSpec;
@@ -674,39 +680,56 @@ pub fn run_logs(setup: &LogsSetup, mut epoch: impl FnMut(Option<&UpdateRecord>, 
     let imu = ImuSource::open(&setup.imu, off.imu)?;
     let mut imu_st = imu.st.clone();
     let (n_imu, t_first_row, t_last_row, median) = (imu.n, imu.t_first, imu.t_last, imu.median);
-    let (mut dvl_rows, mut dvl_st) = read_dvl(&setup.dvl)?;
-    let (mut depth_rows, mut depth_st) = match &setup.depth {
-        Some(p) => {
-            let (r, st) = read_depth(p)?;
-            (r, Some(st))
+    // The DVL and depth logs likewise (module docs, "Memory"): here their readers'
+    // accounting and what the checks before the run need of them.
+    let (mut dvl_first_line, mut dvl_beam_columns, mut dvl_first_water, mut dvl_water_rows) = (None, 0usize, None, 0u64);
+    let dvl = Passes::<DvlReader>::open(&setup.dvl, off.dvl, |r| {
+        dvl_first_line.get_or_insert(r.line);
+        dvl_beam_columns = r.beams.len();
+        if r.water {
+            dvl_first_water.get_or_insert(r.line);
+            dvl_water_rows += 1;
         }
-        None => (Vec::new(), None),
-    };
-    // The clocks: every row onto the common clock (a zero offset leaves the times as read).
-    if off.dvl != 0.0 {
-        dvl_rows.iter_mut().for_each(|r| r.t += off.dvl);
-    }
-    if off.depth != 0.0 {
-        depth_rows.iter_mut().for_each(|r| r.t += off.depth);
-    }
+    })?;
+    let mut dvl_st = dvl.st.clone();
+    let mut first_depth = None;
+    let depth = setup.depth.as_deref().map(|p| Passes::<DepthReader>::open(p, off.depth, |r| {
+        first_depth.get_or_insert(r.depth);
+    })).transpose()?;
+    let mut depth_st = depth.as_ref().map(|d| d.st.clone());
+    // The clock estimate holds its DVL rows (their beams dropped): at most CLOCK_ROWS, the
+    // log's first.
+    let clock_rows = dvl
+        .rows()?
+        .take(CLOCK_ROWS)
+        .map(|r| {
+            r.map(|mut r| {
+                r.beams = Vec::new();
+                r
+            })
+        })
+        .collect::<Result<Vec<DvlRow>>>()?;
     let dvl_clock = super::clock::estimate_dvl_offset_streamed(
         n_imu,
         (t_first_row, t_last_row, median),
         || imu.rows(),
-        &dvl_rows,
+        &clock_rows,
         &setup.nav.mounting,
         super::clock::MAX_OFFSET,
     )?;
+    drop(clock_rows);
     let (aid_rows, mut aid_st) = aid_events(setup)?;
-    if let Some((b, r)) = setup.nav.beams.as_ref().and_then(|b| dvl_rows.iter().find(|r| r.beams.len() > b.directions.len()).map(|r| (b, r))) {
-        return Err(log_error(
-            &setup.dvl,
-            Some(r.line),
-            format!("{} line {}: {} beam columns, but `dvl.beams.count` = {}", setup.dvl.display(), r.line, r.beams.len(), b.directions.len()),
-        ));
+    if let (Some(b), Some(line)) = (setup.nav.beams.as_ref(), dvl_first_line) {
+        if dvl_beam_columns > b.directions.len() {
+            return Err(log_error(
+                &setup.dvl,
+                Some(line),
+                format!("{} line {line}: {dvl_beam_columns} beam columns, but `dvl.beams.count` = {}", setup.dvl.display(), b.directions.len()),
+            ));
+        }
     }
     let mut dvl_per_beam = 0u64;
-    let mut dvl_water = WaterTrackCounts { rows: dvl_rows.iter().filter(|r| r.water).count() as u64, ..Default::default() };
+    let mut dvl_water = WaterTrackCounts { rows: dvl_water_rows, ..Default::default() };
     if n_imu < 4 {
         return Err(log_error(&setup.imu, None, format!("{}: fewer than 4 usable IMU rows", setup.imu.display())));
     }
@@ -719,7 +742,7 @@ pub fn run_logs(setup: &LogsSetup, mut epoch: impl FnMut(Option<&UpdateRecord>, 
     // row's own interval).
     cfg.max_imu_gap = max_gap + dt_nominal * (1.0 + 1e-6);
     let (lat, lon, depth0) = setup.position;
-    let depth0 = if depth0.is_finite() { depth0 } else { depth_rows.first().map(|d| d.depth).unwrap_or(0.0) };
+    let depth0 = if depth0.is_finite() { depth0 } else { first_depth.unwrap_or(0.0) };
     let t_first = imu_first.t - imu_first.dt;
     if let Some(window) = setup.attitude.window() {
         if window >= imu_last.t - t_first {
@@ -749,8 +772,8 @@ pub fn run_logs(setup: &LogsSetup, mut epoch: impl FnMut(Option<&UpdateRecord>, 
         Some(window) => t_first + window + 1e-9,
     };
     // A water-track row needs the current states: refused before the run, at the first one.
-    if let (Some(r), Err(e)) = (dvl_rows.iter().find(|r| r.water), nav.water_track_ready()) {
-        return Err(log_error(&setup.dvl, Some(r.line), format!("{} line {}: `track` = water: {e}", setup.dvl.display(), r.line)));
+    if let (Some(line), Err(e)) = (dvl_first_water, nav.water_track_ready()) {
+        return Err(log_error(&setup.dvl, Some(line), format!("{} line {line}: `track` = water: {e}", setup.dvl.display())));
     }
     // A DVL row not used, counted also among the water-track ones when it is one.
     fn dvl_unuse(st: &mut LogStats, wt: &mut WaterTrackCounts, line: u64, water: bool, reason: &str, detail: String) {
@@ -768,7 +791,15 @@ pub fn run_logs(setup: &LogsSetup, mut epoch: impl FnMut(Option<&UpdateRecord>, 
     let mut dvl_gaps = Vec::new();
     let mut last_dvl_t: Option<f64> = None;
     let nominal = cfg.dvl.interval;
-    let (mut j, mut k, mut a) = (0usize, 0usize, 0usize);
+    let mut a = 0usize;
+    // The DVL and depth rows, one ahead, as the merge takes them.
+    let mut dvl_iter = dvl.rows()?;
+    let mut dvl_next = dvl_iter.next().transpose()?;
+    let mut depth_iter = match &depth {
+        Some(d) => d.rows()?,
+        None => Box::new(std::iter::empty()),
+    };
+    let mut depth_next = depth_iter.next().transpose()?;
     // Lines of the DVL rows that wait in the engine's queue, in order.
     let mut dvl_lines: std::collections::VecDeque<(u64, bool, bool)> = std::collections::VecDeque::new();
     // The same for the fixes and ranges.
@@ -789,8 +820,8 @@ pub fn run_logs(setup: &LogsSetup, mut epoch: impl FnMut(Option<&UpdateRecord>, 
     let mut imu_next = next_imu()?;
     loop {
         let ti = imu_next.map(|e| e.0.t).unwrap_or(f64::INFINITY);
-        let tk = depth_rows.get(k).map(|d| d.t).unwrap_or(f64::INFINITY);
-        let tj = dvl_rows.get(j).map(|d| d.t).unwrap_or(f64::INFINITY);
+        let tk = depth_next.as_ref().map(|d| d.t).unwrap_or(f64::INFINITY);
+        let tj = dvl_next.as_ref().map(|d| d.t).unwrap_or(f64::INFINITY);
         let ta = aid_rows.get(a).map(|e| e.0).unwrap_or(f64::INFINITY);
         if ti.is_infinite() && tk.is_infinite() && tj.is_infinite() && ta.is_infinite() {
             break;
@@ -831,8 +862,8 @@ pub fn run_logs(setup: &LogsSetup, mut epoch: impl FnMut(Option<&UpdateRecord>, 
                 epoch(None, &nav, "start");
             }
         } else if tk <= tj {
-            let d: &DepthRow = &depth_rows[k];
-            k += 1;
+            let d: DepthRow = depth_next.take().expect("a depth row is next");
+            depth_next = depth_iter.next().transpose()?;
             let st = depth_st.as_mut().expect("depth rows have stats");
             if d.t > t_imu_end + 1e-9 {
                 st.unuse(At::Line(d.line), "after the end of the IMU log", format!("time {} s after the last IMU row", d.t));
@@ -846,8 +877,9 @@ pub fn run_logs(setup: &LogsSetup, mut epoch: impl FnMut(Option<&UpdateRecord>, 
                 st.unuse(At::Line(d.line), "refused by the navigator", e.to_string());
             }
         } else {
-            let r: &DvlRow = &dvl_rows[j];
-            j += 1;
+            let r: DvlRow = dvl_next.take().expect("a DVL row is next");
+            dvl_next = dvl_iter.next().transpose()?;
+            let r = &r;
             let w = r.water;
             if r.t > t_imu_end + 1e-9 {
                 dvl_unuse(&mut dvl_st, &mut dvl_water, r.line, w, "after the end of the IMU log", format!("time {} s after the last IMU row", r.t));
@@ -1276,8 +1308,17 @@ impl<'a> ImuSource<'a> {
                 m.push(r);
             }
         }
-        let median = intervals.median();
-        Ok(ImuSource { path, offset, memory, st: rdr.st, n, t_first, t_last, median })
+        let mut src = ImuSource { path, offset, memory, st: rdr.st, n, t_first, t_last, median: intervals.median() };
+        // A jittered clock's median bin, exactly, from a second reading (MedianOfIntervals).
+        if intervals.shift.is_some() {
+            let mut prev: Option<f64> = None;
+            let again = src.rows()?.filter_map(move |r| match r {
+                Ok(r) => prev.replace(r.t).map(|p| Ok(r.t - p)),
+                Err(e) => Some(Err(e)),
+            });
+            src.median = intervals.refine(again)?;
+        }
+        Ok(src)
     }
 
     /// The rows from the first, again (the reader's rejections are not counted again).
@@ -1298,13 +1339,121 @@ impl<'a> ImuSource<'a> {
     }
 }
 
-/// The median of the intervals between rows, as `sort` then the element at n/2 gives it, from
-/// the count of each distinct interval (a log on a clock has few distinct intervals; a
-/// jittered one as many as rows: then this holds them all, 2 × 8 bytes and a tree node each).
+/// The most DVL rows the clock estimate (crate::formats::clock) holds: the log's first
+/// 100 000 (28 h of a 1 Hz DVL); a longer log's estimate is that of its first rows.
+pub const CLOCK_ROWS: usize = 100_000;
+
+/// A log read row by row ([`DvlReader`], [`DepthReader`]) for [`Passes`].
+trait RowLog: Sized {
+    type Row: Clone;
+    fn open_path(path: &Path) -> Result<Self>;
+    fn next_row(&mut self) -> Result<Option<Self::Row>>;
+    fn into_stats(self) -> LogStats;
+    /// Add `offset` to the row's time.
+    fn shift(row: &mut Self::Row, offset: f64);
+}
+
+impl RowLog for DvlReader {
+    type Row = DvlRow;
+    fn open_path(path: &Path) -> Result<Self> {
+        DvlReader::open_path(path)
+    }
+    fn next_row(&mut self) -> Result<Option<DvlRow>> {
+        DvlReader::next_row(self)
+    }
+    fn into_stats(self) -> LogStats {
+        self.st
+    }
+    fn shift(row: &mut DvlRow, offset: f64) {
+        row.t += offset;
+    }
+}
+
+impl RowLog for DepthReader {
+    type Row = DepthRow;
+    fn open_path(path: &Path) -> Result<Self> {
+        DepthReader::open_path(path)
+    }
+    fn next_row(&mut self) -> Result<Option<DepthRow>> {
+        DepthReader::next_row(self)
+    }
+    fn into_stats(self) -> LogStats {
+        self.st
+    }
+    fn shift(row: &mut DepthRow, offset: f64) {
+        row.t += offset;
+    }
+}
+
+/// An aiding log (DVL, depth) as the run reads it, as [`ImuSource`] the IMU log: a regular
+/// file is read again from its start for each pass, one row in memory; anything else (a FIFO)
+/// cannot be read twice, so its rows are kept from the first reading.
+struct Passes<'a, L: RowLog> {
+    path: &'a Path,
+    /// Added to each row's time (not when 0: the times as read).
+    offset: f64,
+    memory: Option<Vec<L::Row>>,
+    /// The reader's accounting, from the first reading.
+    st: LogStats,
+}
+
+impl<'a, L: RowLog + 'a> Passes<'a, L> {
+    /// Read the log once (its reader's errors and accounting), calling `each` with every row
+    /// (on the common clock).
+    fn open(path: &'a Path, offset: f64, mut each: impl FnMut(&L::Row)) -> Result<Passes<'a, L>> {
+        let regular = std::fs::metadata(path).map(|m| m.is_file()).unwrap_or(false);
+        let mut rdr = L::open_path(path)?;
+        let mut memory = (!regular).then(Vec::new);
+        while let Some(mut r) = rdr.next_row()? {
+            if offset != 0.0 {
+                L::shift(&mut r, offset);
+            }
+            each(&r);
+            if let Some(m) = memory.as_mut() {
+                m.push(r);
+            }
+        }
+        Ok(Passes { path, offset, memory, st: rdr.into_stats() })
+    }
+
+    /// The rows from the first, again (the reader's rejections are not counted again).
+    fn rows(&self) -> Result<Box<dyn Iterator<Item = Result<L::Row>> + '_>> {
+        if let Some(m) = &self.memory {
+            return Ok(Box::new(m.iter().map(|r| Ok(r.clone()))));
+        }
+        let mut rdr = L::open_path(self.path)?;
+        let offset = self.offset;
+        Ok(Box::new(std::iter::from_fn(move || rdr.next_row().transpose()).map(move |r| {
+            r.map(|mut r| {
+                if offset != 0.0 {
+                    L::shift(&mut r, offset);
+                }
+                r
+            })
+        })))
+    }
+}
+
+/// The most distinct intervals (or bins) [`MedianOfIntervals`] holds.
+const MEDIAN_CAP: usize = 4096;
+
+/// The median of the intervals between rows in bounded memory. A log on a clock has few
+/// distinct intervals: while there are at most [`MEDIAN_CAP`] the count of each is kept and
+/// the median is exact, as `sort` then the element at n/2 gives it. A jittered clock has as
+/// many as rows: past the cap the intervals are counted in bins of width w = 1 µs · 2^s
+/// (bin ⌊⌊x / 1 µs⌋ / 2^s⌋), s raised (two bins merged into one) until at most [`MEDIAN_CAP`]
+/// bins remain; [`MedianOfIntervals::median`] is then the midpoint of the bin holding the
+/// element at n/2 (within w/2 of it), and [`MedianOfIntervals::refine`], given the intervals
+/// again (a second reading of the log), keeps that bin's intervals exactly and returns the
+/// exact median — unless the one bin holds more than [`MEDIAN_CAP`] distinct intervals (not
+/// a clock: a hostile log), when it stays the midpoint. The state is at most [`MEDIAN_CAP`]
+/// tree nodes whatever the log's length (the unit test checks both against the sort).
 #[derive(Default)]
 struct MedianOfIntervals {
     counts: std::collections::BTreeMap<u64, u64>,
     n: u64,
+    /// s, once binned (None: exact).
+    shift: Option<u32>,
 }
 
 impl MedianOfIntervals {
@@ -1318,21 +1467,150 @@ impl MedianOfIntervals {
         }
     }
 
-    fn push(&mut self, x: f64) {
-        *self.counts.entry(Self::key(x)).or_default() += 1;
-        self.n += 1;
+    fn unkey(k: u64) -> f64 {
+        f64::from_bits(if k >> 63 == 1 { k & !(1 << 63) } else { !k })
     }
 
-    /// The element at n/2 of the sorted intervals (NaN when there is none).
-    fn median(&self) -> f64 {
+    /// The bin of `x` at shift `s`, as an ordered key (the bin's sign bit flipped).
+    fn bin(x: f64, s: u32) -> u64 {
+        let us = (x / 1e-6).floor() as i64;
+        (us.div_euclid(1i64 << s.min(62)) as u64) ^ (1 << 63)
+    }
+
+    fn push(&mut self, x: f64) {
+        let k = match self.shift {
+            None => Self::key(x),
+            Some(s) => Self::bin(x, s),
+        };
+        *self.counts.entry(k).or_default() += 1;
+        self.n += 1;
+        if self.counts.len() > MEDIAN_CAP {
+            self.coarsen();
+        }
+    }
+
+    /// Exact → bins of 1 µs, or shift s → s + 1, until within the cap.
+    fn coarsen(&mut self) {
+        while self.counts.len() > MEDIAN_CAP {
+            let old = std::mem::take(&mut self.counts);
+            let s = match self.shift {
+                None => {
+                    for (k, c) in old {
+                        *self.counts.entry(Self::bin(Self::unkey(k), 0)).or_default() += c;
+                    }
+                    0
+                }
+                Some(s) => {
+                    for (k, c) in old {
+                        let b = ((k ^ (1 << 63)) as i64).div_euclid(2);
+                        *self.counts.entry(b as u64 ^ (1 << 63)).or_default() += c;
+                    }
+                    s + 1
+                }
+            };
+            self.shift = Some(s);
+        }
+    }
+
+    /// The key holding the element at n/2 and that element's rank among the key's.
+    fn median_key(&self) -> Option<(u64, u64)> {
         let mut rank = self.n / 2;
         for (&k, &c) in &self.counts {
             if rank < c {
-                let b = if k >> 63 == 1 { k & !(1 << 63) } else { !k };
-                return f64::from_bits(b);
+                return Some((k, rank));
             }
             rank -= c;
         }
-        f64::NAN
+        None
+    }
+
+    /// The element at n/2 of the sorted intervals, or the midpoint of its bin (NaN when there
+    /// is none).
+    fn median(&self) -> f64 {
+        match (self.median_key(), self.shift) {
+            (None, _) => f64::NAN,
+            (Some((k, _)), None) => Self::unkey(k),
+            (Some((k, _)), Some(s)) => (((k ^ (1 << 63)) as i64) as f64 + 0.5) * 1e-6 * (1u64 << s.min(62)) as f64,
+        }
+    }
+
+    /// The exact median from the same intervals read again, in any order (module docs of
+    /// [`MedianOfIntervals`]); [`MedianOfIntervals::median`] when exact already.
+    fn refine(&self, intervals: impl Iterator<Item = Result<f64>>) -> Result<f64> {
+        let (Some(s), Some((target, rank))) = (self.shift, self.median_key()) else { return Ok(self.median()) };
+        let mut exact = MedianOfIntervals::default();
+        for x in intervals {
+            let x = x?;
+            if Self::bin(x, s) == target {
+                *exact.counts.entry(Self::key(x)).or_default() += 1;
+                if exact.counts.len() > MEDIAN_CAP {
+                    return Ok(self.median());
+                }
+            }
+        }
+        let mut rank = rank;
+        for (&k, &c) in &exact.counts {
+            if rank < c {
+                return Ok(Self::unkey(k));
+            }
+            rank -= c;
+        }
+        Ok(self.median())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The oracle: sort, then the element at n/2.
+    fn sorted_median(xs: &[f64]) -> f64 {
+        let mut v = xs.to_vec();
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    }
+
+    #[test]
+    fn median_of_intervals_is_exact_on_a_clock_and_bounded_on_a_jittered_one() {
+        let fed = |xs: &[f64]| {
+            let mut m = MedianOfIntervals::default();
+            xs.iter().for_each(|&x| m.push(x));
+            m
+        };
+        let again = |xs: &[f64]| xs.iter().map(|&x| Ok(x)).collect::<Vec<Result<f64>>>().into_iter();
+        // A clock with a few distinct intervals (rounding of 1/200 s, a dropped row): exact.
+        let xs: Vec<f64> = (0..10_000).map(|i| [0.005, 0.005000000000000001, 0.004999999999999999, 0.01][i % 7 % 4]).collect();
+        let m = fed(&xs);
+        assert_eq!((m.median().to_bits(), m.shift), (sorted_median(&xs).to_bits(), None));
+        assert_eq!(m.refine(again(&xs)).unwrap().to_bits(), sorted_median(&xs).to_bits());
+        // A jittered 100 Hz clock (±200 µs uniform, a fixed LCG): as many distinct intervals
+        // as rows, held in at most MEDIAN_CAP bins of 1 µs, the median within w/2, and exact
+        // after the second reading.
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut u = || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let xs: Vec<f64> = (0..1_000_000).map(|_| 0.01 + 400e-6 * (u() - 0.5)).collect();
+        let m = fed(&xs);
+        assert!(m.counts.len() <= MEDIAN_CAP);
+        assert_eq!(m.shift, Some(0));
+        let exact = sorted_median(&xs);
+        assert!((m.median() - exact).abs() <= 0.5e-6 + 1e-15, "{} vs {exact}", m.median());
+        assert_eq!(m.refine(again(&xs)).unwrap().to_bits(), exact.to_bits());
+        // Intervals spread over seconds (an irregular clock): the bins widen, the bound holds,
+        // the second reading is exact.
+        let xs: Vec<f64> = (0..200_000).map(|_| 0.01 + 5.0 * u() * u()).collect();
+        let m = fed(&xs);
+        let s = m.shift.expect("binned");
+        let w = 1e-6 * (1u64 << s) as f64;
+        assert!(m.counts.len() <= MEDIAN_CAP && s > 0, "{} bins of {w}", m.counts.len());
+        let exact = sorted_median(&xs);
+        assert!((m.median() - exact).abs() <= 0.5 * w + 1e-12, "{} vs {exact}, w {w}", m.median());
+        assert_eq!(m.refine(again(&xs)).unwrap().to_bits(), exact.to_bits());
+        // A bin with more distinct intervals than the cap (no clock does that): the midpoint.
+        let xs: Vec<f64> = (0..20_000).map(|i| 0.01 + 1e-10 * i as f64).chain((0..20_000).map(|i| i as f64 * 1e-3)).collect();
+        let m = fed(&xs);
+        assert_eq!(m.refine(again(&xs)).unwrap().to_bits(), m.median().to_bits());
     }
 }
