@@ -376,3 +376,85 @@ fn diagnostic_scale_estimate_by_error_group() {
         }
     }
 }
+
+/// Diagnostic (prints, asserts nothing): the 2 h check's NEES against time, in 300 s bins —
+/// the mean over runs and epochs, the smallest and largest epoch mean, the share of epochs
+/// below / above the 99 % interval; the heading NEES (1 dof, (δψ)²/σ²_ψ) and the horizontal
+/// RMS error against the mean σ. `DIAG_TRUTH_IMU` changes the simulated IMU only (the filter
+/// keeps the scenario's): `matched` = what the filter assumes (one Markov process of σ² = b² +
+/// σ_m² and the Markov time per axis, no scale factors), `markov` = the same with the scale
+/// factors kept, `noscale` = the scenario's without its scale factors. `DIAG_FILTER_IMU=matched`
+/// makes the scenario itself (truth and filter) the matched IMU. `DIAG_RUNS` (32),
+/// `DIAG_LAYOUT=without` (no calibration states), `DIAG_T` the duration.
+#[test]
+#[ignore = "diagnostic printout"]
+fn diagnostic_nees_profile() {
+    use auvnav::ins::imu_model::Triad;
+    let mut sc = match std::env::var("DIAG_T").ok().and_then(|s| s.parse().ok()) {
+        Some(t) => short(t),
+        None => scenario(),
+    };
+    if std::env::var("DIAG_LAYOUT").as_deref() == Ok("without") {
+        sc.filter.layout = layout(&["nav", "gyro_bias", "dvl_offset", "dvl_drift_angle", "accel_bias"]);
+        sc.filter.states = sc.filter.layout.size;
+        sc.filter.misalignment_sigma = 0.0;
+    }
+    let markov = |t: Triad| Triad { bias: 0.0, markov_sigma: (t.bias * t.bias + t.markov_sigma * t.markov_sigma).sqrt(), ..t };
+    let noscale = |t: Triad| Triad { scale_factor: 0.0, ..t };
+    if std::env::var("DIAG_FILTER_IMU").as_deref() == Ok("matched") {
+        sc.imu.gyro = noscale(markov(sc.imu.gyro));
+        sc.imu.accel = noscale(markov(sc.imu.accel));
+    }
+    let mut imu = sc.imu;
+    match std::env::var("DIAG_TRUTH_IMU").as_deref() {
+        Ok("matched") => (imu.gyro, imu.accel) = (noscale(markov(imu.gyro)), noscale(markov(imu.accel))),
+        Ok("markov") => (imu.gyro, imu.accel) = (markov(imu.gyro), markov(imu.accel)),
+        Ok("noscale") => (imu.gyro, imu.accel) = (noscale(imu.gyro), noscale(imu.accel)),
+        _ => {}
+    }
+    let count: u64 = std::env::var("DIAG_RUNS").ok().and_then(|s| s.parse().ok()).unwrap_or(32);
+    let tr = truth(&sc);
+    let opt = RunOptions { keep_rows: true, truth_imu: Some(imu), ..RunOptions::default() };
+    let rs: Vec<RunResult> = (0..count).into_par_iter().map(|i| run_once(&sc, &tr, FilterKind::Joseph, 2026, i, &opt).expect("run")).collect();
+    let (mean, lo, hi) = nees_profile(&rs);
+    let r = rs.len() as f64;
+    let n = mean.len();
+    let wrap = |a: f64| (a + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI) - std::f64::consts::PI;
+    println!("{count} runs, 99 % interval of one epoch's mean NEES [{lo:.3}, {hi:.3}]; heading NEES interval [{:.3}, {:.3}]", chi2_quantile(0.005, count as usize) / r, chi2_quantile(0.995, count as usize) / r);
+    println!("   bin (s) | mean NEES | min..max epoch mean | below | above | heading NEES | RMS horiz. err | mean σ_h (m) | DVL pings used");
+    let bin = 300;
+    for b0 in (0..n).step_by(bin) {
+        let ks = b0..(b0 + bin).min(n);
+        let m: Vec<f64> = ks.clone().map(|k| mean[k]).collect();
+        let avg = m.iter().sum::<f64>() / m.len() as f64;
+        let below = m.iter().filter(|&&x| x < lo).count() as f64 / m.len() as f64;
+        let above = m.iter().filter(|&&x| x > hi).count() as f64 / m.len() as f64;
+        let (mut hn, mut e2, mut s2, mut used) = (0.0, 0.0, 0.0, 0usize);
+        for k in ks.clone() {
+            for x in &rs {
+                let row = &x.rows[k];
+                hn += wrap(row.est_euler.0 - row.true_euler.0).powi(2) / row.var_heading;
+                e2 += row.out.err_n.powi(2) + row.out.err_e.powi(2);
+                s2 += row.out.var_n + row.out.var_e;
+                used += (row.out.status == auvnav::sim::closed_loop::Status::Updated) as usize;
+            }
+        }
+        let c = (m.len() as f64) * r;
+        println!(
+            "{:>5}–{:<5} | {avg:9.3} | {:6.3}..{:<6.3} | {:4.0} % | {:4.0} % | {:12.3} | {:14.2} | {:12.2} | {:.0} %",
+            rs[0].epochs[ks.start].t,
+            rs[0].epochs[ks.end - 1].t,
+            m.iter().cloned().fold(f64::INFINITY, f64::min),
+            m.iter().cloned().fold(0.0, f64::max),
+            below * 100.0,
+            above * 100.0,
+            hn / c,
+            (e2 / c).sqrt(),
+            (s2 / c).sqrt(),
+            used as f64 / c * 100.0
+        );
+    }
+    let skip = 60;
+    let inside = mean[skip..].iter().filter(|&&m| m >= lo && m <= hi).count() as f64 / (n - skip) as f64;
+    println!("after the first minute: mean NEES {:.3}, {:.1} % of epochs inside", mean[skip..].iter().sum::<f64>() / (n - skip) as f64, inside * 100.0);
+}
