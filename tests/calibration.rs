@@ -404,8 +404,8 @@ fn diagnostic_scale_estimate_by_error_group() {
 
 /// Diagnostic (prints, asserts nothing): the 2 h check's NEES against time, in 300 s bins —
 /// the mean over runs and epochs, the smallest and largest epoch mean, the share of epochs
-/// below / above the 99 % interval; the heading NEES (1 dof, (δψ)²/σ²_ψ) and the horizontal
-/// RMS error against the mean σ. `DIAG_TRUTH_IMU` changes the simulated IMU only (the filter
+/// below / above the 99 % interval; the heading NEES (1 dof, (δψ)²/σ²_ψ), the RMS heading
+/// error and the mean σ_ψ, and the horizontal RMS error against the mean σ. `DIAG_TRUTH_IMU` changes the simulated IMU only (the filter
 /// keeps the scenario's): `matched` = what the filter assumes (one Markov process of σ² = b² +
 /// σ_m² and the Markov time per axis, no scale factors), `markov` = the same with the scale
 /// factors kept, `noscale` = the scenario's without its scale factors. `DIAG_FILTER_IMU=matched`
