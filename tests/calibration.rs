@@ -220,13 +220,29 @@ fn issue_check_two_hours_with_the_outage() {
 /// same runs and criteria as the yaw misalignment's in [`issue_check_two_hours_with_the_outage`]).
 /// **It fails**: Σ(e/σ)² 50.0 (inside [15.1, 56.3]) and 59 % within 1σ, but 26 of 32 runs
 /// (81 %) within 2σ — six runs beyond 2σ, where N(0, 1) gives 1.5 on average (P(≥ 6) ≈ 0.3 %).
-/// Not investigated (docs/calibration.md, "The 2 h check's NEES").
+/// The worst runs are those with the largest drawn truths (|δC| 0.49–0.79 %), whose estimates
+/// stay near zero or move the wrong way by ≈ 0.1 % (σ 0.94 of the prior: barely learned);
+/// docs/calibration.md, "The 2 h check's NEES". About 1 min (32 runs).
 #[test]
-#[ignore = "fails: DVL scale 26/32 runs within 2σ (85 % required); about 2 min"]
+#[ignore = "fails: DVL scale 26/32 runs within 2σ (85 % required); about 1 min"]
 fn issue_check_two_hours_dvl_scale() {
-    let f = monte_carlo(bias_as_the_filter_models_it(scenario()), 32);
-    let (lo, hi) = f.chi2;
-    let (s2, in1, in2, _) = f.get("dvl_scale");
+    let rs = runs(&bias_as_the_filter_models_it(scenario()), 32);
+    let (lo, hi) = (chi2_quantile(0.005, 32), chi2_quantile(0.995, 32));
+    // (truth, estimate − truth, σ) of each run, %; the worst printed.
+    let mut e: Vec<(f64, f64, f64)> = rs
+        .iter()
+        .map(|r| {
+            let c = r.calibration.as_ref().expect("named layout").iter().find(|c| c.name == "dvl_scale").copied().expect("estimated");
+            (r.true_dvl.2 * 100.0, c.value - r.true_dvl.2 * 100.0, c.sigma)
+        })
+        .collect();
+    e.sort_by(|a, b| (b.1 / b.2).abs().total_cmp(&(a.1 / a.2).abs()));
+    for (t, d, sg) in e.iter().take(8) {
+        println!("DVL scale: truth {t:+.3} %, error {d:+.3} %, σ {sg:.3} %, e/σ {:+.2}", d / sg);
+    }
+    let s2: f64 = e.iter().map(|x| (x.1 / x.2).powi(2)).sum();
+    let frac = |k: f64| e.iter().filter(|x| x.1.abs() <= k * x.2).count() as f64 / e.len() as f64;
+    let (in1, in2) = (frac(1.0), frac(2.0));
     assert!(s2 >= lo && s2 <= hi && in1 >= 0.45 && in2 >= 0.85, "DVL scale: Σ(e/σ)² {s2:.1} (interval [{lo:.1}, {hi:.1}]), {in1:.2} within 1σ, {in2:.2} within 2σ");
 }
 
