@@ -1,7 +1,7 @@
 //! Peak memory of the RTS smoother's epoch store on a 24 h mission with 1 Hz aiding
 //! (docs/smoother.md): a vehicle at rest at 30°N with a navigation-grade IMU at 100 Hz and a
-//! DVL at 1 Hz (86 400 filter epochs, 16 error states), smoothing on with the default 256 MiB
-//! in-memory budget. Prints the store's statistics and the process's peak resident set
+//! DVL at 1 Hz (86 400 filter epochs, 16 error states), smoothing on with the default
+//! in-memory budget (auvnav::nav::smoothing::DEFAULT_MEMORY_BYTES, 64 MiB). Prints the store's statistics and the process's peak resident set
 //! (VmHWM, Linux) before and after the backward pass.
 //!
 //! Run: `cargo run --release --example smoother_memory [HOURS] [BUDGET_MIB]`.
@@ -22,7 +22,7 @@ fn peak_rss_mib() -> f64 {
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().collect();
     let hours: f64 = args.get(1).map_or(Ok(24.0), |s| s.parse())?;
-    let budget_mib: usize = args.get(2).map_or(Ok(256), |s| s.parse())?;
+    let budget_mib: usize = args.get(2).map_or(Ok(auvnav::nav::smoothing::DEFAULT_MEMORY_BYTES >> 20), |s| s.parse())?;
     let dvl = DvlModel {
         interval: 1.0, offset_sigma: 0.003, offset_time: 300.0, drift_sigma: 1e-3, drift_time: 300.0,
         scale_sigma: 0.002, noise_sigma: 0.01, lever_arm: [0.0; 3], misalignment: [0.0; 3],

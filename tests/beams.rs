@@ -256,3 +256,334 @@ fn process_configuration_refuses_simulation_beam_keys() {
     let e = run_logs(&setup, |_, _, _| {}).unwrap_err().to_string();
     assert!(e.contains("dvl.csv") && e.contains("dvl.beams.count"), "{e}");
 }
+
+/// The computed state for a true state and an error x (the filter's convention, as the unit
+/// test of crate::aiding::beams: v̂ = v + δv, Ĉ_b^n = (I − [φ×]) C_b^n).
+fn perturbed(truth: &auvnav::ins::NavState, x: &[f64; 13]) -> auvnav::ins::NavState {
+    use auvnav::ins::error_model::idx;
+    let phi = Vector3::new(x[idx::PHI_E], x[idx::PHI_N], x[idx::PHI_U]);
+    let vel = truth.vel + Vector3::new(x[idx::VE], x[idx::VN], 0.0);
+    auvnav::ins::NavState { vel, c_bn: auvnav::ins::rot_exp(&(-phi)) * truth.c_bn, ..*truth }
+}
+
+/// The per-beam water-track H (crate::aiding::beams, "Water track") against central
+/// differences of the nonlinear prediction: the measurement is made from the truth with a
+/// current c (each beam u_i · v′ of the head's velocity through the water), the prediction at
+/// a state perturbed along each error direction — velocity, attitude, the DVL errors through
+/// the corrections, and the current through ĉ = c + δc (the state is ĉ − c). Both treatments
+/// of the vertical, two attitudes and currents; with ĉ = c the innovation is zero.
+#[test]
+fn water_beam_jacobian_matches_finite_differences() {
+    use auvnav::aiding::beams::{apply_dvl_errors, current_columns, water_beam_innovation, Vertical};
+    use auvnav::earth::Wgs84;
+    use auvnav::ins::corrections::Corrections;
+    use auvnav::ins::error_model::idx;
+    use nalgebra::Vector2;
+    let lever = Vector3::new(0.3, 1.2, -0.4);
+    let w = Vector3::new(0.01, -0.02, 0.05);
+    let dirs: Vec<Vector3<f64>> = beams("angle = \"30 deg\"\nazimuth = \"10 deg\"").directions_d();
+    for (psi, pitch, roll, vel, cur, corr) in [
+        (0.4, 0.05, -0.1, Vector3::new(0.8, 1.3, 0.05), Vector2::new(0.25, -0.15), Corrections { dvl_offset: 0.01, drift_angle: 0.02, scale: 0.003, ..Default::default() }),
+        (-2.0, -0.2, 0.3, Vector3::new(-1.5, 0.2, -0.1), Vector2::new(-0.4, 0.3), Corrections::default()),
+    ] {
+        let truth = auvnav::ins::NavState { lat: 0.7, lon: 0.1, h: -2500.0, vel, c_bn: auvnav::ins::dcm_from_euler(psi, pitch, roll) };
+        // The measurement, independently of the code under test: the head's velocity through the
+        // water, the DVL errors applied forwards, projected on each beam.
+        let c_nb = truth.c_bn.transpose();
+        let w_eb = w - c_nb * auvnav::ins::earth_rate_n(&Wgs84, truth.lat);
+        let v_head = c_nb * (vel - Vector3::new(cur.x, cur.y, 0.0)) + w_eb.cross(&lever);
+        let vp = apply_dvl_errors(&v_head, corr.dvl_offset, corr.drift_angle, corr.scale);
+        // Three beams of four: the case the per-beam water track is for.
+        let locked: Vec<(Vector3<f64>, f64)> = dirs.iter().take(3).map(|u| (*u, u.dot(&vp))).collect();
+        for vertical in [Vertical::Inflate(0.0), Vertical::Eliminate] {
+            let m = water_beam_innovation(&Wgs84, &truth, &locked, &corr, &cur, &w, &lever, 0.01, vertical).unwrap();
+            assert!(m.z.norm() < 1e-12, "{}", m.z);
+            let hc = current_columns(&m);
+            let z = |x: &[f64; 13], dc: Vector2<f64>| {
+                let c = Corrections { dvl_offset: corr.dvl_offset - x[idx::DVL_OFFSET], drift_angle: corr.drift_angle - x[idx::DRIFT_ANGLE], scale: corr.scale - x[idx::SCALE], ..corr };
+                water_beam_innovation(&Wgs84, &perturbed(&truth, x), &locked, &c, &(cur + dc), &w, &lever, 0.01, vertical).unwrap().z
+            };
+            let step = 1e-6;
+            for jx in [idx::VE, idx::VN, idx::PHI_E, idx::PHI_N, idx::PHI_U, idx::DVL_OFFSET, idx::DRIFT_ANGLE, idx::SCALE] {
+                let mut x = [0.0; 13];
+                x[jx] = step;
+                let mut xm = [0.0; 13];
+                xm[jx] = -step;
+                let fd = (z(&x, Vector2::zeros()) - z(&xm, Vector2::zeros())) / (2.0 * step);
+                for i in 0..m.z.len() {
+                    assert!((fd[i] - m.h[(i, jx)]).abs() < 1e-7, "state {jx} beam {i}: FD {} vs H {}", fd[i], m.h[(i, jx)]);
+                }
+            }
+            for j in 0..2 {
+                let mut dc = Vector2::zeros();
+                dc[j] = step;
+                let fd = (z(&[0.0; 13], dc) - z(&[0.0; 13], -dc)) / (2.0 * step);
+                for i in 0..m.z.len() {
+                    assert!((fd[i] - hc[(i, j)]).abs() < 1e-7, "current {j} beam {i}: FD {} vs H {}", fd[i], hc[(i, j)]);
+                    assert!(hc[(i, j)].abs() > 1e-3, "the current enters every beam");
+                }
+            }
+        }
+    }
+}
+
+/// A water-track test mission for the per-beam water track, short: 5 min of bottom track
+/// 150 m above a 3000 m seabed, a 5 min climb to 2500 m (water track from 2800 m up), 15 min of
+/// water track with a 90° turn. Every beam loses lock on 20 % of the pings, and beams 2 and 4
+/// are lost together over [700 s, 1300 s] (water track): about a third of the water-track pings
+/// have fewer than three beams. Current 0.2 m/s east, −0.1 m/s north with a Gauss–Markov part
+/// (σ 0.1 m/s, τ 48 h: the filter's model). Navigation-grade IMU at 20 Hz.
+const WATER_BEAMS: &str = r#"
+description = "per-beam water track test"
+earth = "wgs84"
+
+[trajectory]
+latitude = "20 deg"
+longitude = "-40 deg"
+depth = "2850 m"
+heading = "30 deg"
+speed = "2 m/s"
+coordinated_turns = true
+ramp = "10 s"
+
+[[trajectory.segment]]
+type = "straight"
+duration = "300 s"
+[[trajectory.segment]]
+type = "depth"
+to = "2500 m"
+duration = "300 s"
+[[trajectory.segment]]
+type = "straight"
+duration = "400 s"
+[[trajectory.segment]]
+type = "turn"
+angle = "90 deg"
+rate = "2 deg/s"
+[[trajectory.segment]]
+type = "straight"
+duration = "455 s"
+
+[imu]
+grade = "navigation-grade"
+rate = "20 Hz"
+
+[dvl]
+interval = "1 s"
+offset_sigma = "0.003 m/s"
+offset_correlation_time = "5 min"
+drift_angle_sigma = "0.05 deg"
+drift_angle_correlation_time = "5 min"
+scale_factor_sigma = "0.002"
+noise_sigma = "0.01 m/s"
+seabed_depth = "3000 m"
+max_altitude = "200 m"
+
+[dvl.beams]
+angle = "30 deg"
+sigma = "0.01 m/s"
+per_beam = true
+loss_probability = "20 %"
+
+[[dvl.beams.outage]]
+beams = [2, 4]
+start = "700 s"
+end = "1300 s"
+
+[dvl.water_track]
+noise_sigma = "0.03 m/s"
+
+[current]
+east = "0.2 m/s"
+north = "-0.1 m/s"
+markov_sigma = "0.1 m/s"
+markov_time = "48 h"
+
+[depth_sensor]
+bias = "0.05 m"
+noise = "0.02 m"
+interval = "1 s"
+
+[initial]
+position = "1 m"
+velocity = "0.05 m/s"
+attitude = "0.005 deg"
+heading = "0.05 deg"
+
+[filter]
+kind = "joseph"
+discretisation = "van-loan"
+states = ["nav", "gyro_bias", "dvl_offset", "dvl_drift_angle", "dvl_scale", "current"]
+
+[filter.current]
+sigma = "0.1 m/s"
+correlation_time = "48 h"
+"#;
+
+/// Monte Carlo, 32 paired runs of [`WATER_BEAMS`] with per-beam water track and with the
+/// water-track pings of fewer than three beams dropped (the DVL's random numbers do not depend
+/// on the choice). Oracles: the simulated truth (RMS horizontal error over the water-track
+/// epochs: per-beam below dropping) and χ² intervals: over the water-track epochs the mean
+/// position NEES over runs (2 dof: χ²₆₄/32, 99 % interval [1.27, 2.91] per epoch) averaged
+/// within 2 ± 0.4, and the per-beam NIS per degree of freedom (k − 1 for k beams, the vertical
+/// eliminated) within 1 ± 0.1 over the water-track per-beam updates (thousands: standard error
+/// < 3 %).
+#[test]
+fn per_beam_water_track_beats_dropping_and_is_consistent() {
+    let runs = 32u64;
+    let mut rms = [0.0f64; 2];
+    let mut counts = [(0u64, 0u64, 0u64, 0u64); 2];
+    let (mut nees_mean, mut nis_sum, mut k_sum, mut n_beam) = (0.0, 0.0, 0.0, 0u64);
+    for (m, per_beam) in [true, false].into_iter().enumerate() {
+        let text = WATER_BEAMS.replace("per_beam = true", &format!("per_beam = {per_beam}"));
+        let sc = Scenario::from_str(&text, "water-beams").unwrap();
+        let truth = closed_loop::truth(&sc);
+        let (mut ms, mut count) = (0.0, 0usize);
+        let mut nees = vec![0.0; sc.epochs];
+        let mut water_epochs = vec![false; sc.epochs];
+        for run in 0..runs {
+            let r = closed_loop::run_once(&sc, &truth, FilterKind::Joseph, 9, run, &RunOptions::default()).unwrap();
+            let c = &r.counts;
+            counts[m].0 += c.beam_pings;
+            counts[m].1 += c.beam_updates;
+            counts[m].2 += c.beam_dropped;
+            counts[m].3 += c.water_updates;
+            for (k, cur) in r.current.iter().enumerate() {
+                // Water track: the trajectory decides (above 2800 m), the same in every run.
+                if cur.t > 600.0 {
+                    water_epochs[k] = true;
+                }
+            }
+            for (k, e) in r.epochs.iter().enumerate() {
+                nees[k] += e.nees / runs as f64;
+                if !water_epochs[k] {
+                    continue;
+                }
+                ms += e.err_n * e.err_n + e.err_e * e.err_e;
+                count += 1;
+                if per_beam && e.beams_used > 1 && e.beam_nis.is_finite() {
+                    nis_sum += e.beam_nis;
+                    k_sum += (e.beams_used - 1) as f64;
+                    n_beam += 1;
+                }
+            }
+        }
+        rms[m] = (ms / count as f64).sqrt();
+        if per_beam {
+            let w: Vec<f64> = (0..sc.epochs).filter(|&k| water_epochs[k]).map(|k| nees[k]).collect();
+            nees_mean = w.iter().sum::<f64>() / w.len() as f64;
+        }
+    }
+    let nis = nis_sum / k_sum;
+    println!(
+        "water track, 32 runs: RMS over the water-track epochs per-beam {:.3} m, dropping {:.3} m; NEES mean (per-beam) {nees_mean:.3}; per-beam NIS / dof {nis:.3} over {n_beam} updates; (pings with < 3 beams, per-beam updates, dropped, water-track updates) per-beam {:?}, dropping {:?}",
+        rms[0], rms[1], counts[0], counts[1]
+    );
+    assert_eq!(counts[0].0, counts[1].0, "the same pings lack beams in both modes");
+    assert!(counts[0].1 > 0 && counts[1].1 == 0 && counts[1].2 == counts[1].0, "{counts:?}");
+    assert!(counts[0].3 > counts[1].3, "per-beam water-track pings count among the water-track updates: {counts:?}");
+    assert!(rms[0] < rms[1], "per-beam RMS {} m not below dropping {} m", rms[0], rms[1]);
+    assert!((nees_mean - 2.0).abs() < 0.4, "NEES {nees_mean}");
+    assert!(n_beam > 1000 && (nis - 1.0).abs() < 0.1, "NIS per degree of freedom {nis} over {n_beam}");
+}
+
+/// The CSV log path of the per-beam water track: the example logs with a water-track leg
+/// (150 s … 360 s, `track = water`, a constant current c = (0.3, −0.2) m/s: each velocity is
+/// v − C_n^b c, the truth's attitude), and over 250 s … 330 s the DVL's velocity blanked
+/// (valid = 0) with beams 1 and 2 only, u_i · (v − C_n^b c) plus white noise (the geometry of
+/// examples/make_logs.rs). With `[dvl.beams]` those rows are water-track per-beam updates,
+/// counted so (navigator and log accounting); with `per_beam = false` they are pings without
+/// bottom lock. Oracle: examples/logs/truth.csv — the largest horizontal error over the
+/// blanked stretch is smaller with the per-beam update; every row is accounted for.
+#[test]
+fn csv_water_rows_with_blanked_beams_are_used_beam_by_beam() {
+    use rand::SeedableRng;
+    use rand_distr::{Distribution, Normal};
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("beams-water-logs");
+    std::fs::create_dir_all(&dir).unwrap();
+    let src = root().join("examples/logs");
+    for f in ["imu.csv", "depth.csv"] {
+        std::fs::copy(src.join(f), dir.join(f)).unwrap();
+    }
+    let (c_e, c_n) = (0.3, -0.2);
+    let geometry = "angle = \"30 deg\"\nlayout = \"sequential\"\nazimuth = \"45 deg\"";
+    let dirs = beams(geometry).directions_d();
+    let truth_rows = table(&src.join("truth.csv"));
+    let key = |t: f64| (t * 100.0).round() as i64;
+    let att: HashMap<i64, (f64, f64, f64)> = truth_rows
+        .iter()
+        .map(|r| (key(r["time_s"].parse().unwrap()), (r["heading_deg"].parse::<f64>().unwrap().to_radians(), r["pitch_deg"].parse::<f64>().unwrap().to_radians(), r["roll_deg"].parse::<f64>().unwrap().to_radians())))
+        .collect();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+    let noise = Normal::new(0.0, 0.02).unwrap();
+    let mut text = String::from("# frame = rfu\n# velocity_unit = m/s\ntime_s,vx,vy,vz,valid,track,beam1,beam2,beam3,beam4\n");
+    let (mut blanked, mut water_rows) = (0u64, 0u64);
+    for l in std::fs::read_to_string(src.join("dvl.csv")).unwrap().lines().filter(|l| !l.starts_with('#')).skip(1) {
+        let x: Vec<&str> = l.split(',').collect();
+        let t: f64 = x[0].parse().unwrap();
+        if !(150.0..360.0).contains(&t) {
+            text += &format!("{},{},{},{},{},bottom,,,,\n", x[0], x[1], x[2], x[3], x[4]);
+            continue;
+        }
+        water_rows += 1;
+        if x[4] != "1" {
+            text += &format!("{},,,,0,water,,,,\n", x[0]);
+            continue;
+        }
+        let (h, p, r) = att[&key(t)];
+        let c_bn = auvnav::ins::dcm_from_euler(h, p, r);
+        let v = Vector3::new(x[1].parse().unwrap(), x[2].parse().unwrap(), x[3].parse::<f64>().unwrap());
+        let w = v - c_bn.transpose() * Vector3::new(c_e, c_n, 0.0);
+        if (250.0..330.0).contains(&t) {
+            blanked += 1;
+            let b: Vec<f64> = dirs.iter().take(2).map(|u| u.dot(&w) + noise.sample(&mut rng)).collect();
+            text += &format!("{},,,,0,water,{:.5},{:.5},,\n", x[0], b[0], b[1]);
+        } else {
+            let w = w + Vector3::from_fn(|_, _| noise.sample(&mut rng));
+            text += &format!("{},{:.5},{:.5},{:.5},1,water,,,,\n", x[0], w.x, w.y, w.z);
+        }
+    }
+    std::fs::write(dir.join("dvl.csv"), text).unwrap();
+    assert!(blanked >= 70, "{blanked}");
+    let base = std::fs::read_to_string(src.join("config.toml")).unwrap();
+    let base = base.replace("[depth_sensor]", "[dvl.water_track]\nnoise_sigma = \"0.025 m/s\"\n\n[depth_sensor]")
+        + "states = [\"nav\", \"gyro_bias\", \"dvl_offset\", \"dvl_drift_angle\", \"dvl_scale\", \"current\"]\n\n[filter.current]\nsigma = \"0.5 m/s\"\ncorrelation_time = \"6 h\"\n";
+    let truth: HashMap<i64, (f64, f64)> = truth_rows.iter().map(|r| (key(r["time_s"].parse().unwrap()), (r["lat_deg"].parse().unwrap(), r["lon_deg"].parse().unwrap()))).collect();
+    let mut worst = [0.0f64; 2];
+    let mut no_lock = [0u64; 2];
+    for (m, per_beam) in [true, false].into_iter().enumerate() {
+        let text = base.replace("[dvl.water_track]", &format!("[dvl.beams]\n{geometry}\nper_beam = {per_beam}\n\n[dvl.water_track]"));
+        let cfg = LogsConfig::from_str(&text, "water-beams.toml").unwrap();
+        let setup = cfg.resolve(&dir).unwrap();
+        let mut err_max: f64 = 0.0;
+        let run = run_logs(&setup, |rec, nav, _| {
+            let (Some(rec), Some(s)) = (rec, nav.nav_state()) else { return };
+            if !(250.0..330.0).contains(&rec.t) {
+                return;
+            }
+            if let Some(&(lat, lon)) = truth.get(&key(rec.t)) {
+                let dn = (s.lat.to_degrees() - lat).to_radians() * 6_351_000.0 * 1.0023;
+                let de = (s.lon.to_degrees() - lon).to_radians() * 6_383_000.0 * lat.to_radians().cos();
+                err_max = err_max.max(dn.hypot(de));
+            }
+        })
+        .unwrap();
+        worst[m] = err_max;
+        assert!(run.dvl.balanced(), "{:?}", run.dvl);
+        let c = run.navigator.counts();
+        let wt_rejected: u64 = run.dvl_water.rejected.values().sum::<u64>();
+        assert_eq!(run.dvl_water.used + wt_rejected, run.dvl_water.rows, "{:?}", run.dvl_water);
+        assert_eq!(run.dvl_water.rows, water_rows, "{:?}", run.dvl_water);
+        no_lock[m] = run.dvl_water.rejected.get("invalid (no bottom lock)").copied().unwrap_or(0);
+        if per_beam {
+            assert_eq!(c.dvl_water_beam_updated, run.dvl_per_beam, "{c:?}");
+            assert_eq!(c.dvl_beam_updated + c.dvl_beam_forced + c.dvl_beam_rejected + c.dvl_beam_failed, blanked, "{c:?}");
+            assert!(run.dvl_per_beam as f64 >= 0.95 * blanked as f64, "{} of {blanked}", run.dvl_per_beam);
+        } else {
+            assert_eq!((run.dvl_per_beam, c.dvl_water_beam_updated), (0, 0));
+        }
+    }
+    assert_eq!(no_lock[1], no_lock[0] + blanked, "{no_lock:?}");
+    println!("water track, largest error over the blanked stretch: per-beam {:.3} m, dropped {:.3} m", worst[0], worst[1]);
+    assert!(worst[0] < worst[1], "{worst:?}");
+}

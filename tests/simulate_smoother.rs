@@ -72,3 +72,66 @@ fn a_spilling_store_gives_the_same_smoothed_run() {
         assert_eq!(x.var_e.to_bits(), y.var_e.to_bits());
     }
 }
+
+fn table(p: &std::path::Path) -> Vec<std::collections::HashMap<String, String>> {
+    let mut r = csv::Reader::from_path(p).unwrap();
+    let h: Vec<String> = r.headers().unwrap().iter().map(String::from).collect();
+    r.records().map(|x| h.iter().cloned().zip(x.unwrap().iter().map(String::from)).collect()).collect()
+}
+
+/// `auvnav simulate --smooth` writes run 0's smoothed track: `track_smoothed.csv` (one row per
+/// nav.csv row), the smoothed line in `track.geojson` and `track.svg`; without `--smooth`
+/// only the truth and the estimate are in the GeoJSON. Oracles: nav.csv of the same run — the
+/// smoothed position minus the true one, converted to metres independently (a sphere of
+/// radius 6 371 km: within 1 % of the ellipsoid's radii), is the printed smoothed error; and at the last epoch,
+/// which has no later data, the smoothed position is the forward estimate (RTS).
+#[test]
+fn simulate_smooth_writes_the_smoothed_track_in_every_output() {
+    let base = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("simulate-smooth-outputs");
+    let _ = std::fs::remove_dir_all(&base);
+    let run = |smooth: bool| {
+        let out = base.join(if smooth { "on" } else { "off" });
+        let mut args = vec!["simulate", "scenarios/dvl-outage.toml", "--runs", "2", "--out", out.to_str().unwrap()];
+        if smooth {
+            args.push("--smooth");
+        }
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_auvnav")).args(&args).output().unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        out
+    };
+    let on = run(true);
+    let nav = table(&on.join("nav.csv"));
+    let sm = table(&on.join("track_smoothed.csv"));
+    assert_eq!(nav.len(), sm.len());
+    let f = |r: &std::collections::HashMap<String, String>, k: &str| r[k].parse::<f64>().unwrap();
+    let r_earth = 6_371_000.0f64;
+    let mut checked = 0;
+    for (n, s) in nav.iter().zip(&sm) {
+        assert_eq!(n["time_s"], s["time_s"]);
+        if s["lat_smoothed_deg"].is_empty() {
+            continue;
+        }
+        let lat = f(n, "lat_true_deg").to_radians();
+        let dn = (f(s, "lat_smoothed_deg") - f(n, "lat_true_deg")).to_radians() * r_earth;
+        let de = (f(s, "lon_smoothed_deg") - f(n, "lon_true_deg")).to_radians() * r_earth * lat.cos();
+        // Degrees printed to 1e-9 (0.1 mm); the sphere within 1 % of the ellipsoid.
+        assert!((dn - f(s, "err_north_m")).abs() < 0.01 * f(s, "err_north_m").abs() + 2e-4, "{dn} vs {}", s["err_north_m"]);
+        assert!((de - f(s, "err_east_m")).abs() < 0.01 * f(s, "err_east_m").abs() + 2e-4, "{de} vs {}", s["err_east_m"]);
+        checked += 1;
+    }
+    assert!(checked > nav.len() / 2, "{checked} of {}", nav.len());
+    let (ln, ls) = (nav.last().unwrap(), sm.last().unwrap());
+    assert!((f(ln, "lat_est_deg") - f(ls, "lat_smoothed_deg")).abs() < 2e-9 && (f(ln, "lon_est_deg") - f(ls, "lon_smoothed_deg")).abs() < 2e-9, "{ln:?} {ls:?}");
+    let names = |dir: &std::path::Path| -> Vec<String> {
+        let g: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("track.geojson")).unwrap()).unwrap();
+        g["features"].as_array().unwrap().iter().map(|x| x["properties"]["name"].as_str().unwrap().to_string()).collect()
+    };
+    assert_eq!(names(&on), ["truth", "SINS/DVL estimate", "SINS/DVL smoothed (RTS)"]);
+    assert!(std::fs::read_to_string(on.join("track.svg")).unwrap().contains("RTS smoothed"));
+    let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(on.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["smoothed"]["track_file"], "track_smoothed.csv");
+    let off = run(false);
+    assert_eq!(names(&off), ["truth", "SINS/DVL estimate"]);
+    assert!(!off.join("track_smoothed.csv").exists());
+    assert!(!std::fs::read_to_string(off.join("track.svg")).unwrap().contains("RTS smoothed"));
+}

@@ -90,12 +90,33 @@
 //! R = σ_b² I + σ_U² a aᵀ (σ_U = `vertical_sigma`, or the formula above) for a vertical channel
 //! whose error is white at the ping interval.
 //!
+//! ## Water track
+//! A water-tracking DVL (crate::aiding::dvl, "Water track") measures each beam against the
+//! water layer: m_i = u_i · v′ with v the head's velocity through the water, C_n^b (v^n − c)
+//! + ω_eb^b × l (c = (c_E, c_N, 0) the ocean current). The prediction is the bottom-track one
+//! at the velocity through the water, v̂^n − ĉ ([`water_beam_innovation`]): the velocity,
+//! attitude and DVL-error rows above are evaluated there (the attitude row's [v^n×] becomes
+//! [(v^n − c)×]), and since v^n and c enter only as v^n − c,
+//!
+//!   H_i\[δc_E, δc_N\] = −H_i\[δV_E, δV_N\] = −(g_iᵀ C_n^b)_{E,N}
+//!
+//! ([`current_columns`]; the beam direction row times −C on the current states, as the
+//! three-dimensional water-track H is −I there), with δc = ĉ − c the current states
+//! (crate::nav::layout, "Ocean current"). The vertical is eliminated or inflated as for bottom
+//! track (the current is horizontal: a_i is unchanged), and a water-track beam's 1σ is the
+//! water track's `noise_sigma` (the same σ_w per beam as per axis of a water-track velocity:
+//! a model choice; the simulation draws the beams with it). The test
+//! `water_beam_jacobian_matches_finite_differences` (tests/beams.rs) differentiates the
+//! prediction along every state, the current's included.
+//!
 //! ## When per-beam updates apply
 //! With `min_beams_for_3d` (default 3) or more beams locked the DVL's own velocity (a 3- or
 //! 4-beam solution) is used as before; with at least one but fewer, and `per_beam = true`
 //! (default), the locked beams make one per-beam update (crate::nav::Navigator::dvl_beams);
 //! with `per_beam = false` such a ping is dropped (no bottom lock), the behaviour without
-//! this module. Every ping is counted either way (crate::nav::AidCounts).
+//! this module. Every ping is counted either way (crate::nav::AidCounts). The same holds in
+//! water track (crate::nav::Navigator::dvl_water_beams, counted among the per-beam pings and
+//! in `dvl_water_beam_updated`).
 
 use crate::aiding::depth::DepthModel;
 use crate::earth::EarthModel;
@@ -482,6 +503,32 @@ pub fn beam_innovation(
             Some(BeamMeasurement { z: q.transpose() * z, h: q.transpose() * h, r: DMatrix::identity(k - 1, k - 1) * (sigma * sigma) })
         }
     }
+}
+
+/// The per-beam water-track measurement (module docs, "Water track"): [`beam_innovation`] at
+/// the velocity through the water v̂^n − ĉ, `current` the estimated ocean current ĉ (east,
+/// north, m/s). Its H has the 13 seed columns; the current columns are [`current_columns`].
+#[allow(clippy::too_many_arguments)]
+pub fn water_beam_innovation(
+    earth: &dyn EarthModel,
+    nav: &NavState,
+    beams: &[(Vector3<f64>, f64)],
+    corr: &Corrections,
+    current: &nalgebra::Vector2<f64>,
+    w_ib_b: &Vector3<f64>,
+    lever: &Vector3<f64>,
+    sigma: f64,
+    vertical: Vertical,
+) -> Option<BeamMeasurement> {
+    let through_water = NavState { vel: nav.vel - Vector3::new(current.x, current.y, 0.0), ..*nav };
+    beam_innovation(earth, &through_water, beams, corr, w_ib_b, lever, sigma, vertical)
+}
+
+/// The current columns (δc_E, δc_N) of a per-beam water-track measurement `m` (module docs,
+/// "Water track"): −H\[δV_E, δV_N\], k × 2 (whitened or eliminated alike: the columns are
+/// linear in H's rows).
+pub fn current_columns(m: &BeamMeasurement) -> DMatrix<f64> {
+    DMatrix::from_fn(m.h.nrows(), 2, |i, j| -m.h[(i, if j == 0 { idx::VE } else { idx::VN })])
 }
 
 /// The 2 × 13 rows `i`, `i + 1` of a whitened measurement (the second zero past the end): the

@@ -25,8 +25,8 @@
 //! H gains −I on the current columns ([`CURRENT_H`]); a bottom-track ping has zeros there.
 //! The simulation ([`crate::sim::sensors::DvlSim`]) water-tracks whenever it has lost bottom
 //! lock by altitude (`max_altitude` over `seabed_depth`); the scheduled `outages` stay pings
-//! without any velocity. Per-beam water track is not built (a water-track ping is used as a
-//! velocity only).
+//! without any velocity. A water-track ping with too few beams is used beam by beam
+//! (crate::aiding::beams, "Water track").
 
 use crate::earth::EarthModel;
 use crate::ins::corrections::Corrections;

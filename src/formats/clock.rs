@@ -27,6 +27,14 @@
 //! only a few manoeuvres carry the information (a straight, steady run carries none: then the
 //! estimate is reported as not estimable).
 //!
+//! Water track. A water-track row (`track = water`) is the velocity through the water,
+//! v_w^b = v^b − C_n^b c. For a current c constant in the navigation frame (slowly varying:
+//! tides, shear; the moving average takes such changes out) C_n^b c is a fixed vector seen
+//! from the rotating body, d(C_n^b c)/dt = −ω^b × C_n^b c, so dv_w^b/dt + ω^b × v_w^b =
+//! dv^b/dt + ω^b × v^b: r_k is the same with water rows, and they are used. A central
+//! difference across a switch between bottom and water track is not (its velocity jumps by
+//! C_n^b c): the three rows of an interval must share their track.
+//!
 //! Sign: τ̂ is what to **add** to the DVL's times (after the configured `time_offset`s) to put
 //! them on the IMU's clock: a DVL whose stamps run 2 s late gives τ̂ ≈ −2 s, and
 //! `dvl.time_offset = "-2 s"` corrects it.
@@ -331,7 +339,8 @@ fn estimate(
         .filter_map(|w| {
             let (p, m, n) = (&w[0], &w[1], &w[2]);
             let (vp, vm, vn) = (p.v?, m.v?, n.v?);
-            if n.t - p.t > 2.5 * nominal || p.t < t_lo || n.t > t_hi {
+            // Not across a bottom/water switch (module docs, "Water track").
+            if n.t - p.t > 2.5 * nominal || p.t < t_lo || n.t > t_hi || p.water != m.water || m.water != n.water {
                 return None;
             }
             Some(Diff { a: p.t, b: n.t, t: m.t, accel: rot(vn - vp) / (n.t - p.t), v: rot(vm) })

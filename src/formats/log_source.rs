@@ -51,7 +51,9 @@
 //! through the water, v_w^b = C_n^b (v^n − c^n), and goes to [`Navigator::dvl_water`]; it needs
 //! `[dvl.water_track]` and the state block `current` (the configuration is refused at the first
 //! such row, before the run, with the navigator's message). Water rows are not used by the
-//! in-motion alignment nor beam by beam; [`LogsRun::dvl_water`] counts them (used, and not
+//! in-motion alignment (it integrates the velocity over ground); with too few beams they are
+//! used beam by beam as bottom-track rows are (below; [`Navigator::dvl_water_beams`]);
+//! [`LogsRun::dvl_water`] counts them (used, and not
 //! used by reason, among the DVL log's accounting).
 //!
 //! Beams. With `[dvl.beams]` (crate::aiding::beams) the DVL log's `beam1 … beamN` columns are
@@ -873,7 +875,8 @@ pub fn run_logs(setup: &LogsSetup, mut epoch: impl FnMut(Option<&UpdateRecord>, 
                 }
             }
             last_dvl_t = Some(r.t);
-            let per_beam = setup.nav.beams.as_ref().filter(|_| !w).and_then(|b| {
+            // Too few beams: beam by beam, in bottom or water track (crate::aiding::beams).
+            let per_beam = setup.nav.beams.as_ref().and_then(|b| {
                 let locked = r.beams.iter().filter(|x| x.is_some()).count();
                 let too_few = r.v.is_none() || locked < b.min_beams_for_3d;
                 (b.per_beam && locked >= b.min_per_beam() && too_few).then(|| {
@@ -883,6 +886,7 @@ pub fn run_logs(setup: &LogsSetup, mut epoch: impl FnMut(Option<&UpdateRecord>, 
                 })
             });
             let pushed = match &per_beam {
+                Some(e) if w => nav.dvl_water_beams(e),
                 Some(e) => nav.dvl_beams(e),
                 None if w => nav.dvl_water(&DvlEvent { t: r.t, velocity: r.v, covariance: None }),
                 None => nav.dvl(&DvlEvent { t: r.t, velocity: r.v, covariance: None }),
@@ -916,9 +920,9 @@ pub fn run_logs(setup: &LogsSetup, mut epoch: impl FnMut(Option<&UpdateRecord>, 
                     }
                 }
                 S::Rejected(crate::filters::RejectReason::Chi2) if beams => {
-                    dvl_st.unuse(At::Line(line), "rejected by the χ² gate (per beam)", format!("NIS {:.1} of the locked beams", rec.nis))
+                    dvl_unuse(&mut dvl_st, &mut dvl_water, line, w, "rejected by the χ² gate (per beam)", format!("NIS {:.1} of the locked beams", rec.nis))
                 }
-                S::Rejected(_) | S::Failed if beams => dvl_st.unuse(At::Line(line), "filter update failed (per beam)", "the per-beam update failed"),
+                S::Rejected(_) | S::Failed if beams => dvl_unuse(&mut dvl_st, &mut dvl_water, line, w, "filter update failed (per beam)", "the per-beam update failed".into()),
                 S::Unused if beams => {}
                 S::NoBottomLock => dvl_unuse(&mut dvl_st, &mut dvl_water, line, w, "invalid (no bottom lock)", "valid = 0: the filter coasts".into()),
                 S::Rejected(crate::filters::RejectReason::Chi2) => dvl_unuse(&mut dvl_st, &mut dvl_water, line, w, "rejected by the χ² gate", format!("NIS {:.1}", rec.nis)),

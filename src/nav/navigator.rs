@@ -65,14 +65,18 @@
 //! padded as a range is, "Ranges"), each pair fed back before the next is linearised again at
 //! the corrected state (a sequential EKF; for a linear model the pairs' updates equal the batch
 //! update). Records are [`Aid::DvlBeams`] with ν and the first two innovations (m/s); the
-//! diagnostic truth linearisation ([`Linearisation`]) does not apply to beams.
+//! diagnostic truth linearisation ([`Linearisation`]) does not apply to beams. A water-track
+//! ping with too few beams ([`Navigator::dvl_water_beams`]) is the same update at the velocity
+//! through the water, with H's current columns −H\[δV_E, δV_N\] (crate::aiding::beams, "Water
+//! track") and the water track's σ per beam; ν is then formed with the full covariance (the
+//! current block included).
 //!
 //! ## Depth
 //! The 13-state model has no vertical states: depth readings drive the second-order vertical
 //! damping loop of crate::strapdown (time constant `depth_sensor.loop_time_constant`) over the
 //! interval since the previous reading (capped at ten nominal intervals).
 
-use crate::aiding::beams::{beam_innovation, rows_pair, MAX_BEAMS};
+use crate::aiding::beams::{beam_innovation, water_beam_innovation, MAX_BEAMS};
 use crate::aiding::{dvl::{dvl_head_velocity, dvl_innovation, water_innovation}, fix::fix_innovation, heading::heading_innovation, range::{range_innovation, Beacon}};
 use super::config::{EarthChoice, GateOptions, NavConfig};
 use super::model::{exact_discretisation, feedback, fej_transition, oc_transition, AccelStates, Corrections, FilterModel, Jacobians};
@@ -529,6 +533,13 @@ pub struct AidCounts {
     pub dvl_beam_failed: u64,
     /// Such pings not used (free-inertial run, alignment).
     pub dvl_beam_unused: u64,
+    /// Of the per-beam pings used (updated or forced), the water-track ones
+    /// ([`Navigator::dvl_water_beams`]).
+    pub dvl_water_beam_updated: u64,
+    /// Of the DVL pings not used, the water-track ones inside the in-motion alignment's window
+    /// ([`Start::InMotion`]): the alignment integrates the velocity over ground, which a
+    /// water-track ping does not give (the current is not estimated yet).
+    pub dvl_water_alignment_unused: u64,
     /// Ticks.
     pub ticks: u64,
     /// Update records dropped because the caller did not take them.
@@ -641,6 +652,8 @@ enum Pending {
     Beams(BeamsEvent),
     /// A water-track ping (crate::aiding::dvl, "Water track").
     Water(DvlEvent),
+    /// A water-track ping used beam by beam (crate::aiding::beams, "Water track").
+    WaterBeams(BeamsEvent),
 }
 
 impl Pending {
@@ -654,6 +667,7 @@ impl Pending {
             Pending::Tick(t) => *t,
             Pending::Beams(e) => e.t,
             Pending::Water(e) => e.t,
+            Pending::WaterBeams(e) => e.t,
         }
     }
     fn what(&self) -> &'static str {
@@ -666,6 +680,7 @@ impl Pending {
             Pending::Tick(_) => "tick",
             Pending::Beams(_) => "DVL beams",
             Pending::Water(_) => "DVL water-track ping",
+            Pending::WaterBeams(_) => "DVL water-track beams",
         }
     }
 }
@@ -1228,13 +1243,17 @@ impl<E: EarthModel + Copy, const N: usize> Core<E, N> {
                 self.push_record(r);
             }
             Pending::Heading(e) => self.apply_heading(&e, t_prop, rec),
-            Pending::Beams(e) => {
+            Pending::Beams(e) | Pending::WaterBeams(e) => {
                 self.propagate_to(t_prop);
+                let water = matches!(p, Pending::WaterBeams(_));
                 let r = if self.free_inertial {
                     self.counts.dvl_beam_unused += 1;
                     rec(Aid::DvlBeams, UpdateStatus::Unused, f64::NAN, nan2)
                 } else {
-                    let (status, nis, inn) = self.apply_beams(&e);
+                    let (status, nis, inn) = self.apply_beams(&e, water);
+                    if water && matches!(status, UpdateStatus::Updated | UpdateStatus::Forced) {
+                        self.counts.dvl_water_beam_updated += 1;
+                    }
                     match status {
                         UpdateStatus::Updated => self.counts.dvl_beam_updated += 1,
                         UpdateStatus::Forced => self.counts.dvl_beam_forced += 1,
@@ -1307,19 +1326,44 @@ impl<E: EarthModel + Copy, const N: usize> Core<E, N> {
         self.push_record(r);
     }
 
-    /// A ping's locked beams, one per-beam update (module docs, "Beams").
-    fn apply_beams(&mut self, e: &BeamsEvent) -> (UpdateStatus, f64, [f64; 2]) {
+    /// A ping's locked beams, one per-beam update (module docs, "Beams"); `water`: a
+    /// water-track ping (the current columns, the water track's σ).
+    fn apply_beams(&mut self, e: &BeamsEvent, water: bool) -> (UpdateStatus, f64, [f64; 2]) {
         let nan2 = [f64::NAN; 2];
         let Some(bc) = self.beams.as_ref() else { return (UpdateStatus::Failed, f64::NAN, nan2) };
         let locked: Vec<(Vector3<f64>, f64)> = e.beams.iter().zip(&bc.dirs).filter_map(|(m, u)| m.map(|m| (*u, m))).collect();
-        let (sigma, vertical, probability, max_rej) = (bc.sigma, bc.vertical, bc.probability, bc.max_rejections);
-        let measure = |c: &Self| beam_innovation(&c.earth, &c.sd.nav_state(), &locked, &c.corr, &c.last_rate, &c.lever, sigma, vertical);
+        let (mut sigma, vertical, probability, max_rej) = (bc.sigma, bc.vertical, bc.probability, bc.max_rejections);
+        let cur_col = if water { self.blocks.layout.current } else { None };
+        if water {
+            match (cur_col, self.water_noise) {
+                (Some(_), Some(w)) => sigma = w,
+                _ => return (UpdateStatus::Failed, f64::NAN, nan2),
+            }
+        }
+        let measure = |c: &Self| {
+            let nav = c.sd.nav_state();
+            if water {
+                water_beam_innovation(&c.earth, &nav, &locked, &c.corr, &c.current, &c.last_rate, &c.lever, sigma, vertical)
+            } else {
+                beam_innovation(&c.earth, &nav, &locked, &c.corr, &c.last_rate, &c.lever, sigma, vertical)
+            }
+        };
+        // H over the engine's N states: the 13 seed columns, and in water track the current's.
+        let full = |m: &crate::aiding::beams::BeamMeasurement| {
+            let mut h = DMatrix::zeros(m.z.len(), N);
+            h.view_mut((0, 0), (m.z.len(), 13)).copy_from(&m.h);
+            if let Some(c) = cur_col {
+                h.view_mut((0, c), (m.z.len(), 2)).copy_from(&crate::aiding::beams::current_columns(m));
+            }
+            h
+        };
         let Some(m) = measure(self) else { return (UpdateStatus::Rejected(RejectReason::Singular), f64::NAN, nan2) };
         let k = m.z.len();
         let innovation = [m.z[0], if k > 1 { m.z[1] } else { f64::NAN }];
         let p = self.filter.covariance();
-        let p13 = DMatrix::from_fn(13, 13, |i, j| p[(i, j)]);
-        let s = &m.h * p13 * m.h.transpose() + &m.r;
+        let pn = DMatrix::from_fn(N, N, |i, j| p[(i, j)]);
+        let hf = full(&m);
+        let s = &hf * pn * hf.transpose() + &m.r;
         let (Some(si), Some(l)) = (s.clone().try_inverse(), m.r.clone().cholesky()) else {
             return (UpdateStatus::Rejected(RejectReason::Singular), f64::NAN, innovation);
         };
@@ -1353,10 +1397,19 @@ impl<E: EarthModel + Copy, const N: usize> Core<E, N> {
                     None => return (UpdateStatus::Failed, nis, innovation),
                 }
             }
-            let (w, g) = (&l_inv * &m.z, &l_inv * &m.h);
-            let (zp, hp) = rows_pair(&g, &w, i);
+            let (w, g) = (&l_inv * &m.z, &l_inv * full(&m));
+            // Rows i, i + 1 of the whitened measurement (a last single one padded with a zero
+            // row, module docs "Ranges").
+            let mut zp = Vector2::zeros();
             let mut h = SMatrix::<f64, 2, N>::zeros();
-            h.fixed_view_mut::<2, 13>(0, 0).copy_from(&hp);
+            for r in 0..2 {
+                if i + r < k {
+                    zp[r] = w[i + r];
+                    for c in 0..N {
+                        h[(r, c)] = g[(i + r, c)];
+                    }
+                }
+            }
             if self.filter.update(&zp, &h, &r2).is_err() {
                 return (UpdateStatus::Failed, nis, innovation);
             }
@@ -1954,7 +2007,18 @@ impl Navigator {
                 Pending::Heading(_) => a.counts.heading_unused += 1,
                 Pending::Tick(_) => a.counts.ticks += 1,
                 Pending::Beams(_) => a.counts.dvl_beam_unused += 1,
-                Pending::Water(_) => a.counts.dvl_unused += 1,
+                Pending::Water(_) => {
+                    a.counts.dvl_unused += 1;
+                    if a.oba.is_some() {
+                        a.counts.dvl_water_alignment_unused += 1;
+                    }
+                }
+                Pending::WaterBeams(_) => {
+                    a.counts.dvl_beam_unused += 1;
+                    if a.oba.is_some() {
+                        a.counts.dvl_water_alignment_unused += 1;
+                    }
+                }
             },
         }
         Ok(true)
@@ -2022,7 +2086,19 @@ impl Navigator {
     /// A DVL ping used beam by beam (module docs, "Beams"): refused without `[dvl.beams]` in
     /// the configuration, with a non-finite beam velocity, or without any beam.
     pub fn dvl_beams(&mut self, e: &BeamsEvent) -> Result<(), NavError> {
-        let what = "DVL beams";
+        self.beams_ping(e, "DVL beams", Pending::Beams)
+    }
+
+    /// A water-track ping used beam by beam (crate::aiding::beams, "Water track"): refused as
+    /// [`Navigator::dvl_beams`] is, and unless the configuration takes water track
+    /// ([`Navigator::water_track_ready`]).
+    pub fn dvl_water_beams(&mut self, e: &BeamsEvent) -> Result<(), NavError> {
+        self.water_track_ready()?;
+        self.beams_ping(e, "DVL water-track beams", Pending::WaterBeams)
+    }
+
+    /// A bottom- or water-track (`pending`) ping used beam by beam: its beams checked.
+    fn beams_ping(&mut self, e: &BeamsEvent, what: &'static str, pending: fn(BeamsEvent) -> Pending) -> Result<(), NavError> {
         let Some(b) = &self.cfg.beams else {
             return Err(NavError::Config("beam velocities need the beam geometry: give `[dvl.beams]`".into()));
         };
@@ -2037,10 +2113,10 @@ impl Navigator {
         if e.beams.iter().all(Option::is_none) {
             return Err(NavError::OutOfRange { what, t: e.t, field: "beams", value: 0.0, range: "at least one beam with lock" });
         }
-        if self.aiding_during_alignment(Pending::Beams(*e))? {
+        if self.aiding_during_alignment(pending(*e))? {
             return Ok(());
         }
-        with_core!(&mut self.inner, c => c.aid(Pending::Beams(*e)), _a => unreachable!())
+        with_core!(&mut self.inner, c => c.aid(pending(*e)), _a => unreachable!())
     }
 
     /// A depth reading.

@@ -31,6 +31,10 @@
 //! memory is then the in-memory budget plus one record, plus the smoothed output
 //! ([`SmoothedEpoch`], 18 f64 per epoch). For a 24 h mission with 1 Hz aiding (86 400
 //! epochs, 16 states) the records take 545 MB, on disk past the budget; the output 12.4 MB.
+//! The default budget is 64 MiB ([`DEFAULT_MEMORY_BYTES`]; it was 256 MiB, with which one
+//! `simulate scenarios/long-transit.toml --runs 1 --smooth` peaked at 299 MB): the spilled
+//! records cost a sequential write and read of the file, small against the filter's own
+//! work per epoch. The measured peaks are in docs/postprocessing.md ("Memory").
 
 use crate::filters::rts::{self, RtsEpoch, Smoothed};
 use crate::ins::error_model::idx;
@@ -46,11 +50,15 @@ pub struct SmoothingConfig {
 }
 
 impl Default for SmoothingConfig {
-    /// 256 MiB in memory.
+    /// 64 MiB in memory (module docs, "Memory": with it a 20 h or 24 h mission's
+    /// `simulate --smooth` or `process --smooth` stays well under 200 MB).
     fn default() -> Self {
-        SmoothingConfig { memory_bytes: 256 << 20 }
+        SmoothingConfig { memory_bytes: DEFAULT_MEMORY_BYTES }
     }
 }
+
+/// The default in-memory budget of the epoch store, bytes (64 MiB; module docs, "Memory").
+pub const DEFAULT_MEMORY_BYTES: usize = 64 << 20;
 
 /// One smoothed epoch: time, state and 1σ.
 #[derive(Debug, Clone, Copy, PartialEq)]

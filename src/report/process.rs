@@ -340,6 +340,10 @@ pub(crate) fn logs(config: &Path, smooth: bool) -> Result<ProcessRun> {
                 "ocean_current".into(),
                 json!({"east_mps": c.x, "north_mps": c.y, "sigma_east_mps": se, "sigma_north_mps": sn, "correlation": p[(0, 1)] / (se * sn)}),
             );
+            text += &format!(
+                "estimated ocean current at the end: east {:.3} ± {:.3} m/s, north {:.3} ± {:.3} m/s ({} of {} water-track rows used)\n",
+                c.x, se, c.y, sn, run.dvl_water.used, run.dvl_water.rows
+            );
             if let Some(cal) = o.get_mut("calibration").and_then(|v| v.as_array_mut()) {
                 cal.push(json!({"name": "current_east", "unit": "m/s", "value": c.x, "sigma": se}));
                 cal.push(json!({"name": "current_north", "unit": "m/s", "value": c.y, "sigma": sn}));

@@ -3,7 +3,10 @@
 //! error, the filter's σ, mean NEES_H, checkpoints at fifths of the run, the DVL accounting,
 //! the consistency monitor over each run's update NIS), `nav.csv` (run 0: estimate, truth,
 //! error, σ, NEES, NIS and DVL status per filter epoch) and `statistics.csv` (over runs per
-//! epoch: RMS, σ, NEES, NIS, updates, epochs without bottom lock).
+//! epoch: RMS, σ, NEES, NIS, updates, epochs without bottom lock), `track.geojson` (run 0's
+//! true and estimated tracks) and, with `--smooth`, `statistics_smoothed.csv` and
+//! `track_smoothed.csv` (run 0's RTS-smoothed track: position, error against the truth, σ,
+//! NEES), the smoothed track also in `track.geojson` and `track.svg`.
 
 use crate::analysis::cases::{check_runs, check_runs_positive, monitor_of, window_test};
 use crate::analysis::consistency::MonitorConfig;
@@ -146,6 +149,10 @@ pub(crate) fn run_planned(mut sc: Scenario, a: &SimulateOptions, plan: &mut Chun
         let mut t = stats_table(&McResult { stats: sm.clone(), ..mc.clone() });
         t.name = "statistics_smoothed".into();
         tables.push(t);
+        if !mc.run0.rows.is_empty() {
+            tables.push(smoothed_track_table(&sc, &mc));
+            summary["smoothed"]["track_file"] = json!("track_smoothed.csv");
+        }
     }
     let verdict = crate::report::verdict::judge(&simulate_facts(&summary, &mc), &Default::default());
     // The verdict is in verdict.json; summary.json gets it only when the run failed, so that
@@ -155,7 +162,10 @@ pub(crate) fn run_planned(mut sc: Scenario, a: &SimulateOptions, plan: &mut Chun
     if verdict.failed() {
         verdict.insert_into(&mut summary);
     }
-    let files = vec![("verdict.json".to_string(), serde_json::to_string_pretty(&v).unwrap_or_default())];
+    let mut files = vec![("verdict.json".to_string(), serde_json::to_string_pretty(&v).unwrap_or_default())];
+    if !mc.run0.rows.is_empty() {
+        files.push(("track.geojson".to_string(), track_geojson(&sc, &mc)));
+    }
     let outcome = Outcome { summary, tables, files };
     Ok(Some(SimulateRun { outcome, scenario: sc, mc, kind, distance, seconds: (t_truth, t_mc), verdict }))
 }
@@ -193,6 +203,29 @@ impl SimulateRun {
         );
         if c.water_updates > 0 {
             let _ = writeln!(text, "of the updates, {} water-track pings (all runs; summary.json `current`: the estimated current against the simulated one)", c.water_updates);
+        }
+        if c.beam_pings > 0 {
+            let _ = writeln!(
+                text,
+                "DVL pings with too few beams for a velocity {} = {} per-beam updates + {} dropped for too few beams + {} per-beam rejected or failed (all runs)",
+                c.beam_pings,
+                c.beam_updates,
+                c.beam_dropped,
+                c.beam_pings.saturating_sub(c.beam_updates + c.beam_dropped)
+            );
+        }
+        if let Some(last) = mc.run0.current.last() {
+            let sd = |v: f64| v.max(0.0).sqrt();
+            let _ = writeln!(
+                text,
+                "estimated current at the end (run 0): east {:.3} ± {:.3} m/s, north {:.3} ± {:.3} m/s (simulated {:.3}, {:.3} m/s)",
+                last.estimate[0],
+                sd(last.covariance[0]),
+                last.estimate[1],
+                sd(last.covariance[2]),
+                last.truth[0],
+                last.truth[1]
+            );
         }
         if let Some(m) = &mc.aids {
             for (name, t) in [("USBL fixes", &m.usbl), ("GPS fixes", &m.gps), ("beacon ranges", &m.ranges)] {
@@ -293,6 +326,13 @@ pub(crate) fn summarise(sc: &Scenario, mc: &McResult, distance: f64, kind: Filte
             "gps": sc.gps,
             "beacons": sc.beacons,
         }));
+    }
+    // Per-beam counts (only for scenarios whose pings lacked beams, so the others' summaries
+    // are unchanged).
+    if let (true, Some(obj)) = (c.beam_pings > 0, v.as_object_mut()) {
+        obj.insert("dvl_beam_pings".into(), json!(c.beam_pings));
+        obj.insert("dvl_beam_updates".into(), json!(c.beam_updates));
+        obj.insert("dvl_beam_dropped".into(), json!(c.beam_dropped));
     }
     // Water track (only for scenarios with the current states, so the others' summaries are
     // unchanged): run 0's current estimate against the simulated current.
@@ -397,6 +437,58 @@ fn smoothed_summary(sm: &[closed_loop::EpochStats], mc: &McResult) -> serde_json
     })
 }
 
+/// Run 0's smoothed positions (lat, lon, rad) at its output epochs: the truth moved by the
+/// smoothed error (closed_loop's smoothed errors are (L̂ˢ − L)(R_M + h) north and
+/// (λ̂ˢ − λ)(R_N + h) cos L east, inverted here), NaN where the smoother had no epoch.
+fn smoothed_positions(sc: &Scenario, mc: &McResult) -> Vec<(f64, f64)> {
+    let earth = sc.earth.model();
+    mc.run0
+        .rows
+        .iter()
+        .zip(&mc.run0.smoothed)
+        .map(|(r, s)| {
+            let tr = &r.truth;
+            let rm = earth.meridian_radius(tr.lat) + tr.h;
+            let rn = (earth.transverse_radius(tr.lat) + tr.h) * tr.lat.cos();
+            (tr.lat + s.err_n / rm, tr.lon + s.err_e / rn)
+        })
+        .collect()
+}
+
+/// track_smoothed.csv: run 0's RTS-smoothed track at its output epochs.
+fn smoothed_track_table(sc: &Scenario, mc: &McResult) -> Table {
+    let sm = &mc.run0.smoothed;
+    let pos = smoothed_positions(sc, mc);
+    let col = |f: &dyn Fn(&closed_loop::EpochOut) -> f64| sm.iter().map(f).collect::<Vec<f64>>();
+    let (d, f) = (Style::Fixed(9), Style::Fixed(6));
+    Table::new("track_smoothed")
+        .num("time_s", Style::Plain, col(&|e| e.t))
+        .num_or_blank("lat_smoothed_deg", d, pos.iter().map(|p| p.0.to_degrees()).collect())
+        .num_or_blank("lon_smoothed_deg", d, pos.iter().map(|p| p.1.to_degrees()).collect())
+        .num_or_blank("err_north_m", f, col(&|e| e.err_n))
+        .num_or_blank("err_east_m", f, col(&|e| e.err_e))
+        .num_or_blank("err_horizontal_m", f, col(&|e| e.err_n.hypot(e.err_e)))
+        .num_or_blank("sigma_north_m", f, col(&|e| e.var_n.sqrt()))
+        .num_or_blank("sigma_east_m", f, col(&|e| e.var_e.sqrt()))
+        .num_or_blank("nees_horizontal", f, col(&|e| e.nees))
+}
+
+/// track.geojson: run 0's true and estimated tracks, and with smoothing the smoothed one
+/// (RFC 7946 positions, \[lon, lat\] in degrees).
+fn track_geojson(sc: &Scenario, mc: &McResult) -> String {
+    let rows = &mc.run0.rows;
+    let deg = |lat: f64, lon: f64| json!([lon.to_degrees(), lat.to_degrees()]);
+    let mut lines: Vec<(serde_json::Value, Vec<serde_json::Value>)> = vec![
+        (json!({"name": "truth", "scenario": sc.name, "run": 0, "stroke": "#1f77b4"}), rows.iter().map(|r| deg(r.truth.lat, r.truth.lon)).collect()),
+        (json!({"name": "SINS/DVL estimate", "scenario": sc.name, "run": 0, "stroke": "#ff7f0e"}), rows.iter().map(|r| deg(r.est.lat, r.est.lon)).collect()),
+    ];
+    if mc.smoothed.is_some() && mc.run0.smoothed.len() == rows.len() {
+        let pts: Vec<serde_json::Value> = smoothed_positions(sc, mc).into_iter().filter(|p| p.0.is_finite() && p.1.is_finite()).map(|(a, b)| deg(a, b)).collect();
+        lines.push((json!({"name": "SINS/DVL smoothed (RTS)", "scenario": sc.name, "run": 0, "stroke": "#d62728"}), pts));
+    }
+    crate::report::track_csv::geojson(&lines)
+}
+
 fn stats_table(mc: &McResult) -> Table {
     let col = |f: &dyn Fn(&closed_loop::EpochStats) -> f64| mc.stats.iter().map(f).collect::<Vec<f64>>();
     let f = Style::Fixed(6);
@@ -487,7 +579,17 @@ fn plot_track(path: &Path, sc: &Scenario, mc: &McResult) -> Result<()> {
         truth.push(xy(r.truth.lat, r.truth.lon));
         est.push(xy(r.est.lat, r.est.lon));
     }
+    let mut series: Vec<crate::report::plot::TrackSeries> = vec![("true", &truth[..], PALETTE[0]), ("estimated", &est[..], PALETTE[1])];
+    // With --smooth, run 0's smoothed track (from its first smoothed epoch).
+    let smoothed: Vec<(f64, f64)> = if mc.smoothed.is_some() && mc.run0.smoothed.len() == rows.len() {
+        smoothed_positions(sc, mc).into_iter().filter(|p| p.0.is_finite() && p.1.is_finite()).map(|(a, b)| xy(a, b)).collect()
+    } else {
+        Vec::new()
+    };
+    if !smoothed.is_empty() {
+        series.push(("RTS smoothed", &smoothed[..], PALETTE[3]));
+    }
     // Equal scales on both axes (plot::track_plot), so that the shape reads true.
-    track_plot(path, &format!("{}: track of run 0", sc.name), &[("true", &truth, PALETTE[0]), ("estimated", &est, PALETTE[1])])?;
+    track_plot(path, &format!("{}: track of run 0", sc.name), &series)?;
     Ok(())
 }

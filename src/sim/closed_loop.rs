@@ -16,7 +16,8 @@
 //! the fix's own simulated error (computed − measured + measured − true = computed − true, of
 //! the antenna's position at the time the fix is applied).
 //!
-//! Beams (crate::aiding::beams): a ping with too few beams locked ([`Ping::Beams`]) goes to the
+//! Beams (crate::aiding::beams): a ping with too few beams locked ([`Ping::Beams`], in water
+//! track [`Ping::WaterBeams`] to [`Navigator::dvl_water_beams`]) goes to the
 //! navigator beam by beam when [`crate::aiding::beams::BeamsModel::classify`] says so
 //! (`dvl.beams.per_beam = true` and enough beams, its status `updated` etc. like a
 //! ping's, counted in [`Counts::beam_updates`], its epoch NIS NaN: it has k, not 2, degrees
@@ -393,6 +394,9 @@ pub struct Counts {
     pub beam_pings: u64,
     /// Of those, the ones used beam by beam (counted among the updates too).
     pub beam_updates: u64,
+    /// Of those, the ones dropped for too few beams (`per_beam = false`, or a single beam with
+    /// the vertical eliminated), counted among the pings without bottom lock too.
+    pub beam_dropped: u64,
     /// Water-track pings that updated the filter (counted among the updates too).
     pub water_updates: u64,
 }
@@ -412,6 +416,7 @@ impl Counts {
         self.beam_pings += o.beam_pings;
         self.beam_updates += o.beam_updates;
         self.water_updates += o.water_updates;
+        self.beam_dropped += o.beam_dropped;
     }
 }
 
@@ -731,7 +736,7 @@ pub fn run_once(sc: &Scenario, truth: &dyn TruthSource, kind: FilterKind, seed: 
             ping = Ping::NoBottomLock;
         }
         let outlier = matches!(ping, Ping::Velocity { outlier: true, .. } | Ping::Water { outlier: true, .. });
-        let water = matches!(ping, Ping::Water { .. });
+        let water = matches!(ping, Ping::Water { .. } | Ping::WaterBeams(_));
         if outlier {
             counts.outliers_injected += 1;
         }
@@ -740,12 +745,17 @@ pub fn run_once(sc: &Scenario, truth: &dyn TruthSource, kind: FilterKind, seed: 
             Ping::Dropout => nav.tick(t)?,
             Ping::Velocity { v, .. } => nav.dvl(&DvlEvent { t, velocity: Some(mounted(&sc.mounting.dvl, v)), covariance: None })?,
             Ping::Water { v, .. } => nav.dvl_water(&DvlEvent { t, velocity: Some(mounted(&sc.mounting.dvl, v)), covariance: None })?,
-            Ping::Beams(beams) => {
+            Ping::Beams(beams) | Ping::WaterBeams(beams) => {
                 counts.beam_pings += 1;
                 let locked = beams.iter().filter(|x| x.is_some()).count();
                 if sc.beams.as_ref().is_some_and(|b| b.classify(locked) == crate::aiding::beams::PingUse::PerBeam) {
-                    nav.dvl_beams(&BeamsEvent { t, beams })?
+                    if water {
+                        nav.dvl_water_beams(&BeamsEvent { t, beams })?
+                    } else {
+                        nav.dvl_beams(&BeamsEvent { t, beams })?
+                    }
                 } else {
+                    counts.beam_dropped += 1;
                     nav.dvl(&DvlEvent { t, velocity: None, covariance: None })?
                 }
             }
@@ -753,7 +763,7 @@ pub fn run_once(sc: &Scenario, truth: &dyn TruthSource, kind: FilterKind, seed: 
         let mut nis = f64::NAN;
         let mut beam_nis = f64::NAN;
         let beams_used = match ping {
-            Ping::Beams(b) if sc.beams.as_ref().is_some_and(|m| m.classify(b.iter().filter(|x| x.is_some()).count()) == crate::aiding::beams::PingUse::PerBeam) => {
+            Ping::Beams(b) | Ping::WaterBeams(b) if sc.beams.as_ref().is_some_and(|m| m.classify(b.iter().filter(|x| x.is_some()).count()) == crate::aiding::beams::PingUse::PerBeam) => {
                 b.iter().filter(|x| x.is_some()).count() as u8
             }
             _ => 0,
@@ -1442,7 +1452,7 @@ impl Part {
             }
         }
         let c = &self.counts;
-        for v in [c.pings, c.updates, c.rejected, c.no_bottom_lock, c.dropouts, c.outliers_injected, c.outliers_rejected, c.depth_updates, c.failed_updates, c.unused, c.beam_pings, c.beam_updates, c.water_updates] {
+        for v in [c.pings, c.updates, c.rejected, c.no_bottom_lock, c.dropouts, c.outliers_injected, c.outliers_rejected, c.depth_updates, c.failed_updates, c.unused, c.beam_pings, c.beam_updates, c.water_updates, c.beam_dropped] {
             w.u64(v);
         }
         self.monitor.encode(&mut w);
@@ -1478,7 +1488,7 @@ impl Part {
                 });
             }
         }
-        let c: [u64; 13] = r.counts("counts")?;
+        let c: [u64; 14] = r.counts("counts")?;
         let counts = Counts {
             pings: c[0],
             updates: c[1],
@@ -1493,6 +1503,7 @@ impl Part {
             beam_pings: c[10],
             beam_updates: c[11],
             water_updates: c[12],
+            beam_dropped: c[13],
         };
         let monitor = NisTally::decode(&mut r, epochs)?;
         let aids = decode_aids(&mut r, words.len(), epochs)?;

@@ -23,7 +23,10 @@
 //! scenario's current field c(t) ([`CurrentField`]: a constant plus a slow rotation, the
 //! trajectory being defined over ground), measured through the same head (misalignment, lever
 //! arm, the seed's errors) with the water track's own white noise σ_w. It draws the same
-//! random numbers as any ping.
+//! random numbers as any ping. With `[dvl.beams]` its beams lose lock as bottom-track beams
+//! do: with too few locked it is [`Ping::WaterBeams`], the locked beams' velocities through
+//! the water m_i = u_i · v′ + σ_w n_i (the water track's σ per beam; crate::aiding::beams,
+//! "Water track"), with none locked no velocity ([`Ping::NoBottomLock`]).
 //!
 //! Mounting. A scenario's `[mounting]` (crate::nav::config::Mounting) makes the simulated IMU
 //! and DVL report in their own axes: their outputs, errors included, are modelled in the
@@ -61,6 +64,9 @@ pub enum Ping {
     /// Too few beams locked for a velocity: the locked beams' velocities (m/s, transducer
     /// frame directions; None: no lock), beam 1 first.
     Beams([Option<f64>; crate::aiding::beams::MAX_BEAMS]),
+    /// Too few beams locked for a water-track velocity: the locked beams' velocities through
+    /// the water (m/s; None: no lock), beam 1 first (module docs, "Water track").
+    WaterBeams([Option<f64>; crate::aiding::beams::MAX_BEAMS]),
     /// A water-track velocity (through the water) in the DVL frame (module docs, "Water
     /// track").
     Water {
@@ -197,19 +203,25 @@ impl DvlSim {
                 u[i] = rng.gen();
                 w[i] = rng.sample(StandardNormal);
             }
-            if let (Ping::Velocity { .. }, Some(v)) = (&out, clean) {
+            if let (Ping::Velocity { .. } | Ping::Water { .. }, Some(v)) = (&out, clean) {
+                let water = matches!(out, Ping::Water { .. });
+                // A water-track beam has the water track's σ (module docs, "Water track").
+                let sigma = match self.water {
+                    Some((wt, _)) if water => wt.noise_sigma,
+                    _ => b.sigma,
+                };
                 let mut meas = [None; crate::aiding::beams::MAX_BEAMS];
                 for (i, d) in b.directions_d().iter().enumerate() {
                     let d = c_dv.map(|c| c * d).unwrap_or(*d);
                     if !(u[i] < b.loss_probability || b.beam_out(i, r.t)) {
-                        meas[i] = Some(d.dot(&v) + b.sigma * w[i]);
+                        meas[i] = Some(d.dot(&v) + sigma * w[i]);
                     }
                 }
                 let locked = meas.iter().filter(|x| x.is_some()).count();
                 if locked == 0 {
                     out = Ping::NoBottomLock;
                 } else if locked < b.min_beams_for_3d {
-                    out = Ping::Beams(meas);
+                    out = if water { Ping::WaterBeams(meas) } else { Ping::Beams(meas) };
                 }
             }
         }
@@ -265,8 +277,7 @@ impl DvlSim {
             v += m.outlier_sigma * extra;
         }
         if water.is_some() {
-            // Water-track pings are used as velocities only (no per-beam water track).
-            return (Ping::Water { v, outlier }, None);
+            return (Ping::Water { v, outlier }, Some(clean));
         }
         (Ping::Velocity { v, outlier }, Some(clean))
     }
