@@ -32,7 +32,8 @@ pub(crate) struct SimulateArgs {
     #[command(flatten)]
     pub out: OutArgs,
     /// Run the RTS smoother after every run: summary.json gains `smoothed`, and
-    /// statistics_smoothed.csv is written (docs/smoother.md).
+    /// statistics_smoothed.csv and track_smoothed.csv (run 0) are written, the smoothed track
+    /// also in track.geojson and track.svg (docs/smoother.md).
     #[arg(long)]
     pub smooth: bool,
     #[command(flatten)]
@@ -92,7 +93,7 @@ fn write(a: &SimulateArgs, run: crate::report::simulate::SimulateRun, out: &OutA
     // Every file a simulate run may write (the smoothed table only with --smooth, the page
     // only with --report).
     let mut names = run.outcome.file_names();
-    names.extend(["position_error.svg", "track.svg", "report.html", "statistics_smoothed.csv"].map(String::from));
+    names.extend(["position_error.svg", "track.svg", "report.html", "statistics_smoothed.csv", "track_smoothed.csv", "track.geojson"].map(String::from));
     let dir = out.dir(&format!("simulate-{}", run.scenario.name), &names)?;
     run.outcome.write(&dir)?;
     crate::report::simulate::plot(&dir, &run)?;
