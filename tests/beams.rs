@@ -615,3 +615,42 @@ fn csv_water_rows_with_blanked_beams_are_used_beam_by_beam() {
     assert!(worst[0] < worst[1] + 1.0, "{worst:?}");
     assert!(worst[2] > 3.0 * worst[0], "{worst:?}");
 }
+
+/// `auvnav simulate` reports the pings with too few beams (summary.json `dvl_beam_pings`,
+/// `dvl_beam_updates`, `dvl_beam_dropped`, and a stdout line), each counted once: oracles are
+/// the accounting identities — with `per_beam = true` pings = per-beam updates + dropped +
+/// per-beam rejected (the rejected among `dvl_rejected`, the dropped among
+/// `dvl_no_bottom_lock`); with `per_beam = false` every such ping is dropped — and the same
+/// pings lack beams in both (the DVL's random numbers do not depend on the choice).
+#[test]
+fn simulate_reports_the_beam_counts() {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("beams-simulate-counts");
+    std::fs::create_dir_all(&dir).unwrap();
+    let text = std::fs::read_to_string(root().join("scenarios/beam-dropouts.toml")).unwrap().replace("rate = \"100 Hz\"", "rate = \"20 Hz\"");
+    let mut pings = Vec::new();
+    for per_beam in [true, false] {
+        let sc = dir.join(format!("beam-dropouts-{per_beam}.toml"));
+        std::fs::write(&sc, text.replace("per_beam = true", &format!("per_beam = {per_beam}"))).unwrap();
+        let out = dir.join(format!("out-{per_beam}"));
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_auvnav"))
+            .args(["simulate", sc.to_str().unwrap(), "--runs", "2", "--out", out.to_str().unwrap(), "--force"])
+            .output()
+            .unwrap();
+        let stdout = String::from_utf8_lossy(&o.stdout);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+        let g = |k: &str| s[k].as_u64().unwrap_or_else(|| panic!("{k} missing"));
+        let (n, used, dropped) = (g("dvl_beam_pings"), g("dvl_beam_updates"), g("dvl_beam_dropped"));
+        assert!(n > 1000, "{n}");
+        assert!(dropped <= g("dvl_no_bottom_lock") && n - used - dropped <= g("dvl_rejected"), "{s}");
+        if per_beam {
+            assert!(used > 0 && dropped > 0, "{used} {dropped}");
+        } else {
+            assert_eq!((used, dropped), (0, n));
+        }
+        let line = format!("DVL pings with too few beams for a velocity {n} = {used} per-beam updates + {dropped} dropped for too few beams");
+        assert!(stdout.contains(&line), "{stdout}");
+        pings.push(n);
+    }
+    assert_eq!(pings[0], pings[1]);
+}
