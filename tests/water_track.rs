@@ -379,3 +379,21 @@ fn long_transit_forward_and_smoothed_nees_are_consistent() {
     assert!(smo >= lo && smo <= hi, "smoothed NEES mean {smo:.3} outside [{lo:.3}, {hi:.3}]");
     assert!(worse.is_empty(), "smoothed RMS above forward at {} epochs (first at t = {} s)", worse.len(), runs[0].epochs[worse[0]].t);
 }
+
+/// Water-track pings inside an in-motion alignment's window are not used (the alignment
+/// integrates the velocity over ground) and are counted with that reason,
+/// `dvl_water_alignment_unused` among `dvl_unused`; a bottom-track ping without lock in the
+/// same window is counted as such, not as water track. Oracle: the counts of the pings pushed.
+#[test]
+fn water_pings_during_the_in_motion_alignment_are_counted_unused() {
+    let sc = scenario();
+    let cfg = auvnav::sim::closed_loop::nav_config(&sc, FilterKind::Joseph, false);
+    let start = auvnav::nav::navigator::Start::InMotion { lat: 0.35, lon: -0.7, depth: 2500.0, window: 60.0 };
+    let mut nav = auvnav::nav::Navigator::new(&cfg, start).unwrap();
+    for k in 1..=3 {
+        nav.dvl_water(&auvnav::nav::navigator::DvlEvent { t: k as f64, velocity: Some(Vector3::new(0.0, 2.0, 0.0)), covariance: None }).unwrap();
+    }
+    nav.dvl(&auvnav::nav::navigator::DvlEvent { t: 4.0, velocity: None, covariance: None }).unwrap();
+    let c = nav.counts();
+    assert_eq!((c.dvl_water_alignment_unused, c.dvl_unused, c.dvl_no_lock, c.dvl_alignment), (3, 3, 1, 0), "{c:?}");
+}
