@@ -38,7 +38,7 @@ use std::path::{Path, PathBuf};
 /// The manifest's `format` value.
 pub const FORMAT: &str = "auvnav-shard";
 /// The manifest's `version` value.
-pub const VERSION: u64 = 2;
+pub const VERSION: u64 = 3;
 /// The records' file in a shard folder.
 pub const PARTIALS: &str = "partials.bin";
 /// The manifest's file in a shard folder.
