@@ -27,6 +27,34 @@
 //! lock by altitude (`max_altitude` over `seabed_depth`); the scheduled `outages` stay pings
 //! without any velocity. Per-beam water track is not built (a water-track ping is used as a
 //! velocity only).
+//!
+//! Clock offset (state block `time_offset`, crate::nav::layout). A ping stamped t (on the
+//! IMU's clock, after any configured `dvl.time_offset`) reports the head velocity the vehicle
+//! had at t − δt: δt > 0 when the DVL stamps late (its processing and transport delay). To
+//! first order in δt,
+//!   ṽ_b(t) = v_b(t − δt) ≈ v_b(t) − δt a_b(t),   a_b = d/dt (C_n^b v^n),
+//! with a_b the rate of the body-frame velocity, which the mechanization gives from the
+//! navigation equations (crate::ins::rates: Ċ_b^n = C_b^n [ω_ib^b×] − [ω_in^n×] C_b^n,
+//! v̇^n = C_b^n f^b − (2ω_ie^n + ω_en^n) × v^n + g^n):
+//!   a_b = (Ċ_b^n)ᵀ v^n + C_n^b v̇^n
+//!       = C_n^b (C_b^n f^b − (2ω_ie^n + ω_en^n) × v^n + g^n) − ω_nb^b × v_b,
+//!   ω_nb^b = ω_ib^b − C_n^b (ω_ie^n + ω_en^n)   ([`body_velocity_rate`]).
+//! For water track v^n is replaced by the velocity through the water v^n − c (c constant over
+//! the offset), which changes only the −ω_nb^b × v_b term. The engine keeps an estimate δt̂
+//! and extrapolates each ping to its stamp, v_used = ṽ_b + δt̂ a_b, so the velocity it resolves
+//! is v_b − δτ a_b with δτ = δt − δt̂ the state, and z = V_SINS − C_b^n v_used gains
+//!   H_δτ = ∂z/∂δτ = +(C_b^n a_b)_{E,N}   ([`time_offset_h`]),
+//! the navigation-frame image of the body-frame acceleration (the sign is that of the state
+//! δt − δt̂; ∂z/∂δt̂ = −(C_b^n a_b)_{E,N}). The estimate is fed back into this extrapolation,
+//! not into the time the ping is applied at: a positive δt̂ would move the ping into the
+//! past of the mechanized state, which the navigator (no delayed-state buffer) cannot
+//! re-align to. What is neglected: the O(δt² |ä_b|/2) term of the expansion, the lever-arm
+//! rate ω̇ × l, and the DVL's own scale/misalignment acting on the correction δt̂ a_b (a
+//! product of two small errors). Observability: δτ enters only through a_b, so a straight run
+//! at constant speed — and, for a vehicle that flies along its own x-axis without sideslip, a
+//! steady turn, in which v_b is constant — carries no information about it; speed changes do
+//! (and turns, when the velocity has a sideways component: a current in water track, a lever
+//! arm, sideslip). The per-beam update has no column for it and refuses the block.
 
 use crate::earth::EarthModel;
 use crate::ins::corrections::Corrections;
@@ -65,6 +93,11 @@ pub struct DvlSpec {
     /// Recorded logs only: added to the DVL log's times to put them on the common clock
     /// (crate::formats::log_source, "Clocks"); a scenario refuses it.
     pub time_offset: Option<Qty<Time>>,
+    /// Scenarios only: the simulated DVL's clock offset δt (a ping stamped t reports the
+    /// vehicle's velocity at t − δt; module docs, "Clock offset"); a process configuration
+    /// refuses it (its clock is corrected by `time_offset`, or estimated by the state block
+    /// `time_offset`).
+    pub clock_offset: Option<Qty<Time>>,
     /// Mounting misalignment about b's x, y, z; unknown to the navigation.
     pub misalignment: Option<[Qty<Angle>; 3]>,
     /// Bottom lock is lost above this altitude over the seabed (needs `seabed_depth`).
@@ -262,6 +295,23 @@ pub fn dvl_head_velocity(v_d: &Vector3<f64>, corr: &Corrections) -> Vector3<f64>
     } else {
         crate::ins::rot_exp(&corr.dvl_misalignment) * v_c
     }
+}
+
+/// The rate of the body-frame velocity, a_b = d/dt (C_n^b (v^n − c)) (module docs, "Clock
+/// offset"), at state `nav`, body specific force `f_b`, body rate ω_ib^b `w_ib_b`, for a
+/// constant horizontal velocity `c` (east, north, m/s: the current for water track, zero for
+/// bottom track) subtracted from v^n. From the navigation equations (crate::ins::rates).
+pub fn body_velocity_rate(earth: &dyn EarthModel, nav: &NavState, f_b: &Vector3<f64>, w_ib_b: &Vector3<f64>, c: &Vector2<f64>) -> Vector3<f64> {
+    let r = crate::ins::rates(earth, nav, f_b, w_ib_b);
+    let v_rel = nav.vel - Vector3::new(c.x, c.y, 0.0);
+    r.c_bn.transpose() * v_rel + nav.c_bn.transpose() * r.vel
+}
+
+/// H of the time-offset state δτ = δt − δt̂ (E, N rows; module docs, "Clock offset"):
+/// +(C_b^n a_b)_{E,N} for the body-frame velocity rate `a_b` ([`body_velocity_rate`]).
+pub fn time_offset_h(c_bn: &nalgebra::Matrix3<f64>, a_b: &Vector3<f64>) -> Vector2<f64> {
+    let a = c_bn * a_b;
+    Vector2::new(a.x, a.y)
 }
 
 /// The water-track measurement (module docs, "Water track"): [`dvl_innovation`] of the

@@ -278,8 +278,9 @@ pub struct LogsConfig {
 }
 
 /// Keys of a scenario file that describe the simulated truth, not the filter's model.
-pub(crate) const SIMULATION_KEYS: [(&str, &str); 8] = [
+pub(crate) const SIMULATION_KEYS: [(&str, &str); 9] = [
     ("dvl", "misalignment"),
+    ("dvl", "clock_offset"),
     ("dvl", "outages"),
     ("dvl", "dropout_probability"),
     ("dvl", "outlier_probability"),

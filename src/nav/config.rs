@@ -144,6 +144,10 @@ pub struct FilterSpec {
     /// `[filter.current]`: the ocean-current block's Gauss–Markov model (crate::nav::layout,
     /// "Ocean current"); required by, and only with, the block `current`.
     pub current: Option<CurrentSpec>,
+    /// `[filter.time_offset]`: the prior σ of the DVL–IMU clock-offset block
+    /// (crate::nav::layout, "DVL–IMU clock offset"); required by, and only with, the block
+    /// `time_offset`.
+    pub time_offset: Option<TimeOffsetSpec>,
     /// `estimate` (plain EKF), `fej` (first-estimates Jacobian) or `oc`
     /// (observability-constrained, default; docs/simulation.md).
     pub jacobians: Option<String>,
@@ -189,6 +193,15 @@ pub struct CurrentSpec {
     pub correlation_time: Qty<Time>,
 }
 
+/// The `[filter.time_offset]` table: the DVL–IMU clock offset δt is a random constant of prior
+/// σ `sigma` (crate::nav::layout, "DVL–IMU clock offset").
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TimeOffsetSpec {
+    /// Prior 1σ of the offset (a time, e.g. "0.5 s").
+    pub sigma: Qty<Time>,
+}
+
 /// The gate of one aid: χ² threshold (None: no gate) and lock-out guard.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct GateOptions {
@@ -217,6 +230,9 @@ pub struct FilterOptions {
     pub misalignment_sigma: f64,
     /// The current block's model (`[filter.current]`), with the block `current`.
     pub current: Option<super::layout::CurrentModel>,
+    /// Prior σ of the DVL–IMU clock offset (`[filter.time_offset] sigma`), s; 0 without the
+    /// block `time_offset`.
+    pub time_offset_sigma: f64,
     /// Diagnostic (no configuration key): run the layout in an engine of this many states
     /// (13, 16, 20 or 28; the extra ones are decoupled padding, crate::nav::layout) instead of
     /// the smallest that holds it. None by default.
@@ -232,6 +248,10 @@ impl Default for FilterOptions {
         FilterSpec::default().resolve().expect("the default filter table is valid")
     }
 }
+
+/// Largest prior σ of the DVL–IMU clock offset, s: the measurement model is first order in
+/// the offset (crate::aiding::dvl, "Clock offset").
+pub const MAX_TIME_OFFSET_SIGMA: f64 = 5.0;
 
 /// The χ²(2) probability of the default gate (one good ping in 10 000 rejected).
 pub const DEFAULT_GATE_PROBABILITY: f64 = 0.9999;
@@ -296,6 +316,18 @@ impl FilterSpec {
             (Some(_), false) => invalid!("filter.current", "`[filter.current]` is given but `filter.states` does not list the block `current`"),
             (None, false) => None,
         };
+        let time_offset_sigma = match (&self.time_offset, layout.time_offset.is_some()) {
+            (Some(t), true) => {
+                let s = t.sigma.si;
+                if !(s > 0.0 && s <= MAX_TIME_OFFSET_SIGMA) {
+                    invalid!("filter.time_offset.sigma", "`filter.time_offset.sigma` must be a positive time of at most {MAX_TIME_OFFSET_SIGMA} s (the first-order model of crate::aiding::dvl, \"Clock offset\"), got {s} s");
+                }
+                s
+            }
+            (None, true) => invalid!("filter.time_offset", "the block `time_offset` of `filter.states` needs `[filter.time_offset]` (`sigma`, e.g. \"0.5 s\")"),
+            (Some(_), false) => invalid!("filter.time_offset", "`[filter.time_offset]` is given but `filter.states` does not list the block `time_offset`"),
+            (None, false) => 0.0,
+        };
         let jacobians = Jacobians::parse(self.jacobians.as_deref().unwrap_or("oc")).context("in `filter.jacobians`")?;
         let max_step = self.max_step.map(|q| q.si).unwrap_or(10.0);
         if !(max_step > 0.0 && max_step.is_finite()) {
@@ -322,7 +354,7 @@ impl FilterSpec {
             tuning.vb = VbTuning { tau: v.tau.unwrap_or(d.tau), rho: v.rho.unwrap_or(d.rho), iterations: v.iterations.unwrap_or(d.iterations) };
         }
         tuning.validate().map_err(|e| Error::invalid("filter", format!("in `[filter]` tuning: {e}")))?;
-        Ok(FilterOptions { kind, tuning, discretisation, jacobians, states, layout, misalignment_sigma, current, engine_size: None, gate: GateOptions { probability, max_rejections }, max_step })
+        Ok(FilterOptions { kind, tuning, discretisation, jacobians, states, layout, misalignment_sigma, current, time_offset_sigma, engine_size: None, gate: GateOptions { probability, max_rejections }, max_step })
     }
 }
 
@@ -535,6 +567,9 @@ impl NavConfig {
         }
         if l.dvl_misalignment.is_some() && self.beams.is_some() {
             invalid!("filter.states", "the block `dvl_misalignment` is not built for per-beam DVL updates (`[dvl.beams]`)");
+        }
+        if l.time_offset.is_some() && self.beams.is_some() {
+            invalid!("filter.states", "the block `time_offset` is not built for per-beam DVL updates (`[dvl.beams]`): remove one of them");
         }
         Ok(())
     }

@@ -15,8 +15,15 @@
 //! | `gyro_scale` | δs_g,x,y,z | random constant | `imu.gyro.scale_factor` |
 //! | `accel_scale` | δs_a,x,y,z | random constant | `imu.accel.scale_factor` |
 //! | `current` | δc_E, δc_N (ocean current, m/s) | first-order Gauss–Markov | `[filter.current] sigma` |
+//! | `time_offset` | δτ (DVL–IMU clock offset, s) | random constant | `[filter.time_offset] sigma` |
 //!
-//! (`time_offset` is not built: refused by name.)
+//! DVL–IMU clock offset (`time_offset`, crate::aiding::dvl, "Clock offset"). A DVL velocity
+//! stamped t describes the vehicle at t − δt (δt > 0: the DVL stamps late; δt is what remains
+//! after any configured `dvl.time_offset`). The engine carries an estimate δt̂ and uses each
+//! ping extrapolated to its stamp, ṽ + δt̂ a_b (a_b the body-frame velocity rate from the
+//! mechanization); the state is the residual δτ = δt − δt̂, a random constant (P₀ = σ²,
+//! Q = 0), fed back as δt̂ += δτ̂. Its H column (E, N rows) is +(C_b^n a_b)_{E,N}. It is
+//! coupled to nothing in A.
 //!
 //! Ocean current (water track, crate::aiding::dvl, "Water track"). The engine carries an
 //! estimate ĉ = (ĉ_E, ĉ_N) of the horizontal current of the water layer the DVL tracks; the
@@ -79,6 +86,8 @@ pub enum Block {
     AccelScale,
     /// Ocean current of the water-tracked layer, east and north (2).
     Current,
+    /// DVL–IMU clock offset δτ (1).
+    TimeOffset,
 }
 
 impl Block {
@@ -95,13 +104,10 @@ impl Block {
             "gyro_scale" => Block::GyroScale,
             "accel_scale" => Block::AccelScale,
             "current" => Block::Current,
-            "time_offset" => invalid!(
-                "filter.states",
-                "`filter.states`: the block `{name}` is not built (see docs/calibration.md; a DVL–IMU clock offset is estimated before the run as `dvl_clock_offset_estimate`)"
-            ),
+            "time_offset" => Block::TimeOffset,
             other => invalid!(
                 "filter.states",
-                "`filter.states`: unknown block `{other}` (known: nav, gyro_bias, dvl_offset, dvl_drift_angle, dvl_scale, accel_bias, dvl_misalignment, gyro_scale, accel_scale, current)"
+                "`filter.states`: unknown block `{other}` (known: nav, gyro_bias, dvl_offset, dvl_drift_angle, dvl_scale, accel_bias, dvl_misalignment, gyro_scale, accel_scale, current, time_offset)"
             ),
         })
     }
@@ -119,6 +125,7 @@ impl Block {
             Block::GyroScale => "gyro_scale",
             Block::AccelScale => "accel_scale",
             Block::Current => "current",
+            Block::TimeOffset => "time_offset",
         }
     }
 }
@@ -143,11 +150,13 @@ pub struct StateLayout {
     pub accel_scale: Option<usize>,
     /// First index of the ocean current (east, north).
     pub current: Option<usize>,
+    /// Index of the DVL–IMU clock offset δτ.
+    pub time_offset: Option<usize>,
 }
 
 impl StateLayout {
     /// The seed's 13 states.
-    pub const SEED: StateLayout = StateLayout { size: 13, named: false, seed_dvl: [true; 3], accel_bias: None, dvl_misalignment: None, gyro_scale: None, accel_scale: None, current: None };
+    pub const SEED: StateLayout = StateLayout { size: 13, named: false, seed_dvl: [true; 3], accel_bias: None, dvl_misalignment: None, gyro_scale: None, accel_scale: None, current: None, time_offset: None };
     /// The 13 seed states and the accelerometer biases (13–15).
     pub const EXTENDED: StateLayout = StateLayout { size: 16, accel_bias: Some(13), ..StateLayout::SEED };
 
@@ -177,6 +186,7 @@ impl StateLayout {
                 Block::GyroScale => l.gyro_scale = take(3),
                 Block::AccelScale => l.accel_scale = take(3),
                 Block::Current => l.current = take(2),
+                Block::TimeOffset => l.time_offset = take(1),
             }
         }
         for must in [Block::Nav, Block::GyroBias] {
@@ -225,6 +235,9 @@ impl StateLayout {
                 }
             }
         }
+        if let Some(a) = self.time_offset.filter(|&a| a - 13 < v.len()) {
+            v[a - 13] = "time_offset_s";
+        }
         v
     }
 }
@@ -243,6 +256,9 @@ pub struct BlockModel {
     pub accel_scale_sigma: f64,
     /// The current block's Gauss–Markov model (`[filter.current]`; None without the block).
     pub current: Option<CurrentModel>,
+    /// Prior σ of the DVL–IMU clock offset (`[filter.time_offset] sigma`), s; 0 without the
+    /// block.
+    pub time_offset_sigma: f64,
 }
 
 /// The ocean-current states' first-order Gauss–Markov model (module docs, "Ocean current").
@@ -274,12 +290,18 @@ impl CurrentModel {
 impl BlockModel {
     /// The model of `layout` with the IMU's scale-factor σ and the misalignment σ.
     pub fn new(layout: StateLayout, imu: &ImuModel, misalignment_sigma: f64) -> BlockModel {
-        BlockModel { layout, misalignment_sigma, gyro_scale_sigma: imu.gyro.scale_factor, accel_scale_sigma: imu.accel.scale_factor, current: None }
+        BlockModel { layout, misalignment_sigma, gyro_scale_sigma: imu.gyro.scale_factor, accel_scale_sigma: imu.accel.scale_factor, current: None, time_offset_sigma: 0.0 }
     }
 
     /// With the current block's model (module docs, "Ocean current").
     pub fn with_current(mut self, current: Option<CurrentModel>) -> BlockModel {
         self.current = current;
+        self
+    }
+
+    /// With the time-offset block's prior σ, s (module docs, "DVL–IMU clock offset").
+    pub fn with_time_offset(mut self, sigma: f64) -> BlockModel {
+        self.time_offset_sigma = sigma;
         self
     }
 
@@ -320,6 +342,9 @@ impl BlockModel {
                 v[a + k] = if p0 { m.sigma * m.sigma } else { 0.0 };
             }
         }
+        if let Some(a) = l.time_offset {
+            v[a] = if p0 { self.time_offset_sigma * self.time_offset_sigma } else { 0.0 };
+        }
     }
 
     /// P₀'s diagonal: calibration σ², padding 1.
@@ -356,7 +381,7 @@ impl BlockModel {
 pub struct CalibrationEstimate {
     /// The state (`dvl_scale`, `dvl_misalignment_z`, `gyro_scale_x`, …).
     pub name: &'static str,
-    /// The unit of `value` and `sigma` (`%`, `deg`, `ppm`, `ug`, `deg/h`, `m/s`).
+    /// The unit of `value` and `sigma` (`%`, `deg`, `ppm`, `ug`, `deg/h`, `m/s`, `s`).
     pub unit: &'static str,
     /// The estimate (output − true, what the engine corrects for).
     pub value: f64,
@@ -385,7 +410,10 @@ mod tests {
         let all = ["nav", "gyro_bias", "dvl_offset", "dvl_drift_angle", "dvl_scale", "accel_bias", "dvl_misalignment", "gyro_scale", "accel_scale"];
         assert_eq!(StateLayout::from_names(&all).unwrap().size, 25);
         assert_eq!(StateLayout::from_names(&all).unwrap().engine_size(), 28);
-        for (bad, word) in [(&["nav", "gyro_bias", "dvl_scael"][..], "dvl_scael"), (&["nav"][..], "gyro_bias"), (&["nav", "gyro_bias", "time_offset"][..], "not built"), (&["nav", "gyro_bias", "gyro_scale", "gyro_scale"][..], "twice")] {
+        let l = StateLayout::from_names(&["nav", "gyro_bias", "dvl_scale", "time_offset", "dvl_misalignment"]).unwrap();
+        assert_eq!((l.size, l.time_offset, l.dvl_misalignment, l.engine_size()), (17, Some(13), Some(14), 20));
+        assert_eq!(l.extra_names(20)[..2], ["time_offset_s", "dvl_misalignment_x_rad"]);
+        for (bad, word) in [(&["nav", "gyro_bias", "dvl_scael"][..], "dvl_scael"), (&["nav"][..], "gyro_bias"), (&["nav", "gyro_bias", "gyro_scale", "gyro_scale"][..], "twice")] {
             let e = StateLayout::from_names(bad).unwrap_err().to_string();
             assert!(e.contains("filter.states") && e.contains(word), "{e}");
         }

@@ -73,7 +73,7 @@
 //! interval since the previous reading (capped at ten nominal intervals).
 
 use crate::aiding::beams::{beam_innovation, rows_pair, MAX_BEAMS};
-use crate::aiding::{dvl::{dvl_head_velocity, dvl_innovation, water_innovation}, fix::fix_innovation, heading::heading_innovation, range::{range_innovation, Beacon}};
+use crate::aiding::{dvl::{body_velocity_rate, dvl_head_velocity, dvl_innovation, time_offset_h, water_innovation}, fix::fix_innovation, heading::heading_innovation, range::{range_innovation, Beacon}};
 use super::config::{EarthChoice, GateOptions, NavConfig};
 use super::model::{exact_discretisation, feedback, fej_transition, oc_transition, AccelStates, Corrections, FilterModel, Jacobians};
 use crate::math::discretize::transition_series;
@@ -722,6 +722,13 @@ struct Core<E: EarthModel + Copy, const N: usize> {
     h_cur: bool,
     /// The estimated ocean current ĉ (east, north), m/s (crate::nav::layout, "Ocean current").
     current: Vector2<f64>,
+    /// The estimated DVL–IMU clock offset δt̂, s (crate::aiding::dvl, "Clock offset").
+    time_offset: f64,
+    /// The time-offset H column of the update being formed.
+    h_tau: Option<Vector2<f64>>,
+    /// The corrected body specific force of the last mechanized samples, m/s² (the
+    /// time-offset block's body-frame acceleration).
+    last_force: Vector3<f64>,
     /// σ of a water-track ping's velocity noise, m/s (`[dvl.water_track]`).
     water_noise: Option<f64>,
     /// Named layouts: the held body-frame DVL velocity at which H's DVL-error columns are
@@ -782,7 +789,7 @@ impl<E: EarthModel + Copy, const N: usize> Core<E, N> {
             }
         }
         let ext = AccelStates::new(&cfg.imu, cfg.dvl.interval);
-        let blocks = BlockModel::new(layout, &cfg.imu, cfg.filter.misalignment_sigma).with_current(cfg.filter.current);
+        let blocks = BlockModel::new(layout, &cfg.imu, cfg.filter.misalignment_sigma).with_current(cfg.filter.current).with_time_offset(cfg.filter.time_offset_sigma);
         let p0 = SMatrix::from_diagonal(&embed_diag::<N>(&blocks, &fm.p0, ext.p0, true));
         let f = &cfg.filter;
         let filter = make_filter_tuned::<f64, N, 2>(f.kind, SVector::zeros(), p0, &f.tuning);
@@ -811,6 +818,9 @@ impl<E: EarthModel + Copy, const N: usize> Core<E, N> {
             h_mis: None,
             h_cur: false,
             current: Vector2::zeros(),
+            time_offset: 0.0,
+            h_tau: None,
+            last_force: Vector3::new(0.0, 0.0, earth.gravity(nav0.lat, nav0.h)),
             water_noise: cfg.water_track.map(|w| w.noise_sigma),
             dvl_lin: None,
             sd,
@@ -948,6 +958,7 @@ impl<E: EarthModel + Copy, const N: usize> Core<E, N> {
                 let dth2 = unscale(b.dth - c.gyro * b.t, &c.gyro_scale);
                 let dv2 = unscale(b.dv - c.accel * b.t, &c.accel_scale);
                 self.sd.update_interval(&dth1, &dv1, &dth2, &dv2, a.t + b.t);
+                self.last_force = (dv1 + dv2) / (a.t + b.t);
                 // ω_ib^b at the end of the pair, extrapolated from the two sample means (each
                 // the rate at its sample's midpoint), for the lever-arm term.
                 self.last_rate = if a.t == b.t { (1.5 * dth2 - 0.5 * dth1) / a.t } else { dth2 / b.t + (dth2 / b.t - dth1 / a.t) * (0.5 * b.t / (0.5 * (a.t + b.t))) };
@@ -955,6 +966,7 @@ impl<E: EarthModel + Copy, const N: usize> Core<E, N> {
             }
             None => {
                 self.sd.update_interval(&dth1, &dv1, &Vector3::zeros(), &Vector3::zeros(), a.t);
+                self.last_force = dv1 / a.t;
                 self.last_rate = dth1 / a.t;
                 self.t_mech = a.end;
             }
@@ -1156,6 +1168,16 @@ impl<E: EarthModel + Copy, const N: usize> Core<E, N> {
                     }
                     Some(v) => {
                         let nav = self.sd.nav_state();
+                        let v = if self.blocks.layout.time_offset.is_some() {
+                            // The ping extrapolated to its stamp by the estimated offset, and the
+                            // offset's H column (crate::aiding::dvl, "Clock offset").
+                            let c = if water { self.current } else { Vector2::zeros() };
+                            let a_b = body_velocity_rate(&self.earth, &nav, &self.last_force, &self.last_rate, &c);
+                            self.h_tau = Some(time_offset_h(&nav.c_bn, &a_b));
+                            v + self.time_offset * a_b
+                        } else {
+                            v
+                        };
                         let (z, mut h13) = if water {
                             self.h_cur = true;
                             water_innovation(&self.earth, &nav, &v, &self.corr, &self.current, &self.last_rate, &self.lever)
@@ -1393,6 +1415,10 @@ impl<E: EarthModel + Copy, const N: usize> Core<E, N> {
             // The state is ĉ − c: the estimate moves against it.
             self.current -= Vector2::new(xn[a], xn[a + 1]);
         }
+        if let Some(a) = l.time_offset {
+            // The state is δt − δt̂: the estimate moves with it.
+            self.time_offset += xn[a];
+        }
         if let Some(s) = &mut self.smoother {
             s.updated(&xn, self.sd.nav_state(), self.filter.covariance());
         }
@@ -1405,6 +1431,9 @@ impl<E: EarthModel + Copy, const N: usize> Core<E, N> {
         h.fixed_view_mut::<2, 13>(0, 0).copy_from(h13);
         if let (Some(hm), Some(m)) = (self.h_mis.take(), self.blocks.layout.dvl_misalignment) {
             h.fixed_view_mut::<2, 3>(0, m).copy_from(&hm);
+        }
+        if let (Some(ht), Some(a)) = (self.h_tau.take(), self.blocks.layout.time_offset) {
+            h.fixed_view_mut::<2, 1>(0, a).copy_from(&ht);
         }
         if std::mem::take(&mut self.h_cur) {
             if let Some(c) = self.blocks.layout.current {
@@ -1546,6 +1575,9 @@ impl<E: EarthModel + Copy, const N: usize> Core<E, N> {
                     put(names[j], unit, k, val[j], a + j);
                 }
             }
+        }
+        if let Some(a) = l.time_offset {
+            put("time_offset", "s", 1.0, self.time_offset, a);
         }
         v
     }

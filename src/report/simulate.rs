@@ -315,6 +315,37 @@ pub(crate) fn summarise(sc: &Scenario, mc: &McResult, distance: f64, kind: Filte
             "water_track": sc.water_track,
         }));
     }
+    // Calibration states (a named `filter.states` layout only, so the others' summaries are
+    // unchanged): each estimate at the end of the runs against the simulated truth.
+    if let (false, Some(obj)) = (mc.calibration.is_empty(), v.as_object_mut()) {
+        let rows: Vec<serde_json::Value> = mc
+            .calibration
+            .iter()
+            .map(|c| {
+                let (n, nt) = (c.n.max(1) as f64, c.n_truth.max(1) as f64);
+                let known = c.n_truth > 0;
+                let mean = c.sum_est / n;
+                json!({
+                    "name": c.name,
+                    "unit": c.unit,
+                    "runs": c.n,
+                    "estimate_mean": num(mean),
+                    "estimate_sd": num((c.sum_est2 / n - mean * mean).max(0.0).sqrt()),
+                    "truth_mean": num(if known { c.sum_truth / nt } else { f64::NAN }),
+                    "error_rms": num(if known { (c.sum_err2 / nt).sqrt() } else { f64::NAN }),
+                    "sigma_rms": num((c.sum_var / n).sqrt()),
+                    "normalised_error_mean": num(if known { c.sum_z2 / nt } else { f64::NAN }),
+                    "within_1sigma": num(if known { c.within[0] as f64 / nt } else { f64::NAN }),
+                    "within_2sigma": num(if known { c.within[1] as f64 / nt } else { f64::NAN }),
+                })
+            })
+            .collect();
+        obj.insert("calibration".into(), json!({
+            "metrics_are": "at the end of each run, over the runs: estimate = the engine's estimated sensor error (output − true) in `unit`; error = estimate − simulated truth (truth null where the simulation does not expose it: the IMU scale factors); sigma_rms = sqrt(mean σ²) of the filter's σ; normalised_error_mean = mean (error/σ)², 1 for a consistent filter; within_kσ = fraction of runs with |error| ≤ kσ (Gaussian: 0.683, 0.954)",
+            "dvl_clock_offset_s": sc.dvl_clock_offset,
+            "states": rows,
+        }));
+    }
     // A percentage of no distance is not a number: null, with the reason beside it.
     if let (false, Some(obj)) = (distance > 0.0, v.as_object_mut()) {
         obj.insert("percent_dt_final_note".into(), json!("null: the vehicle did not move (distance 0 m), a percentage of it is not defined"));

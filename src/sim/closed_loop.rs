@@ -39,7 +39,7 @@ use crate::filters::{FilterKind, RejectReason};
 use crate::sim::imu::ImuSim;
 use crate::ins::{euler_from_dcm, rot_exp, NavState};
 use crate::sim::scenario::Scenario;
-use crate::sim::trajectory::{StreamedTruth, Truth, TruthSource};
+use crate::sim::trajectory::{StreamedTruth, Truth, TruthRecord, TruthSource};
 use crate::earth::EarthModel;
 use crate::error::Result;
 use crate::math::words::{ChunkPlan, WordError, WordReader, WordWriter};
@@ -483,6 +483,9 @@ pub struct RunResult {
     /// The calibration states' estimates and σ at the end (a named `filter.states` layout
     /// only, crate::nav::layout).
     pub calibration: Option<Vec<crate::nav::layout::CalibrationEstimate>>,
+    /// The simulated truth of each of [`RunResult::calibration`], in its unit (NaN where the
+    /// simulation does not expose it: the IMU scale factors), at the end of the run.
+    pub calibration_truth: Vec<f64>,
     /// Length of the truth trajectory at the end of the run, m.
     pub truth_distance: f64,
     /// (time, NIS) of every DVL update of the run (also between output epochs), for the
@@ -726,7 +729,9 @@ pub fn run_once(sc: &Scenario, truth: &dyn TruthSource, kind: FilterKind, seed: 
         let t = k as f64 * sc.dvl.interval;
         // The DVL ping.
         counts.pings += 1;
-        let mut ping = dvl.ping_beams(&dvl_model, sc.beams.as_ref(), &sc.mounting.dvl, earth, rec, &mut rng_dvl);
+        // A DVL clock offset δt (`dvl.clock_offset`): the ping stamped t reports the truth of t − δt.
+        let late = (sc.dvl_clock_offset != 0.0).then(|| delayed_record(sc, earth, rec));
+        let mut ping = dvl.ping_beams(&dvl_model, sc.beams.as_ref(), &sc.mounting.dvl, earth, late.as_ref().unwrap_or(rec), &mut rng_dvl);
         if dvl_min_depth.is_some_and(|d| -rec.nav.h < d) {
             ping = Ping::NoBottomLock;
         }
@@ -885,7 +890,32 @@ pub fn run_once(sc: &Scenario, truth: &dyn TruthSource, kind: FilterKind, seed: 
         }
         None => (Vec::new(), None),
     };
+    let calibration = nav.calibration();
+    let calibration_truth = calibration.as_ref().map_or_else(Vec::new, |c| {
+        let deg = 180.0 / std::f64::consts::PI;
+        let (g, a) = (imu.gyro_drift(), imu.accel_bias());
+        c.iter()
+            .map(|e| {
+                let axis = |n: &str| match n.as_bytes().last() {
+                    Some(b'x') => 0,
+                    Some(b'y') => 1,
+                    _ => 2,
+                };
+                match e.name {
+                    n if n.starts_with("gyro_bias_") => g[axis(n)] * deg * 3600.0,
+                    n if n.starts_with("accel_bias_") => a[axis(n)] / 9.80665e-6,
+                    n if n.starts_with("dvl_misalignment_") => dvl_model.misalignment[axis(n)] * deg,
+                    "dvl_offset" => dvl.offset,
+                    "dvl_drift_angle" => dvl.drift * deg,
+                    "dvl_scale" => dvl.scale * 100.0,
+                    "time_offset" => sc.dvl_clock_offset,
+                    _ => f64::NAN,
+                }
+            })
+            .collect()
+    });
     Ok(RunResult {
+        calibration_truth,
         current: current_out,
         truth_distance: cursor.record().distance,
         update_nis,
@@ -897,12 +927,23 @@ pub fn run_once(sc: &Scenario, truth: &dyn TruthSource, kind: FilterKind, seed: 
         rows,
         counts,
         corrections: nav.corrections().expect("started"),
-        calibration: nav.calibration(),
+        calibration,
         true_gyro_drift: imu.gyro_drift(),
         true_dvl: (dvl.offset, dvl.drift, dvl.scale),
         fixes: aids.fixes,
         ranges: aids.ranges,
     })
+}
+
+/// The truth record `rec` as a DVL whose clock is `sc.dvl_clock_offset` late sees it: the
+/// velocity, attitude and body rate of t − δt from the profile (position, depth and the time
+/// stay `rec`'s: the ping keeps its stamp, and the Earth terms of the lever arm change by
+/// nothing measurable over δt).
+fn delayed_record(sc: &Scenario, earth: &dyn EarthModel, rec: &TruthRecord) -> TruthRecord {
+    let k = sc.profile.kinematics((rec.t - sc.dvl_clock_offset).max(0.0));
+    let nav = NavState { vel: k.vel, c_bn: k.c_bn, ..rec.nav };
+    let w_in = crate::ins::earth_rate_n(earth, nav.lat) + crate::ins::transport_rate_n(earth, nav.lat, nav.h, &nav.vel);
+    TruthRecord { nav, w_ib_b: k.w_nb_b + nav.c_bn.transpose() * w_in, heading: k.heading, pitch: k.pitch, roll: k.roll, ..*rec }
 }
 
 /// The smoothed estimate's errors at the forward epochs: each epoch's smoothed state is the
@@ -1068,6 +1109,76 @@ pub struct McResult {
     pub aids: Option<AidMetrics>,
     /// Statistics of the smoothed estimate over runs, per epoch (with smoothing).
     pub smoothed: Option<Vec<EpochStats>>,
+    /// Each estimated calibration's statistics over runs, at the end of the runs (a named
+    /// `filter.states` layout; else empty), in the order of [`RunResult::calibration`].
+    pub calibration: Vec<CalibrationStats>,
+}
+
+/// One estimated calibration over the runs of a Monte Carlo, at the end of each run: sums,
+/// so that chunks and shards merge (in chunk order, reproducibly).
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize)]
+pub struct CalibrationStats {
+    /// The state's name (crate::nav::layout::CalibrationEstimate).
+    pub name: &'static str,
+    /// The unit of every value.
+    pub unit: &'static str,
+    /// Runs.
+    pub n: u64,
+    /// Σ estimate, Σ estimate².
+    pub sum_est: f64,
+    /// Σ estimate².
+    pub sum_est2: f64,
+    /// Runs with a known truth, and over them: Σ truth, Σ (estimate − truth)², Σ σ²,
+    /// Σ (estimate − truth)²/σ².
+    pub n_truth: u64,
+    /// Σ truth.
+    pub sum_truth: f64,
+    /// Σ (estimate − truth)².
+    pub sum_err2: f64,
+    /// Σ σ² (over every run).
+    pub sum_var: f64,
+    /// Σ (estimate − truth)²/σ².
+    pub sum_z2: f64,
+    /// Runs with |estimate − truth| ≤ σ, and ≤ 2σ.
+    pub within: [u64; 2],
+}
+
+impl CalibrationStats {
+    fn add(&mut self, e: &crate::nav::layout::CalibrationEstimate, truth: f64) {
+        self.name = e.name;
+        self.unit = e.unit;
+        self.n += 1;
+        self.sum_est += e.value;
+        self.sum_est2 += e.value * e.value;
+        self.sum_var += e.sigma * e.sigma;
+        if truth.is_finite() {
+            let d = e.value - truth;
+            self.n_truth += 1;
+            self.sum_truth += truth;
+            self.sum_err2 += d * d;
+            self.sum_z2 += d * d / (e.sigma * e.sigma);
+            for (k, m) in [1.0, 2.0].into_iter().enumerate() {
+                self.within[k] += u64::from(d.abs() <= m * e.sigma);
+            }
+        }
+    }
+
+    fn merge(&mut self, o: &CalibrationStats) {
+        if self.n == 0 {
+            (self.name, self.unit) = (o.name, o.unit);
+        }
+        self.n += o.n;
+        self.sum_est += o.sum_est;
+        self.sum_est2 += o.sum_est2;
+        self.n_truth += o.n_truth;
+        self.sum_truth += o.sum_truth;
+        self.sum_err2 += o.sum_err2;
+        self.sum_var += o.sum_var;
+        self.sum_z2 += o.sum_z2;
+        for k in 0..2 {
+            self.within[k] += o.within[k];
+        }
+    }
 }
 
 /// The windowed NIS test the consistency monitor makes of one run, given to the Monte Carlo by
@@ -1420,6 +1531,7 @@ struct Part {
     monitor: NisTally,
     aids: Vec<RunAids>,
     sm_stats: Vec<EpochStats>,
+    calibration: Vec<CalibrationStats>,
 }
 
 impl Part {
@@ -1447,6 +1559,16 @@ impl Part {
         }
         self.monitor.encode(&mut w);
         encode_aids(&mut w, &self.aids);
+        // The calibration sums last (names and units come from run 0 at the merge).
+        w.usize(self.calibration.len());
+        for c in &self.calibration {
+            w.u64(c.n);
+            w.f64s(&[c.sum_est, c.sum_est2]);
+            w.u64(c.n_truth);
+            w.f64s(&[c.sum_truth, c.sum_err2, c.sum_var, c.sum_z2]);
+            w.u64(c.within[0]);
+            w.u64(c.within[1]);
+        }
         w.words
     }
 
@@ -1496,9 +1618,18 @@ impl Part {
         };
         let monitor = NisTally::decode(&mut r, epochs)?;
         let aids = decode_aids(&mut r, words.len(), epochs)?;
+        let mut calibration = Vec::new();
+        for _ in 0..r.len("calibration", crate::nav::layout::MAX_STATES)? {
+            let n = r.u64("calibration n")?;
+            let e = r.f64s(2, "calibration sums")?;
+            let n_truth = r.u64("calibration n_truth")?;
+            let t = r.f64s(4, "calibration sums")?;
+            let within = [r.u64("calibration within")?, r.u64("calibration within")?];
+            calibration.push(CalibrationStats { name: "", unit: "", n, sum_est: e[0], sum_est2: e[1], n_truth, sum_truth: t[0], sum_err2: t[1], sum_var: t[2], sum_z2: t[3], within });
+        }
         r.finish()?;
         let [stats, sm_stats] = both;
-        Ok(Part { stats, counts, first: None, monitor, aids, sm_stats })
+        Ok(Part { stats, counts, first: None, monitor, aids, sm_stats, calibration })
     }
 }
 
@@ -1530,6 +1661,7 @@ pub fn monte_carlo_planned(
         let mut monitor = NisTally::new(sc.epochs);
         let mut aids = Vec::new();
         let mut sm_stats = vec![EpochStats::default(); if smooth.is_some() { sc.output_epochs() } else { 0 }];
+        let mut calibration: Vec<CalibrationStats> = Vec::new();
         for r in c * CHUNK..((c + 1) * CHUNK).min(runs) {
             let opt = RunOptions { keep_rows: r == 0, smooth, nis_window, ..Default::default() };
             let res = run_once(sc, truth, kind, seed, r as u64, &opt)?;
@@ -1541,6 +1673,12 @@ pub fn monte_carlo_planned(
             }
             counts.add(&res.counts);
             monitor.add_run(&res, test);
+            if let Some(cal) = &res.calibration {
+                calibration.resize(cal.len(), CalibrationStats::default());
+                for ((s, e), t) in calibration.iter_mut().zip(cal).zip(&res.calibration_truth) {
+                    s.add(e, *t);
+                }
+            }
             if with_aids {
                 aids.push(run_aids(&res));
             }
@@ -1549,7 +1687,7 @@ pub fn monte_carlo_planned(
             }
             progress(1);
         }
-        Ok(Part { stats, counts, first, monitor, aids, sm_stats })
+        Ok(Part { stats, counts, first, monitor, aids, sm_stats, calibration })
     };
     let range = match plan {
         ChunkPlan::Shard { index, count, .. } => crate::math::words::shard_chunks(*index, *count, n_chunks),
@@ -1561,6 +1699,7 @@ pub fn monte_carlo_planned(
     let mut monitor = NisTally::new(sc.epochs);
     let mut all_aids = Vec::new();
     let mut smoothed = smooth.map(|_| vec![EpochStats::default(); sc.output_epochs()]);
+    let mut calibration: Vec<CalibrationStats> = Vec::new();
     let window = 4 * rayon::current_num_threads().max(1);
     let mut start = range.start;
     while start < range.end {
@@ -1605,6 +1744,10 @@ pub fn monte_carlo_planned(
             }
             monitor.merge(&p.monitor);
             all_aids.extend(p.aids);
+            calibration.resize(calibration.len().max(p.calibration.len()), CalibrationStats::default());
+            for (a, b) in calibration.iter_mut().zip(&p.calibration) {
+                a.merge(b);
+            }
             for (a, b) in stats.iter_mut().zip(&p.stats) {
                 a.merge(b);
             }
@@ -1623,5 +1766,13 @@ pub fn monte_carlo_planned(
     };
     let times = run0.epochs.iter().map(|e| e.t).collect();
     let aids = with_aids.then(|| AidMetrics::of_samples(sc, &all_aids, run0.fixes.clone(), run0.ranges.clone()));
-    Ok(Some(McResult { times, stats, run0, counts, runs, monitor, aids, smoothed }))
+    // Names and units from run 0 (a merge decoded sums only).
+    let names = run0.calibration.as_deref().unwrap_or(&[]);
+    if names.len() != calibration.len() {
+        return Err(crate::error::Error::invalid("shard", format!("the Monte Carlo's chunks hold {} calibration states, run 0 has {}", calibration.len(), names.len())));
+    }
+    for (c, e) in calibration.iter_mut().zip(names) {
+        (c.name, c.unit) = (e.name, e.unit);
+    }
+    Ok(Some(McResult { times, stats, run0, counts, runs, monitor, aids, smoothed, calibration }))
 }

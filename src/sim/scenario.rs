@@ -193,6 +193,9 @@ pub struct Scenario {
     pub water_track: Option<crate::aiding::dvl::WaterTrackModel>,
     /// The ocean current (`[current]`; zero when absent).
     pub current: Option<crate::sim::sensors::CurrentField>,
+    /// The simulated DVL's clock offset δt (`dvl.clock_offset`), s: a ping stamped t reports
+    /// the velocity of t − δt (crate::aiding::dvl, "Clock offset"); 0 by default.
+    pub dvl_clock_offset: f64,
 }
 
 /// DVL epochs in `interval` (and in `start`), which must be whole numbers: the simulation
@@ -339,7 +342,12 @@ impl ScenarioFile {
                 n
             }
         };
+        let dvl_clock_offset = self.dvl.clock_offset.map(|q| q.si).unwrap_or(0.0);
+        if !(dvl_clock_offset.abs() <= 5.0) {
+            invalid!("dvl.clock_offset", "`dvl.clock_offset` must be a time between -5 s and 5 s, got {dvl_clock_offset} s");
+        }
         Ok(Scenario {
+            dvl_clock_offset,
             output_every,
             name: name.to_string(),
             description: self.description,

@@ -1,0 +1,306 @@
+//! The DVL–IMU clock-offset state (`filter.states` block `time_offset`, crate::aiding::dvl,
+//! "Clock offset"; docs/calibration.md, "The DVL–IMU clock offset"):
+//! (a) its H column against finite differences of the truth velocity shifted in time;
+//! (b) a Monte Carlo of scenarios/time-offset.toml (a DVL stamping 0.3 s late): the estimate
+//!     against the truth within its σ (binomial intervals of the 1σ/2σ fractions), the
+//!     position NEES in its χ² interval, and the same runs without the block;
+//! (c) the refusals (exit 2 naming the key), and the estimate in `process` and `simulate`'s
+//!     summary.json.
+
+use auvnav::aiding::dvl::{body_velocity_rate, time_offset_h};
+use auvnav::earth::Wgs84;
+use auvnav::filters::{chi2_quantile, FilterKind};
+use auvnav::ins::{earth_rate_n, specific_force_n, transport_rate_n, NavState};
+use auvnav::nav::layout::StateLayout;
+use auvnav::sim::closed_loop::{run_once, truth, RunOptions, RunResult};
+use auvnav::sim::scenario::Scenario;
+use nalgebra::{Vector2, Vector3};
+use rayon::prelude::*;
+use std::path::PathBuf;
+use std::process::Command;
+
+const TRUE_OFFSET: f64 = 0.3;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn scenario() -> Scenario {
+    Scenario::from_file(&root().join("scenarios/time-offset.toml")).expect("scenario")
+}
+
+/// (a) a_b = d/dt (C_n^b v^n) from the navigation equations (body_velocity_rate, at the
+/// specific force and body rate the trajectory's IMU senses) against the central difference
+/// of the trajectory's own body-frame velocity C_n^b(t) v^n(t) at t ± ε, and H_δτ against the
+/// difference of the measurement z(τ) = V(t) − C_b^n(t) v_b(t − τ) of a ping τ late (a
+/// residual offset δτ = τ): ∂z/∂τ at τ = 0. Along the scenario's speed changes and
+/// coordinated turns (roll), and on a climbing turn of a second profile.
+#[test]
+fn h_column_is_the_derivative_of_the_time_shifted_velocity() {
+    let earth = Wgs84;
+    let sc = scenario();
+    let climbing = Scenario::from_str(
+        &std::fs::read_to_string(root().join("scenarios/time-offset.toml"))
+            .unwrap()
+            .replacen("type = \"turn\"\nangle = \"90 deg\"", "type = \"turn\"\nangle = \"90 deg\"\n[[trajectory.segment]]\ntype = \"depth\"\nto = \"70 m\"\nduration = \"20 s\"\n[[trajectory.segment]]\ntype = \"turn\"\nangle = \"45 deg\"", 1),
+        "climbing",
+    )
+    .expect("climbing scenario");
+    let (lat, lon, h) = (30f64.to_radians(), 120f64.to_radians(), -50.0);
+    let mut checked = 0;
+    for s in [&sc, &climbing] {
+        let p = &s.profile;
+        let mut t = 1.0;
+        while t < p.duration - 1.0 {
+            let k = p.kinematics(t);
+            let nav = NavState { lat, lon, h, vel: k.vel, c_bn: k.c_bn };
+            let c_nb = k.c_bn.transpose();
+            let f_b = c_nb * specific_force_n(&earth, &nav, &k.vel_dot);
+            let w_ib = k.w_nb_b + c_nb * (earth_rate_n(&earth, lat) + transport_rate_n(&earth, lat, h, &k.vel));
+            let a_b = body_velocity_rate(&earth, &nav, &f_b, &w_ib, &Vector2::zeros());
+            let eps = 1e-3;
+            let vb = |t: f64| {
+                let k = p.kinematics(t);
+                k.c_bn.transpose() * k.vel
+            };
+            let fd = (vb(t + eps) - vb(t - eps)) / (2.0 * eps);
+            // The trajectory's C_b^n and v^n are smooth: the central difference is good to
+            // O(ε²) (≈1e-7 m/s² here); the scale is the acceleration's.
+            assert!((a_b - fd).norm() <= 1e-6 + 1e-4 * fd.norm(), "{} t = {t}: a_b {a_b:?} vs {fd:?}", s.name);
+            let col = time_offset_h(&k.c_bn, &a_b);
+            let z = |tau: f64| {
+                let v = k.c_bn * vb(t - tau);
+                Vector2::new(k.vel.x - v.x, k.vel.y - v.y)
+            };
+            let dz = (z(eps) - z(-eps)) / (2.0 * eps);
+            assert!((col - dz).norm() <= 1e-6 + 1e-4 * dz.norm(), "{} t = {t}: H {col:?} vs {dz:?}", s.name);
+            if fd.norm() > 0.02 {
+                checked += 1;
+            }
+            t += 0.7;
+        }
+    }
+    // The comparison is not vacuous: many of the points accelerate (speed changes, turn entries).
+    assert!(checked > 50, "{checked} points with an acceleration");
+    // With a current c the relative velocity's rate differs by ω_nb × C_n^b c (d/dt of the
+    // constant c seen from the turning body).
+    let k = sc.profile.kinematics(200.0);
+    let nav = NavState { lat, lon, h, vel: k.vel, c_bn: k.c_bn };
+    let c_nb = k.c_bn.transpose();
+    let f_b = c_nb * specific_force_n(&earth, &nav, &k.vel_dot);
+    let w_in = earth_rate_n(&earth, lat) + transport_rate_n(&earth, lat, h, &k.vel);
+    let w_ib = k.w_nb_b + c_nb * w_in;
+    let c = Vector2::new(0.3, -0.2);
+    let d = body_velocity_rate(&earth, &nav, &f_b, &w_ib, &c) - body_velocity_rate(&earth, &nav, &f_b, &w_ib, &Vector2::zeros());
+    let w_nb = w_ib - c_nb * w_in;
+    let want = w_nb.cross(&(c_nb * Vector3::new(c.x, c.y, 0.0)));
+    assert!((d - want).norm() < 1e-12, "{d:?} vs {want:?}");
+}
+
+/// Two-sided 99 % acceptance interval of k ~ Binomial(n, p): the smallest and largest k with
+/// P(X < k_lo) ≤ 0.005 and P(X > k_hi) ≤ 0.005.
+fn binomial_interval(n: u64, p: f64) -> (u64, u64) {
+    let mut pmf = vec![0.0f64; n as usize + 1];
+    pmf[0] = (1.0 - p).powi(n as i32);
+    for k in 1..=n as usize {
+        pmf[k] = pmf[k - 1] * (n as f64 - k as f64 + 1.0) / k as f64 * p / (1.0 - p);
+    }
+    let (mut lo, mut below) = (0usize, 0.0);
+    while below + pmf[lo] <= 0.005 {
+        below += pmf[lo];
+        lo += 1;
+    }
+    let (mut hi, mut above) = (n as usize, 0.0);
+    while above + pmf[hi] <= 0.005 {
+        above += pmf[hi];
+        hi -= 1;
+    }
+    (lo as u64, hi as u64)
+}
+
+fn runs(sc: &Scenario, count: u64) -> Vec<RunResult> {
+    let tr = truth(sc);
+    (0..count).into_par_iter().map(|i| run_once(sc, &tr, FilterKind::Joseph, 2027, i, &RunOptions::default()).expect("run")).collect()
+}
+
+/// Mean position NEES over runs at epoch `k`, and its 99 % interval for a consistent filter
+/// (R · mean ~ χ²(2R)).
+fn nees_at(runs: &[RunResult], k: usize) -> (f64, f64, f64) {
+    let r = runs.len();
+    let m = runs.iter().map(|x| x.epochs[k].nees).sum::<f64>() / r as f64;
+    (m, chi2_quantile(0.005, 2 * r) / r as f64, chi2_quantile(0.995, 2 * r) / r as f64)
+}
+
+/// (b) 32 runs with the block: the end-of-run estimate δt̂ against the simulated 0.3 s. Oracle:
+/// the simulated truth; for a consistent filter z = (δt̂ − δt)/σ is N(0, 1), so the count of
+/// |z| ≤ 1 is Binomial(32, 0.683), of |z| ≤ 2 Binomial(32, 0.954), and Σz² is χ²(32). The
+/// position NEES (mean over runs) at the middle and the end lies in its χ² interval. The same
+/// runs (same random numbers) without the block: the NEES and the offset it leaves
+/// unmodelled are printed (the optimism), and the velocity NIS it sees during the speed
+/// changes must exceed the modelled run's.
+#[test]
+fn monte_carlo_estimate_is_consistent_and_the_state_removes_the_optimism() {
+    const R: u64 = 32;
+    let sc = scenario();
+    assert_eq!(sc.dvl_clock_offset, TRUE_OFFSET);
+    let with = runs(&sc, R);
+    let mut z2 = 0.0;
+    let mut within = [0u64; 2];
+    let mut sig = Vec::new();
+    for r in &with {
+        let cal = r.calibration.as_ref().expect("a named layout reports its calibration");
+        let i = cal.iter().position(|c| c.name == "time_offset").expect("time_offset estimate");
+        let e = cal[i];
+        assert_eq!(e.unit, "s");
+        assert_eq!(r.calibration_truth[i], TRUE_OFFSET);
+        let z = (e.value - TRUE_OFFSET) / e.sigma;
+        z2 += z * z;
+        within[0] += u64::from(z.abs() <= 1.0);
+        within[1] += u64::from(z.abs() <= 2.0);
+        sig.push(e.sigma);
+    }
+    let sigma_mean = sig.iter().sum::<f64>() / R as f64;
+    let (lo1, hi1) = binomial_interval(R, 0.6827);
+    let (lo2, hi2) = binomial_interval(R, 0.9545);
+    let (c_lo, c_hi) = (chi2_quantile(0.005, R as usize), chi2_quantile(0.995, R as usize));
+    eprintln!("time offset: σ mean {sigma_mean:.4} s (prior 0.5 s), Σz² = {z2:.1} (99 %: {c_lo:.1} … {c_hi:.1}), within 1σ {} ({lo1} … {hi1}), 2σ {} ({lo2} … {hi2}) of {R}", within[0], within[1]);
+    // The data shrink the prior 0.5 s by more than a factor 5 (the speed changes observe it).
+    assert!(sigma_mean < 0.1, "σ {sigma_mean}");
+    assert!((lo1..=hi1).contains(&within[0]), "within 1σ: {} not in {lo1} … {hi1}", within[0]);
+    assert!((lo2..=hi2).contains(&within[1]), "within 2σ: {} not in {lo2} … {hi2}", within[1]);
+    assert!(z2 >= c_lo && z2 <= c_hi, "Σz² {z2} not in {c_lo} … {c_hi}");
+    let n = with[0].epochs.len();
+    for k in [n / 2, n - 1] {
+        let (m, lo, hi) = nees_at(&with, k);
+        eprintln!("with the block: position NEES at t = {} s: {m:.2} (99 %: {lo:.2} … {hi:.2})", with[0].epochs[k].t);
+        assert!(m >= lo && m <= hi, "NEES {m} at epoch {k} not in {lo} … {hi}");
+    }
+
+    // Without the block: the offset is unmodelled.
+    let mut without = sc.clone();
+    without.filter.layout = StateLayout::from_names(&["nav", "gyro_bias", "dvl_offset", "dvl_drift_angle", "dvl_scale"]).unwrap();
+    without.filter.states = without.filter.layout.size;
+    without.filter.time_offset_sigma = 0.0;
+    let wo = runs(&without, R);
+    for k in [n / 2, n - 1] {
+        let (m, lo, hi) = nees_at(&wo, k);
+        eprintln!("without the block: position NEES at t = {} s: {m:.2} (99 %: {lo:.2} … {hi:.2})", wo[0].epochs[k].t);
+    }
+    // The DVL NIS over the whole run, mean over runs: the unmodelled offset shows in the
+    // innovations of the accelerating pings.
+    let nis = |rs: &[RunResult]| {
+        let (s, c) = rs.iter().flat_map(|r| r.update_nis.iter()).fold((0.0, 0usize), |(s, c), (_, v)| (s + v, c + 1));
+        s / c as f64
+    };
+    let (nis_with, nis_without) = (nis(&with), nis(&wo));
+    eprintln!("DVL NIS mean (2 dof): with the block {nis_with:.3}, without {nis_without:.3}");
+    assert!(nis_without > nis_with, "NIS without {nis_without} vs with {nis_with}");
+}
+
+fn auvnav(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_auvnav")).args(args).output().unwrap()
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("time-offset");
+    std::fs::create_dir_all(&d).unwrap();
+    d.join(name)
+}
+
+/// (c) Refusals, through the binary: each exits 2 with the key named on stderr.
+#[test]
+fn bad_time_offset_keys_exit_2_naming_the_key() {
+    let base = std::fs::read_to_string(root().join("scenarios/time-offset.toml")).unwrap();
+    let beams = "[dvl.beams]\nangle = \"30 deg\"\nsigma = \"0.01 m/s\"\nper_beam = true\n\n[depth_sensor]";
+    for (i, (text, key)) in [
+        // A σ in a unit that is not a time.
+        (base.replace("sigma = \"0.5 s\"", "sigma = \"0.5 m\""), "filter.time_offset.sigma"),
+        // Out of range.
+        (base.replace("sigma = \"0.5 s\"", "sigma = \"50 s\""), "filter.time_offset.sigma"),
+        (base.replace("sigma = \"0.5 s\"", "sigma = \"0 s\""), "filter.time_offset.sigma"),
+        // The block without its table, the table without the block.
+        (base.replace("[filter.time_offset]\nsigma = \"0.5 s\"", ""), "filter.time_offset"),
+        (base.replace(", \"time_offset\"]", "]"), "filter.time_offset"),
+        // An unknown key in the table.
+        (base.replace("sigma = \"0.5 s\"", "sigma = \"0.5 s\"\nrandom_walk = \"1 s\""), "random_walk"),
+        // With the per-beam update.
+        (base.replace("[depth_sensor]", beams), "time_offset"),
+        // The simulated clock offset out of range.
+        (base.replace("clock_offset = \"0.3 s\"", "clock_offset = \"9 s\""), "dvl.clock_offset"),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let p = tmp(&format!("bad{i}.toml"));
+        std::fs::write(&p, &text).unwrap();
+        let o = auvnav(&["simulate", p.to_str().unwrap(), "--runs", "1", "--out", tmp(&format!("out-bad{i}")).to_str().unwrap()]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "case {i} ({key}): {err}");
+        assert!(err.contains(key), "case {i}: {key} not in {err}");
+    }
+}
+
+fn logs_config(name: &str, extra_dvl: &str, filter: &str) -> PathBuf {
+    let ex = root().join("examples/logs");
+    let text = std::fs::read_to_string(ex.join("config.toml"))
+        .unwrap()
+        .replace("\"imu.csv\"", &format!("{:?}", ex.join("imu.csv")))
+        .replace("\"dvl.csv\"", &format!("{:?}", ex.join("dvl.csv")))
+        .replace("\"depth.csv\"", &format!("{:?}", ex.join("depth.csv")))
+        .replace("[dvl]", &format!("[dvl]\n{extra_dvl}"))
+        .replace("[filter]", &format!("[filter]\n{filter}"));
+    let p = tmp(&format!("{name}.toml"));
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+/// `process logs`: the block's estimate in summary.json's `calibration` (value and σ in s,
+/// the σ not above its prior); a process configuration refuses the simulation's
+/// `dvl.clock_offset`.
+#[test]
+fn process_reports_the_offset_and_refuses_the_simulation_key() {
+    let cfg = logs_config("named", "", "states = [\"nav\", \"gyro_bias\", \"dvl_offset\", \"dvl_drift_angle\", \"dvl_scale\", \"time_offset\"]\ntime_offset = { sigma = \"0.5 s\" }");
+    let out = tmp("out-named");
+    let _ = std::fs::remove_dir_all(&out);
+    let o = auvnav(&["process", cfg.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert!(o.status.success() || o.status.code() == Some(3), "{}", String::from_utf8_lossy(&o.stderr));
+    let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let cal = s["calibration"].as_array().expect("calibration");
+    let c = cal.iter().find(|c| c["name"] == "time_offset").unwrap_or_else(|| panic!("time_offset in {cal:?}"));
+    assert_eq!(c["unit"], "s");
+    let (v, sg) = (c["value"].as_f64().unwrap(), c["sigma"].as_f64().unwrap());
+    assert!(v.is_finite() && sg > 0.0 && sg <= 0.5 + 1e-12, "{c}");
+    let cfg = logs_config("clock", "clock_offset = \"0.3 s\"", "");
+    let o = auvnav(&["process", cfg.to_str().unwrap(), "--out", tmp("out-clock").to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("dvl.clock_offset"), "{err}");
+}
+
+/// `simulate`'s summary.json `calibration`: one row per estimated state with the truth; the
+/// time offset's truth is the scenario's 0.3 s and its estimates (4 runs) lie within a few
+/// σ of it. (A count layout writes no block: tests/golden_simulate.rs.)
+#[test]
+fn simulate_summary_reports_each_calibration_against_its_truth() {
+    let out = tmp("out-sim");
+    let _ = std::fs::remove_dir_all(&out);
+    let sc = root().join("scenarios/time-offset.toml");
+    let o = auvnav(&["simulate", sc.to_str().unwrap(), "--runs", "4", "--seed", "3", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success() || o.status.code() == Some(3), "{}", String::from_utf8_lossy(&o.stderr));
+    let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let cal = &s["calibration"];
+    assert_eq!(cal["dvl_clock_offset_s"], TRUE_OFFSET);
+    let rows = cal["states"].as_array().expect("states");
+    let names: Vec<&str> = rows.iter().map(|r| r["name"].as_str().unwrap()).collect();
+    assert_eq!(names, ["gyro_bias_x", "gyro_bias_y", "gyro_bias_z", "dvl_offset", "dvl_drift_angle", "dvl_scale", "time_offset"]);
+    let t = &rows[6];
+    assert_eq!(t["runs"], 4);
+    assert_eq!(t["truth_mean"], TRUE_OFFSET);
+    let (mean, sigma, rms) = (t["estimate_mean"].as_f64().unwrap(), t["sigma_rms"].as_f64().unwrap(), t["error_rms"].as_f64().unwrap());
+    // The mean of 4 estimates: its error has σ/2 for a consistent filter; 4σ/2 is a loose bound.
+    assert!((mean - TRUE_OFFSET).abs() < 2.0 * sigma, "{t}");
+    assert!(rms > 0.0 && rms < 4.0 * sigma, "{t}");
+    for r in rows {
+        assert!(r["truth_mean"].as_f64().is_some() && r["sigma_rms"].as_f64().unwrap() > 0.0, "{r}");
+    }
+}
