@@ -58,7 +58,7 @@ fn bad_layouts_exit_2_naming_the_key() {
     for (i, (filter, key)) in [
         ("states = [\"nav\", \"gyro_bias\", \"dvl_scael\"]", "filter.states"),
         ("states = [\"nav\", \"dvl_scale\"]", "filter.states"),
-        ("states = [\"nav\", \"gyro_bias\", \"time_offset\"]", "filter.states"),
+        ("states = [\"nav\", \"gyro_bias\", \"time_offset\"]", "needs `[filter.time_offset]`"),
         ("states = [\"nav\", \"gyro_bias\", \"dvl_misalignment\"]", "filter.calibration.dvl_misalignment"),
         ("calibration = { dvl_misalignment = \"1 deg\" }", "filter.calibration.dvl_misalignment"),
         ("calibration = { dvl_misalignment = \"1 deg\", scale = \"1 %\" }", "scale"),

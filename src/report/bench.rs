@@ -466,11 +466,17 @@ mod tests {
             black_box(x);
         };
         let per = time_per_call(0.1, work);
-        let t0 = Instant::now();
-        for _ in 0..200 {
-            work();
-        }
-        let wall = t0.elapsed().as_secs_f64() / 200.0;
+        // The oracle: the wall clock over batches of 10 calls, its fastest batch (a mean over
+        // all batches would count the time other processes took on a loaded machine).
+        let wall = (0..40)
+            .map(|_| {
+                let t0 = Instant::now();
+                for _ in 0..10 {
+                    work();
+                }
+                t0.elapsed().as_secs_f64() / 10.0
+            })
+            .fold(f64::INFINITY, f64::min);
         assert!(per <= wall * 1.5 && per >= wall / 3.0, "{per} vs {wall}");
         let r = row("x", "µs", 2.0, Some(1.0), Some(0.5), Better::Lower, String::new());
         assert_eq!(r.fraction(), Some(0.25));
