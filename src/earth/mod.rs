@@ -25,8 +25,17 @@ pub trait EarthModel: Send + Sync + std::fmt::Debug {
     /// `lat.sin()` and the three methods, bit for bit (WGS-84 computes its sine once; the
     /// truth generator of crate::sim::trajectory needs all four at every quadrature node).
     fn terms(&self, lat: f64, h: f64) -> (f64, f64, f64, f64) {
-        (lat.sin(), self.meridian_radius(lat), self.transverse_radius(lat), self.gravity(lat, h))
+        let s = lat.sin();
+        let (rm, rn, g) = self.radii_gravity(s, h);
+        (s, rm, rn, g)
     }
+    /// (R_M, R_N, g) from sin L and the height `h`: on both models they depend on the
+    /// latitude only through sin L (R_M = a(1 − e²)/x^{3/2}, R_N = a/√x, Somigliana's γ with
+    /// x = 1 − e² sin²L), so a caller that already has sin L (the mechanization's midpoint
+    /// from its sin_cos, the truth generator's nodes from an addition formula) pays no sine.
+    /// The same bits as [`EarthModel::meridian_radius`], [`EarthModel::transverse_radius`]
+    /// and [`EarthModel::gravity`] at a latitude whose sine is `sin_lat`.
+    fn radii_gravity(&self, sin_lat: f64, h: f64) -> (f64, f64, f64);
 }
 
 /// The seed's spherical Earth with constant gravity.
@@ -59,6 +68,10 @@ impl EarthModel for SphericalEarth {
     fn rate(&self) -> f64 {
         self.rate
     }
+    #[inline]
+    fn radii_gravity(&self, _sin_lat: f64, _h: f64) -> (f64, f64, f64) {
+        (self.radius, self.radius, self.gravity)
+    }
 }
 
 /// WGS-84 ellipsoid (NIMA TR8350.2) with Somigliana normal gravity and the second-order
@@ -85,36 +98,56 @@ impl Wgs84 {
 
 impl EarthModel for Wgs84 {
     fn meridian_radius(&self, lat: f64) -> f64 {
-        let s = lat.sin();
-        Self::A * (1.0 - Self::E2) / (1.0 - Self::E2 * s * s).powf(1.5)
+        self.radii_gravity(lat.sin(), 0.0).0
     }
     fn transverse_radius(&self, lat: f64) -> f64 {
-        let s = lat.sin();
-        Self::A / (1.0 - Self::E2 * s * s).sqrt()
+        self.radii_gravity(lat.sin(), 0.0).1
     }
     fn gravity(&self, lat: f64, h: f64) -> f64 {
-        Self::gravity_s2(lat.sin().powi(2), h)
+        self.radii_gravity(lat.sin(), h).2
     }
     fn rate(&self) -> f64 {
         Self::OMEGA
     }
-    fn terms(&self, lat: f64, h: f64) -> (f64, f64, f64, f64) {
-        let s = lat.sin();
-        let rm = Self::A * (1.0 - Self::E2) / (1.0 - Self::E2 * s * s).powf(1.5);
-        let rn = Self::A / (1.0 - Self::E2 * s * s).sqrt();
-        (s, rm, rn, Self::gravity_s2(s.powi(2), h))
+    /// One square root for all three: x^{3/2} as x·√x (within an ulp or two of `powf(1.5)`,
+    /// and several times faster), √x shared by R_N and γ.
+    #[inline]
+    fn radii_gravity(&self, s: f64, h: f64) -> (f64, f64, f64) {
+        let s2 = s * s;
+        let x = 1.0 - Self::E2 * s2;
+        let sx = x.sqrt();
+        let rm = Self::A * (1.0 - Self::E2) / (x * sx);
+        let rn = Self::A / sx;
+        (rm, rn, Self::gravity_s2(s2, sx, h))
     }
 }
 
 impl Wgs84 {
-    /// Normal gravity from sin²L and the height (EarthModel::gravity).
+    /// Normal gravity from sin²L, √(1 − e² sin²L) and the height (EarthModel::gravity).
     #[inline]
-    fn gravity_s2(s2: f64, h: f64) -> f64 {
+    fn gravity_s2(s2: f64, sqrt_x: f64, h: f64) -> f64 {
         let b = Self::A * (1.0 - Self::F);
         let k = b * Self::GAMMA_P / (Self::A * Self::GAMMA_E) - 1.0;
-        let g0 = Self::GAMMA_E * (1.0 + k * s2) / (1.0 - Self::E2 * s2).sqrt();
+        let g0 = Self::GAMMA_E * (1.0 + k * s2) / sqrt_x;
         let m = Self::OMEGA * Self::OMEGA * Self::A * Self::A * b / Self::GM;
         g0 * (1.0 - 2.0 / Self::A * (1.0 + Self::F + m - 2.0 * Self::F * s2) * h + 3.0 / (Self::A * Self::A) * h * h)
+    }
+}
+
+/// sin and cos of the latitude `target` from those (`s`, `c`) of a nearby latitude `base`:
+/// with δ = target − base (exact: the two are close), sin(L + δ) = s + δc − ½δ²s and
+/// cos(L + δ) = c − δs − ½δ²c, whose truncation (δ³/6) is below 2e-19 for |δ| ≤ 1e-6 rad, far
+/// below an ulp of either; beyond, libm's sin_cos of `target`. The truth generator's quadrature
+/// nodes and the mechanization's mean latitude sit within ~1e-8 rad of a latitude whose sine
+/// and cosine are already known, so they pay no transcendental for theirs.
+#[inline]
+pub fn sin_cos_near(s: f64, c: f64, base: f64, target: f64) -> (f64, f64) {
+    let d = target - base;
+    if d.abs() <= 1e-6 {
+        let hd = 0.5 * d * d;
+        (s + d * c - hd * s, c - d * s - hd * c)
+    } else {
+        target.sin_cos()
     }
 }
 
@@ -149,6 +182,53 @@ mod tests {
         // Free-air gradient ≈ −3.086e-6 s⁻² near the surface.
         let grad = (e.gravity(0.7, 100.0) - e.gravity(0.7, -100.0)) / 200.0;
         assert!((grad + 3.086e-6).abs() < 0.01e-6, "{grad}");
+    }
+
+    #[test]
+    fn sin_cos_near_is_libm_to_rounding() {
+        // Oracle: libm's sin_cos of the target, at latitudes over the globe and offsets up to
+        // the series' limit (1e-6 rad) and past it (libm itself).
+        let mut worst = 0.0f64;
+        for i in 0..=360 {
+            let base = (i as f64 * 0.5 - 90.0).to_radians();
+            let (s, c) = base.sin_cos();
+            for d in [0.0, 1e-12, -3e-10, 6.3e-9, -1.7e-8, 2e-7, -1e-6, 3e-6, 0.1] {
+                let target = base + d;
+                let (s1, c1) = sin_cos_near(s, c, base, target);
+                let (s0, c0) = target.sin_cos();
+                worst = worst.max((s1 - s0).abs()).max((c1 - c0).abs());
+            }
+        }
+        assert!(worst <= 2.0 * f64::EPSILON, "worst {worst:e}");
+    }
+
+    #[test]
+    fn wgs84_shared_root_matches_the_textbook_forms() {
+        // Oracle: R_M = a(1 − e²)/(1 − e² sin²L)^1.5 with libm's powf, R_N and γ with their own
+        // square roots, as the module computed them before the root was shared: within 2 ulp.
+        let e = Wgs84;
+        let close = |a: f64, b: f64| (a - b).abs() <= 2.0 * f64::EPSILON * b.abs();
+        for i in 0..=180 {
+            let lat = (i as f64 - 90.0).to_radians();
+            let h = -50.0 * i as f64;
+            let s = lat.sin();
+            let x = 1.0 - Wgs84::E2 * s * s;
+            let rm = Wgs84::A * (1.0 - Wgs84::E2) / x.powf(1.5);
+            let rn = Wgs84::A / x.sqrt();
+            let (rm2, rn2, g2) = e.radii_gravity(s, h);
+            assert!(close(rm2, rm), "{lat}: {rm2} vs {rm}");
+            assert_eq!(rn2, rn);
+            // γ: Somigliana's closed form γ_e (1 + k sin²L)/√x with the free-air factor.
+            let b = Wgs84::A * (1.0 - Wgs84::F);
+            let k = b * Wgs84::GAMMA_P / (Wgs84::A * Wgs84::GAMMA_E) - 1.0;
+            let m = Wgs84::OMEGA.powi(2) * Wgs84::A.powi(2) * b / Wgs84::GM;
+            let g = Wgs84::GAMMA_E * (1.0 + k * s * s) / x.sqrt()
+                * (1.0 - 2.0 / Wgs84::A * (1.0 + Wgs84::F + m - 2.0 * Wgs84::F * s * s) * h + 3.0 * h * h / Wgs84::A.powi(2));
+            assert!(close(g2, g), "{lat}: {g2} vs {g}");
+            // The one-latitude methods and terms() give the same bits as the shared form.
+            assert_eq!((e.meridian_radius(lat), e.transverse_radius(lat), e.gravity(lat, h)), (rm2, rn2, g2));
+            assert_eq!(e.terms(lat, h), (s, rm2, rn2, g2));
+        }
     }
 }
 

@@ -13,6 +13,13 @@
 //!   L ← L + T v̄_N/(R_M+h̄), λ ← λ + T v̄_E/((R_N+h̄) cos L̄), h ← h + T v̄_U.
 //! Gravity is the Earth model's (the seed's constant g or WGS-84 normal gravity). The type is
 //! generic over the Earth model so the hot loop is monomorphised; nothing allocates.
+//!
+//! Cost. The update is latency-bound (each depends on the last through q, v and L), and its
+//! transcendentals dominate: it takes one sin_cos(L_mid) and derives everything else that
+//! depends on the latitude from it — R_M, R_N and g through sin L_mid
+//! (crate::earth::EarthModel::radii_gravity: one square root on WGS-84, none on the sphere),
+//! and cos L̄ of the mean latitude by its Taylor series about L_mid (exact to rounding: the
+//! two latitudes differ by ~1e-8 rad).
 
 use crate::earth::EarthModel;
 use crate::ins::NavState;
@@ -121,8 +128,9 @@ impl<E: EarthModel> Strapdown<E> {
         let lat_mid = self.lat + 0.5 * t * v_mid.y / (self.rm_prev + self.h);
         let h_mid = self.h + 0.5 * t * v_mid.z;
         let (sl, cl) = lat_mid.sin_cos();
-        let rm_e = self.earth.meridian_radius(lat_mid);
-        let rn_e = self.earth.transverse_radius(lat_mid);
+        // R_M, R_N and g from the midpoint's sine (EarthModel::radii_gravity): one sine for
+        // the whole update instead of one per Earth quantity.
+        let (rm_e, rn_e, g_mid) = self.earth.radii_gravity(sl, h_mid);
         self.rm_prev = rm_e;
         let rm = rm_e + h_mid;
         let rn = rn_e + h_mid;
@@ -130,7 +138,7 @@ impl<E: EarthModel> Strapdown<E> {
         let w_ie = Vector3::new(0.0, w * cl, w * sl);
         let w_en = Vector3::new(-v_mid.y / rm, v_mid.x / rn, v_mid.x * sl / (cl * rn));
         let zeta = (w_ie + w_en) * t;
-        let g = Vector3::new(0.0, 0.0, -self.earth.gravity(lat_mid, h_mid));
+        let g = Vector3::new(0.0, 0.0, -g_mid);
 
         // Velocity.
         let dv_sf_b = dv + 0.5 * dth.cross(&dv) + (2.0 / 3.0) * (dth1.cross(dv2) + dv1.cross(dth2));
@@ -149,7 +157,10 @@ impl<E: EarthModel> Strapdown<E> {
         // R_N at the midpoint latitude stands for R_N at the interval's mean latitude (they
         // differ by ~1e-12 relative).
         let rn_avg = rn_e + h_avg;
-        self.lon += t * v_avg.x / (rn_avg * lat_avg.cos());
+        // cos L̄ of the interval's mean latitude from the midpoint's sin_cos
+        // (crate::earth::sin_cos_near: they differ by ~1e-12 rad, the series is exact to rounding).
+        let (_, cos_avg) = crate::earth::sin_cos_near(sl, cl, lat_mid, lat_avg);
+        self.lon += t * v_avg.x / (rn_avg * cos_avg);
         self.lat = lat_new;
         self.h = h_new;
         self.prev_vel = self.vel;
