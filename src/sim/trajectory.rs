@@ -134,12 +134,29 @@ pub struct Profile {
     pub duration: f64,
 }
 
+/// The channels' values at one instant, all that [`Profile::kinematics`] depends on:
+/// (s, ṡ, r, ṙ, ∫r, w, ẇ).
+type ChannelValues = [f64; 7];
+
 impl Profile {
     /// The vehicle's motion at time `t`.
     pub fn kinematics(&self, t: f64) -> Kinematics {
+        self.kinematics_of(&self.channels(t))
+    }
+
+    /// The channels at `t`.
+    #[inline]
+    fn channels(&self, t: f64) -> ChannelValues {
         let (s, s_dot, _) = self.speed.eval(t);
         let (r, r_dot, r_int) = self.rate.eval(t);
         let (w, w_dot, _) = self.vert.eval(t);
+        [s, s_dot, r, r_dot, r_int, w, w_dot]
+    }
+
+    /// The motion from the channels' values (a pure function of them: equal values, equal
+    /// bits, which lets [`TruthGen`] reuse it while every channel holds still).
+    fn kinematics_of(&self, c: &ChannelValues) -> Kinematics {
+        let [s, s_dot, r, r_dot, r_int, w, w_dot] = *c;
         let psi = self.heading0 + r_int;
         let (sp, cp) = psi.sin_cos();
         let vel = Vector3::new(s * sp, s * cp, w);
@@ -607,6 +624,20 @@ pub struct TruthGen<'a> {
     lon: f64,
     h: f64,
     dist: f64,
+    /// The last node's channel values (as bits), its kinematics, C_n^b and |v|: reused
+    /// while the channels hold still (straight legs, turn plateaus off, level), when the
+    /// kinematics are the same bits.
+    last: Option<([u64; 7], NodeMotion)>,
+}
+
+/// What a quadrature node needs of the kinematics.
+#[derive(Clone, Copy)]
+struct NodeMotion {
+    vel: Vector3<f64>,
+    vel_dot: Vector3<f64>,
+    w_nb_b: Vector3<f64>,
+    c_nb: Matrix3<f64>,
+    speed: f64,
 }
 
 /// Gauss–Legendre 3-point nodes and weights on [0, 1].
@@ -620,7 +651,7 @@ impl<'a> TruthGen<'a> {
     /// A generator starting at t = 0 at (`lat0`, `lon0`), depth `depth0` (positive down),
     /// sample interval `dt`.
     pub fn new(earth: &'a dyn EarthModel, profile: &'a Profile, lat0: f64, lon0: f64, depth0: f64, dt: f64) -> Self {
-        TruthGen { earth, profile, dt, i: 0, lat: lat0, lon: lon0, h: -depth0, dist: 0.0 }
+        TruthGen { earth, profile, dt, i: 0, lat: lat0, lon: lon0, h: -depth0, dist: 0.0, last: None }
     }
 
     /// Samples generated so far (the state is that at `samples() · dt`).
@@ -644,7 +675,30 @@ impl<'a> TruthGen<'a> {
         }
     }
 
+    /// The node motion at `t`: the cached one if the channels have the same values (bits).
+    #[inline]
+    fn motion(&mut self, t: f64) -> NodeMotion {
+        let c = self.profile.channels(t);
+        let key = c.map(f64::to_bits);
+        if let Some((k, m)) = &self.last {
+            if *k == key {
+                return *m;
+            }
+        }
+        let k = self.profile.kinematics_of(&c);
+        let m = NodeMotion { vel: k.vel, vel_dot: k.vel_dot, w_nb_b: k.w_nb_b, c_nb: k.c_bn.transpose(), speed: k.vel.norm() };
+        self.last = Some((key, m));
+        m
+    }
+
     /// The error-free increments of the next sample, advancing the position.
+    ///
+    /// Cost: the sample's start takes one sin_cos(L) and R_M, R_N from its sine
+    /// (crate::earth::EarthModel::radii_gravity); each node's sin L and cos L follow from
+    /// them by crate::earth::sin_cos_near (the node is ~1e-9 rad away: exact to rounding),
+    /// tan L as their quotient, and its R_M, R_N, g again from sin L; the kinematics are
+    /// reused while the channels hold still ([`Profile::kinematics`] is a pure function of
+    /// their values). Outside turns and depth changes a sample takes one transcendental.
     #[inline]
     pub fn next_sample(&mut self) -> ImuSample {
         let (nodes, weights) = gauss3();
@@ -654,34 +708,31 @@ impl<'a> TruthGen<'a> {
         let mut dth = Vector3::zeros();
         let mut dv = Vector3::zeros();
         let mut dpos = Vector3::zeros();
-        // The radii at the sample's start, shared by its three nodes. The node terms below are
-        // pos_rate and sensed written out with each Earth quantity computed once (sensed
-        // evaluates ω_ie and ω_en twice, through specific_force_n): the same operations in the
-        // same order, so the same bits as `sensed` (tests/golden_simulate.rs), 2–3× faster.
-        let (_, rm0, rn0, _) = earth.terms(lat, h);
-        let (rm0, rnc0) = (rm0 + h, (rn0 + h) * lat.cos());
+        // The radii at the sample's start, shared by its three nodes.
+        let (s0, c0) = lat.sin_cos();
+        let (rm0, rn0, _) = earth.radii_gravity(s0, h);
+        let (rm0, rnc0) = (rm0 + h, (rn0 + h) * c0);
         let rate = earth.rate();
         for (x, w) in nodes.iter().zip(weights) {
             let tau = x * dt;
-            let k = self.profile.kinematics(t0 + tau);
+            let k = self.motion(t0 + tau);
             let v = &k.vel;
             // Position at the node to first order: its O(a·dt²) error (≈1e-5 m) changes the
             // Earth-dependent terms by ~1e-12 relative, far below anything measured.
             let pr0 = Vector3::new(v.y / rm0, v.x / rnc0, v.z);
             let (ln, hn) = (lat + pr0.x * tau, h + pr0.z * tau);
-            // EarthModel::terms: sin L, R_M, R_N and g with one sine (the same bits).
-            let (sin_l, rm, rn, g) = earth.terms(ln, hn);
+            let (sin_l, cos_l) = crate::earth::sin_cos_near(s0, c0, lat, ln);
+            let (rm, rn, g) = earth.radii_gravity(sin_l, hn);
             let (rm, rn) = (rm + hn, rn + hn);
-            let w_ie = Vector3::new(0.0, rate * ln.cos(), rate * sin_l);
-            let w_en = Vector3::new(-v.y / rm, v.x / rn, v.x * ln.tan() / rn);
-            let c_nb = k.c_bn.transpose();
-            let w_ib = k.w_nb_b + c_nb * (w_ie + w_en);
+            let w_ie = Vector3::new(0.0, rate * cos_l, rate * sin_l);
+            let w_en = Vector3::new(-v.y / rm, v.x / rn, v.x * (sin_l / cos_l) / rn);
+            let w_ib = k.w_nb_b + k.c_nb * (w_ie + w_en);
             let g_n = Vector3::new(0.0, 0.0, -g);
-            let f_b = c_nb * (k.vel_dot + (2.0 * w_ie + w_en).cross(v) - g_n);
+            let f_b = k.c_nb * (k.vel_dot + (2.0 * w_ie + w_en).cross(v) - g_n);
             dth += w * dt * w_ib;
             dv += w * dt * f_b;
-            dpos += w * dt * Vector3::new(v.y / rm, v.x / (rn * ln.cos()), v.z);
-            self.dist += w * dt * v.norm();
+            dpos += w * dt * Vector3::new(v.y / rm, v.x / (rn * cos_l), v.z);
+            self.dist += w * dt * k.speed;
         }
         self.lat += dpos.x;
         self.lon += dpos.y;
