@@ -64,10 +64,34 @@ pub(crate) fn run(a: &SimulateArgs) -> Result<()> {
         return Ok(());
     }
     let bar = runs_bar(a.runs, "simulate");
-    let run = crate::report::simulate::run(sc, &opts, &|n| bar.inc(n));
+    if a.report {
+        // The page draws run 0's rows: they are kept in memory.
+        let run = crate::report::simulate::run(sc, &opts, &|n| bar.inc(n));
+        bar.finish_and_clear();
+        let text = std::fs::read_to_string(&a.scenario).with_context(|| format!("cannot read {}", a.scenario.display()))?;
+        let run = run?;
+        let dir = a.out.dir(&format!("simulate-{}", run.scenario.name), &output_names(&run))?;
+        return write(a, run, &dir, &text);
+    }
+    // nav.csv is written row by row as run 0 runs (memory independent of the mission's
+    // length), so the folder is made first.
+    crate::report::simulate::validate(&sc, &opts)?;
+    let dir = a.out.dir(&format!("simulate-{}", sc.name), &SIMULATE_OUTPUTS)?;
+    let run = crate::report::simulate::run_streamed(sc, &opts, &dir.join("nav.csv"), &|n| bar.inc(n));
     bar.finish_and_clear();
-    let text = if a.report { std::fs::read_to_string(&a.scenario).with_context(|| format!("cannot read {}", a.scenario.display()))? } else { String::new() };
-    write(a, run?, &a.out, &text)
+    write(a, run?, &dir, "")
+}
+
+/// Every file a simulate run may write (the smoothed table only with --smooth, the page only
+/// with --report).
+const SIMULATE_OUTPUTS: [&str; 8] =
+    ["summary.json", "nav.csv", "statistics.csv", "statistics_smoothed.csv", "verdict.json", "position_error.svg", "track.svg", "report.html"];
+
+/// The files of a finished run and every other a simulate run may write.
+fn output_names(run: &crate::report::simulate::SimulateRun) -> Vec<String> {
+    let mut names = run.outcome.file_names();
+    names.extend(SIMULATE_OUTPUTS.map(String::from));
+    names
 }
 
 impl SimulateArgs {
@@ -84,16 +108,13 @@ pub(crate) fn merge(a: &SimulateArgs, set: crate::report::shard::ShardSet, out: 
     let name = a.scenario.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
     let sc = Scenario::from_str(&text, &name).with_context(|| format!("in the scenario recorded by the shards ({})", a.scenario.display()))?;
     let run = crate::report::simulate::merge(sc, &a.options(), set)?;
-    write(a, run, out, &text)
+    let dir = out.dir(&format!("simulate-{}", run.scenario.name), &output_names(&run))?;
+    write(a, run, &dir, &text)
 }
 
 /// Write a finished run's outputs (and report page), print its text, exit by its verdict.
-fn write(a: &SimulateArgs, run: crate::report::simulate::SimulateRun, out: &OutArgs, scenario_text: &str) -> Result<()> {
-    // Every file a simulate run may write (the smoothed table only with --smooth, the page
-    // only with --report).
-    let mut names = run.outcome.file_names();
-    names.extend(["position_error.svg", "track.svg", "report.html", "statistics_smoothed.csv"].map(String::from));
-    let dir = out.dir(&format!("simulate-{}", run.scenario.name), &names)?;
+fn write(a: &SimulateArgs, run: crate::report::simulate::SimulateRun, dir: &std::path::Path, scenario_text: &str) -> Result<()> {
+    let dir = dir.to_path_buf();
     run.outcome.write(&dir)?;
     crate::report::simulate::plot(&dir, &run)?;
     if a.report {

@@ -168,6 +168,9 @@ pub const RANGES: &[Range] = &[
     r!("depth_sensor.interval", Time, 0.0, open, 3600.0, "s"),
     r!("depth_sensor.loop_time_constant", Time, 0.0, open, 1e5, "s"),
     r!("depth_sensor.time_offset", Time, -MAX_TIME_OFFSET, MAX_TIME_OFFSET, "s"),
+    // [output] (scenario): how often the per-epoch outputs are kept; also a whole number of
+    // `dvl.interval`s and at most the mission (checked by the scenario).
+    r!("output.interval", Time, 0.0, open, MAX_DURATION, "s"),
     // [initial]
     r!("initial.position", Length, 0.0, 1e5, "m"),
     r!("initial.velocity", Velocity, 0.0, 50.0, "m/s"),

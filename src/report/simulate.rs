@@ -61,6 +61,70 @@ pub(crate) fn run(sc: Scenario, a: &SimulateOptions, progress: &(dyn Fn(u64) + S
     Ok(run_planned(sc, a, &mut ChunkPlan::All, progress)?.expect("a whole Monte Carlo"))
 }
 
+/// [`run`], writing nav.csv to `nav_csv` row by row as run 0 produces its epochs (the same
+/// bytes as the table [`run`] returns, which is then left out of the outcome's tables): the
+/// rows are never all in memory. On an error the partial file is removed.
+pub(crate) fn run_streamed(sc: Scenario, a: &SimulateOptions, nav_csv: &std::path::Path, progress: &(dyn Fn(u64) + Sync)) -> Result<SimulateRun> {
+    let sink = NavCsvSink::create(nav_csv)?;
+    let rows = closed_loop::RowSink(sink.as_sink());
+    let run = run_inner(sc, a, &mut ChunkPlan::All, Some(rows), progress).and_then(|r| {
+        sink.finish()?;
+        Ok(r.expect("a whole Monte Carlo"))
+    });
+    if run.is_err() {
+        let _ = std::fs::remove_file(nav_csv);
+    }
+    run
+}
+
+/// The checks [`run`] makes of the options before it computes anything (the runs, the
+/// monitor, the Jacobians and the filter): a caller that prepares outputs first (the command
+/// makes its folder before a streamed run) makes them first.
+pub(crate) fn validate(sc: &Scenario, a: &SimulateOptions) -> Result<()> {
+    check_runs_positive(a.runs)?;
+    a.monitor.config()?;
+    check_runs(a.runs, sc.epochs)?;
+    if let Some(j) = &a.jacobians {
+        crate::ins::error_model::Jacobians::parse(j)?;
+    }
+    if let Some(f) = &a.filter {
+        parse_filter_kind(f)?;
+    }
+    Ok(())
+}
+
+/// nav.csv written as the rows come: each row is formatted by [`nav_rows_table`] (the table's
+/// own cell formatting), so the file is byte for byte the one the whole table writes.
+struct NavCsvSink {
+    path: std::path::PathBuf,
+    w: std::sync::Mutex<csv::Writer<std::fs::File>>,
+}
+
+impl NavCsvSink {
+    fn create(path: &std::path::Path) -> Result<std::sync::Arc<NavCsvSink>> {
+        let mut w = csv::Writer::from_path(path).map_err(|e| crate::error::Error::write(path, e))?;
+        w.write_record(nav_rows_table(&[]).headers()).map_err(|e| crate::error::Error::write(path, e))?;
+        Ok(std::sync::Arc::new(NavCsvSink { path: path.to_path_buf(), w: std::sync::Mutex::new(w) }))
+    }
+    fn write(&self, row: &closed_loop::NavRow) -> Result<()> {
+        let t = nav_rows_table(std::slice::from_ref(row));
+        let cells: Vec<String> = (0..t.columns.len()).map(|j| t.cell(0, j)).collect();
+        let mut w = self.w.lock().unwrap_or_else(|p| p.into_inner());
+        w.write_record(&cells).map_err(|e| crate::error::Error::write(&self.path, e))
+    }
+    fn finish(&self) -> Result<()> {
+        let mut w = self.w.lock().unwrap_or_else(|p| p.into_inner());
+        w.flush().map_err(|e| crate::error::Error::io("write", &self.path, e))
+    }
+}
+
+impl NavCsvSink {
+    fn as_sink(self: &std::sync::Arc<Self>) -> std::sync::Arc<dyn Fn(&closed_loop::NavRow) -> Result<()> + Send + Sync> {
+        let me = std::sync::Arc::clone(self);
+        std::sync::Arc::new(move |r: &closed_loop::NavRow| me.write(r))
+    }
+}
+
 /// The configuration a shard records: the options and the parsed scenario.
 fn configuration(sc: &Scenario, a: &SimulateOptions) -> String {
     format!("{a:#?}\n{sc:#?}")
@@ -102,7 +166,13 @@ pub(crate) const SHARED_TRUTH_SAMPLES: usize = 2_000_000;
 
 /// [`run`] with the Monte Carlo's chunks computed, sharded or merged as `plan` says; a shard
 /// returns None (its statistics went to the plan's sink).
-pub(crate) fn run_planned(mut sc: Scenario, a: &SimulateOptions, plan: &mut ChunkPlan, progress: &(dyn Fn(u64) + Sync)) -> Result<Option<SimulateRun>> {
+pub(crate) fn run_planned(sc: Scenario, a: &SimulateOptions, plan: &mut ChunkPlan, progress: &(dyn Fn(u64) + Sync)) -> Result<Option<SimulateRun>> {
+    run_inner(sc, a, plan, None, progress)
+}
+
+/// [`run_planned`], run 0's nav rows given to `rows` when it is given (nav.csv is then not
+/// among the outcome's tables: [`run_streamed`]).
+fn run_inner(mut sc: Scenario, a: &SimulateOptions, plan: &mut ChunkPlan, rows: Option<closed_loop::RowSink>, progress: &(dyn Fn(u64) + Sync)) -> Result<Option<SimulateRun>> {
     check_runs_positive(a.runs)?;
     let monitor_cfg = a.monitor.config()?;
     check_runs(a.runs, sc.epochs)?;
@@ -131,7 +201,8 @@ pub(crate) fn run_planned(mut sc: Scenario, a: &SimulateOptions, plan: &mut Chun
     // run count and of the updates per run: closed_loop::NisTally).
     let alarm = window_test(monitor_cfg);
     let test = closed_loop::WindowTest { window: monitor_cfg.window, first_alarm: &alarm };
-    let Some(mc) = closed_loop::monte_carlo_planned(&sc, truth, kind, a.runs, a.seed, smooth, Some(&test), plan, progress)? else {
+    let streamed = rows.is_some();
+    let Some(mc) = closed_loop::monte_carlo_streamed(&sc, truth, kind, a.runs, a.seed, smooth, Some(&test), plan, rows, progress)? else {
         return Ok(None);
     };
     let t_mc = t1.elapsed().as_secs_f64();
@@ -140,7 +211,7 @@ pub(crate) fn run_planned(mut sc: Scenario, a: &SimulateOptions, plan: &mut Chun
     if let (Some(obj), serde_json::Value::Object(m)) = (summary.as_object_mut(), monitor_summary(monitor_cfg, &mc)) {
         obj.extend(m);
     }
-    let mut tables = vec![nav_table(&mc), stats_table(&mc)];
+    let mut tables = if streamed { vec![stats_table(&mc)] } else { vec![nav_table(&mc), stats_table(&mc)] };
     if let Some(sm) = &mc.smoothed {
         summary["smoothed"] = smoothed_summary(sm, &mc);
         let mut t = stats_table(&McResult { stats: sm.clone(), ..mc.clone() });
@@ -324,7 +395,11 @@ pub(crate) fn summarise(sc: &Scenario, mc: &McResult, distance: f64, kind: Filte
 
 /// nav.csv: run 0, one row per kept epoch.
 fn nav_table(mc: &McResult) -> Table {
-    let rows = &mc.run0.rows;
+    nav_rows_table(&mc.run0.rows)
+}
+
+/// nav.csv of these rows.
+fn nav_rows_table(rows: &[closed_loop::NavRow]) -> Table {
     let col = |f: &dyn Fn(&closed_loop::NavRow) -> f64| rows.iter().map(f).collect::<Vec<f64>>();
     let deg = |f: &dyn Fn(&closed_loop::NavRow) -> f64| rows.iter().map(|r| f(r).to_degrees()).collect::<Vec<f64>>();
     let (d, f, e) = (Style::Fixed(9), Style::Fixed(6), Style::ExpFixed(6));
@@ -471,7 +546,8 @@ fn plot_errors(path: &Path, sc: &Scenario, mc: &McResult, shaded: &[(f64, f64)],
 
 #[cfg(feature = "cli")]
 fn plot_track(path: &Path, sc: &Scenario, mc: &McResult) -> Result<()> {
-    let rows = &mc.run0.rows;
+    // Run 0's tracks (RunResult::track: kept also when nav.csv was streamed).
+    let rows = &mc.run0.track;
     if rows.is_empty() {
         return Ok(());
     }
@@ -483,9 +559,9 @@ fn plot_track(path: &Path, sc: &Scenario, mc: &McResult) -> Result<()> {
     let xy = |lat: f64, lon: f64| ((lon - lon0) * rn, (lat - lat0) * rm);
     let mut truth = vec![(0.0, 0.0)];
     let mut est = vec![(0.0, 0.0)];
-    for r in rows {
-        truth.push(xy(r.truth.lat, r.truth.lon));
-        est.push(xy(r.est.lat, r.est.lon));
+    for &[lat_est, lon_est, lat_true, lon_true] in rows {
+        truth.push(xy(lat_true, lon_true));
+        est.push(xy(lat_est, lon_est));
     }
     // Equal scales on both axes (plot::track_plot), so that the shape reads true.
     track_plot(path, &format!("{}: track of run 0", sc.name), &[("true", &truth, PALETTE[0]), ("estimated", &est, PALETTE[1])])?;

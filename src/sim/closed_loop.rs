@@ -426,11 +426,27 @@ pub struct Injection {
     pub accel_bias: Option<Vector3<f64>>,
 }
 
+/// Where a run's [`NavRow`]s go as they are produced ([`RunOptions::row_sink`]): nav.csv
+/// written row by row, so that its memory does not grow with the mission. An error it returns
+/// ends the run with that error.
+#[derive(Clone)]
+pub struct RowSink(pub std::sync::Arc<dyn Fn(&NavRow) -> Result<()> + Send + Sync>);
+
+impl std::fmt::Debug for RowSink {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("RowSink")
+    }
+}
+
 /// Options of one run.
 #[derive(Debug, Clone, Default)]
 pub struct RunOptions {
-    /// Keep every epoch's [`NavRow`] (for nav.csv).
+    /// Keep every epoch's [`NavRow`] (for nav.csv) in [`RunResult::rows`] — or, with
+    /// [`RunOptions::row_sink`], hand each to the sink as it is produced and keep none — and
+    /// the tracks in [`RunResult::track`].
     pub keep_rows: bool,
+    /// With `keep_rows`: give each row to this sink instead of keeping it.
+    pub row_sink: Option<RowSink>,
     /// Errors to impose instead of drawing them.
     pub inject: Injection,
     /// Run the INS without the filter (no DVL updates, no feedback).
@@ -461,8 +477,12 @@ pub struct RunResult {
     /// Every output epoch's errors and status (every DVL epoch unless `[output] interval`
     /// says otherwise: [`Scenario::output_every`]).
     pub epochs: Vec<EpochOut>,
-    /// The nav.csv rows (empty unless [`RunOptions::keep_rows`]).
+    /// The nav.csv rows (empty unless [`RunOptions::keep_rows`], and with
+    /// [`RunOptions::row_sink`], where they went instead).
     pub rows: Vec<NavRow>,
+    /// With [`RunOptions::keep_rows`]: the estimated and true (latitude, longitude), rad, at
+    /// every output epoch, for track.svg (32 B an epoch, kept also when the rows are streamed).
+    pub track: Vec<[f64; 4]>,
     /// What became of the pings.
     pub counts: Counts,
     /// The filter's accumulated corrections.
@@ -684,7 +704,9 @@ pub fn run_once(sc: &Scenario, truth: &dyn TruthSource, kind: FilterKind, seed: 
 
     let mut counts = Counts::default();
     let mut epochs = Vec::with_capacity(out_epochs);
-    let mut rows = Vec::with_capacity(if opt.keep_rows { out_epochs } else { 0 });
+    let stream_rows = opt.row_sink.as_ref().filter(|_| opt.keep_rows);
+    let mut rows = Vec::with_capacity(if opt.keep_rows && stream_rows.is_none() { out_epochs } else { 0 });
+    let mut track = Vec::with_capacity(if opt.keep_rows { out_epochs } else { 0 });
     let mut update_nis = Vec::new();
     let mut windows = opt.nis_window.map(WindowSums::new);
     let mut update_epochs = vec![0u64; sc.epochs.div_ceil(64)];
@@ -860,14 +882,19 @@ pub fn run_once(sc: &Scenario, truth: &dyn TruthSource, kind: FilterKind, seed: 
             truths.push(rec.nav);
         }
         if opt.keep_rows {
-            rows.push(NavRow {
+            let row = NavRow {
                 out,
                 est,
                 truth: rec.nav,
                 est_euler: euler_from_dcm(&est.c_bn),
                 true_euler: (rec.heading, rec.pitch, rec.roll),
                 var_heading,
-            });
+            };
+            track.push([est.lat, est.lon, rec.nav.lat, rec.nav.lon]);
+            match stream_rows {
+                Some(sink) => (sink.0)(&row)?,
+                None => rows.push(row),
+            }
         }
     }
     counts.depth_updates = nav.counts().depth_updated;
@@ -895,6 +922,7 @@ pub fn run_once(sc: &Scenario, truth: &dyn TruthSource, kind: FilterKind, seed: 
         smoothing,
         epochs,
         rows,
+        track,
         counts,
         corrections: nav.corrections().expect("started"),
         calibration: nav.calibration(),
@@ -1520,6 +1548,24 @@ pub fn monte_carlo_planned(
     plan: &mut ChunkPlan,
     progress: &(dyn Fn(u64) + Sync),
 ) -> Result<Option<McResult>> {
+    monte_carlo_streamed(sc, truth, kind, runs, seed, smooth, test, plan, None, progress)
+}
+
+/// [`monte_carlo_planned`], with run 0's nav rows given to `rows` as they are produced
+/// ([`RunOptions::row_sink`]; [`McResult::run0`]'s rows then stay empty) when it is given.
+#[allow(clippy::too_many_arguments)]
+pub fn monte_carlo_streamed(
+    sc: &Scenario,
+    truth: &dyn TruthSource,
+    kind: FilterKind,
+    runs: usize,
+    seed: u64,
+    smooth: Option<crate::nav::SmoothingConfig>,
+    test: Option<&WindowTest>,
+    plan: &mut ChunkPlan,
+    rows: Option<RowSink>,
+    progress: &(dyn Fn(u64) + Sync),
+) -> Result<Option<McResult>> {
     let n_chunks = chunks(runs);
     let with_aids = sc.usbl.is_some() || sc.gps.is_some() || sc.beacons.is_some();
     let nis_window = test.map(|t| t.window);
@@ -1531,7 +1577,8 @@ pub fn monte_carlo_planned(
         let mut aids = Vec::new();
         let mut sm_stats = vec![EpochStats::default(); if smooth.is_some() { sc.output_epochs() } else { 0 }];
         for r in c * CHUNK..((c + 1) * CHUNK).min(runs) {
-            let opt = RunOptions { keep_rows: r == 0, smooth, nis_window, ..Default::default() };
+            let row_sink = if r == 0 { rows.clone() } else { None };
+            let opt = RunOptions { keep_rows: r == 0, row_sink, smooth, nis_window, ..Default::default() };
             let res = run_once(sc, truth, kind, seed, r as u64, &opt)?;
             for (s, e) in stats.iter_mut().zip(&res.epochs) {
                 s.add(e);
@@ -1619,7 +1666,7 @@ pub fn monte_carlo_planned(
         (ChunkPlan::Shard { .. }, _) => return Ok(None),
         (_, Some(r)) => r,
         // A merge: run 0's trajectory again (deterministic; its sums came from the shard).
-        (_, None) => run_once(sc, truth, kind, seed, 0, &RunOptions { keep_rows: true, smooth, nis_window, ..Default::default() })?,
+        (_, None) => run_once(sc, truth, kind, seed, 0, &RunOptions { keep_rows: true, row_sink: rows.clone(), smooth, nis_window, ..Default::default() })?,
     };
     let times = run0.epochs.iter().map(|e| e.t).collect();
     let aids = with_aids.then(|| AidMetrics::of_samples(sc, &all_aids, run0.fixes.clone(), run0.ranges.clone()));
