@@ -318,7 +318,7 @@ pub fn run(opt: &BenchOptions) -> Result<Vec<BenchRow>> {
         Some(20.0),
         Some(peak / fl_mech * 1e-6),
         Better::Higher,
-        format!("≈ {MECH_FLOPS_PER_UPDATE:.0} flops + 3 sin/cos a 2-sample update (docs/performance.md)"),
+        format!("≈ {MECH_FLOPS_PER_UPDATE:.0} flops + one sin_cos a 2-sample update (docs/performance.md)"),
     ));
     rows.push(row(
         "mechanization, WGS-84",
@@ -342,19 +342,29 @@ pub fn run(opt: &BenchOptions) -> Result<Vec<BenchRow>> {
         let t0 = Instant::now();
         black_box(crate::report::paper::run(&paper, &|_| {})?);
         rows.push(row("paper --runs 1000 (no outputs written)", "s", t0.elapsed().as_secs_f64(), Some(0.1), None, Better::Lower, format!("{} threads", rayon::current_num_threads())));
+        // As `simulate --runs 1` runs it: the truth generated as it is consumed.
         let sc = Scenario::from_str(SEED_SCENARIO, "seed-straight")?;
         let t0 = Instant::now();
-        let truth = closed_loop::truth(&sc);
-        let t_truth = t0.elapsed().as_secs_f64();
-        black_box(closed_loop::run_once(&sc, &truth, crate::filters::FilterKind::Conventional, 1, 1, &closed_loop::RunOptions::default())?);
+        let truth = closed_loop::truth_stream(&sc);
+        black_box(closed_loop::run_once(&sc, &truth, crate::filters::FilterKind::Conventional, 1, 1, &closed_loop::RunOptions { keep_rows: true, ..Default::default() })?);
+        let t_run = t0.elapsed().as_secs_f64();
         rows.push(row(
             "simulate: one 15 000 s 100 Hz run",
             "s",
-            t0.elapsed().as_secs_f64(),
+            t_run,
             Some(0.3),
             None,
             Better::Lower,
-            format!("truth {t_truth:.2} s + run (sensors, mechanization, filter); no outputs written"),
+            "truth generated as consumed, sensors, mechanization, filter; no outputs written".into(),
+        ));
+        rows.push(row(
+            "simulate: end to end",
+            "M IMU samples/s",
+            sc.samples() as f64 / t_run * 1e-6,
+            Some(5.0),
+            None,
+            Better::Higher,
+            format!("{} samples, one thread", sc.samples()),
         ));
     }
     Ok(rows)
@@ -364,10 +374,10 @@ pub fn run(opt: &BenchOptions) -> Result<Vec<BenchRow>> {
 /// [`Strapdown::update_interval`] (docs/performance.md has the itemised count; each sin,
 /// cos, sqrt or division counted as one).
 pub const MECH_FLOPS_PER_UPDATE: f64 = 300.0;
-/// Extra flops of WGS-84 over the sphere (src/earth: R_M, R_N and normal gravity each take
-/// sin L again, R_M a `powf(1.5)`, R_N and gravity a sqrt; ≈ 40 flops with each
-/// transcendental counted as one).
-pub const WGS84_EXTRA_FLOPS: f64 = 40.0;
+/// Extra flops of WGS-84 over the sphere (src/earth `radii_gravity`: from the update's sin L,
+/// one square root shared by R_M = a(1 − e²)/(x√x), R_N and normal gravity, three divisions
+/// and ≈ 20 multiply–adds; ≈ 30 flops with the root and each division counted as one).
+pub const WGS84_EXTRA_FLOPS: f64 = 30.0;
 
 fn pd0_rows(path: &Path, secs: f64, bandwidth: f64) -> Result<Vec<BenchRow>> {
     let one = std::fs::read(path).map_err(|e| Error::io("read PD0 file", path, e))?;
