@@ -83,6 +83,16 @@ impl Channel {
         self.ramps.push(Ramp { t0, t1, a, b });
         self.cum.push(cum);
     }
+    /// If the channel holds still at `t` (before its first ramp or after a ramp's end), the
+    /// start of its next ramp (∞ if none): until then [`Channel::eval`] gives the same value
+    /// and derivative (0), bit for bit.
+    fn holds_until(&self, t: f64) -> Option<f64> {
+        let i = self.ramps.partition_point(|r| r.t0 <= t);
+        if i > 0 && t < self.ramps[i - 1].t1 {
+            return None;
+        }
+        Some(self.ramps.get(i).map_or(f64::INFINITY, |r| r.t0))
+    }
     /// (value, derivative, integral from 0) at t.
     fn eval(&self, t: f64) -> (f64, f64, f64) {
         let i = self.ramps.partition_point(|r| r.t0 <= t);
@@ -134,29 +144,12 @@ pub struct Profile {
     pub duration: f64,
 }
 
-/// The channels' values at one instant, all that [`Profile::kinematics`] depends on:
-/// (s, ṡ, r, ṙ, ∫r, w, ẇ).
-type ChannelValues = [f64; 7];
-
 impl Profile {
     /// The vehicle's motion at time `t`.
     pub fn kinematics(&self, t: f64) -> Kinematics {
-        self.kinematics_of(&self.channels(t))
-    }
-
-    /// The channels at `t`.
-    #[inline]
-    fn channels(&self, t: f64) -> ChannelValues {
         let (s, s_dot, _) = self.speed.eval(t);
         let (r, r_dot, r_int) = self.rate.eval(t);
         let (w, w_dot, _) = self.vert.eval(t);
-        [s, s_dot, r, r_dot, r_int, w, w_dot]
-    }
-
-    /// The motion from the channels' values (a pure function of them: equal values, equal
-    /// bits, which lets [`TruthGen`] reuse it while every channel holds still).
-    fn kinematics_of(&self, c: &ChannelValues) -> Kinematics {
-        let [s, s_dot, r, r_dot, r_int, w, w_dot] = *c;
         let psi = self.heading0 + r_int;
         let (sp, cp) = psi.sin_cos();
         let vel = Vector3::new(s * sp, s * cp, w);
@@ -184,6 +177,18 @@ impl Profile {
         let rx = Matrix3::new(1.0, 0.0, 0.0, 0.0, ct, -st, 0.0, st, ct);
         let ry = Matrix3::new(cg, 0.0, sg, 0.0, 1.0, 0.0, -sg, 0.0, cg);
         Kinematics { heading: psi, pitch: theta, roll: gamma, vel, vel_dot, w_nb_b, c_bn: rz * rx * ry }
+    }
+
+    /// If every channel holds still at `t` and the turn rate there is 0, the time until which
+    /// they do: [`Profile::kinematics`] is then the same bits over [t, that time). (A still
+    /// rate channel's integral is `c + 0·(t − t₁)`, the same for every t; a non-zero rate turns
+    /// the heading.)
+    fn still_until(&self, t: f64) -> Option<f64> {
+        let r = self.rate.holds_until(t)?;
+        if self.rate.eval(t).0 != 0.0 {
+            return None;
+        }
+        Some(r.min(self.speed.holds_until(t)?).min(self.vert.holds_until(t)?))
     }
 }
 
@@ -624,10 +629,9 @@ pub struct TruthGen<'a> {
     lon: f64,
     h: f64,
     dist: f64,
-    /// The last node's channel values (as bits), its kinematics, C_n^b and |v|: reused
-    /// while the channels hold still (straight legs, turn plateaus off, level), when the
-    /// kinematics are the same bits.
-    last: Option<([u64; 7], NodeMotion)>,
+    /// The motion of a node where every channel held still and the turn rate was 0, and the
+    /// time span [from, until) over which it is the same bits ([`Profile::still_until`]).
+    still: Option<(f64, f64, NodeMotion)>,
 }
 
 /// What a quadrature node needs of the kinematics.
@@ -651,7 +655,7 @@ impl<'a> TruthGen<'a> {
     /// A generator starting at t = 0 at (`lat0`, `lon0`), depth `depth0` (positive down),
     /// sample interval `dt`.
     pub fn new(earth: &'a dyn EarthModel, profile: &'a Profile, lat0: f64, lon0: f64, depth0: f64, dt: f64) -> Self {
-        TruthGen { earth, profile, dt, i: 0, lat: lat0, lon: lon0, h: -depth0, dist: 0.0, last: None }
+        TruthGen { earth, profile, dt, i: 0, lat: lat0, lon: lon0, h: -depth0, dist: 0.0, still: None }
     }
 
     /// Samples generated so far (the state is that at `samples() · dt`).
@@ -675,19 +679,18 @@ impl<'a> TruthGen<'a> {
         }
     }
 
-    /// The node motion at `t`: the cached one if the channels have the same values (bits).
+    /// The node motion at `t`: the kept one while the channels hold still (straight legs at
+    /// constant speed and depth: the same bits as evaluating it again), else evaluated.
     #[inline]
     fn motion(&mut self, t: f64) -> NodeMotion {
-        let c = self.profile.channels(t);
-        let key = c.map(f64::to_bits);
-        if let Some((k, m)) = &self.last {
-            if *k == key {
-                return *m;
+        if let Some((from, until, m)) = self.still {
+            if t >= from && t < until {
+                return m;
             }
         }
-        let k = self.profile.kinematics_of(&c);
+        let k = self.profile.kinematics(t);
         let m = NodeMotion { vel: k.vel, vel_dot: k.vel_dot, w_nb_b: k.w_nb_b, c_nb: k.c_bn.transpose(), speed: k.vel.norm() };
-        self.last = Some((key, m));
+        self.still = self.profile.still_until(t).map(|until| (t, until, m));
         m
     }
 
@@ -919,6 +922,42 @@ mod tests {
         let r = earth.radius;
         let dn = (last.nav.lat - 25f64.to_radians()) * (r - 65.0);
         assert!((dn - 600.0 * 30f64.to_radians().cos()).abs() < 0.01, "{dn}");
+    }
+
+    #[test]
+    fn kept_motion_is_the_evaluated_motion_bit_for_bit() {
+        // Oracle: Profile::kinematics evaluated afresh at every node time, through a hold, a
+        // turn (rate ramps and plateau), a speed change, a depth change and straight legs.
+        let s = spec(
+            "[[segment]]\ntype = \"straight\"\nduration = \"20 s\"\n\
+             [[segment]]\ntype = \"turn\"\nangle = \"-60 deg\"\nrate = \"3 deg/s\"\n\
+             [[segment]]\ntype = \"straight\"\nduration = \"15 s\"\n\
+             [[segment]]\ntype = \"speed\"\nto = \"3 m/s\"\nduration = \"30 s\"\n\
+             [[segment]]\ntype = \"depth\"\nto = \"80 m\"\nduration = \"100 s\"\n\
+             [[segment]]\ntype = \"straight\"\nduration = \"20 s\"\n",
+        );
+        let earth = SphericalEarth::SEED;
+        let p = s.profile(&earth).unwrap();
+        let mut g = TruthGen::new(&earth, &p, 0.4, 2.0, 50.0, 0.01);
+        let (nodes, _) = gauss3();
+        let (mut kept, mut n) = (0, 0);
+        for i in 0..(p.duration / 0.01) as usize {
+            for x in nodes {
+                let t = i as f64 * 0.01 + x * 0.01;
+                kept += usize::from(g.still.is_some_and(|(a, b, _)| t >= a && t < b));
+                let m = g.motion(t);
+                let k = p.kinematics(t);
+                let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(m.vel.as_slice()), bits(k.vel.as_slice()), "t = {t}");
+                assert_eq!(bits(m.vel_dot.as_slice()), bits(k.vel_dot.as_slice()), "t = {t}");
+                assert_eq!(bits(m.w_nb_b.as_slice()), bits(k.w_nb_b.as_slice()), "t = {t}");
+                assert_eq!(bits(m.c_nb.as_slice()), bits(k.c_bn.transpose().as_slice()), "t = {t}");
+                assert_eq!(m.speed.to_bits(), k.vel.norm().to_bits(), "t = {t}");
+                n += 1;
+            }
+        }
+        // The straight legs (55 s of 215 s) were served from the kept motion.
+        assert!(kept > n / 5, "{kept} of {n}");
     }
 
     #[test]
