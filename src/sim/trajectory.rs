@@ -83,6 +83,16 @@ impl Channel {
         self.ramps.push(Ramp { t0, t1, a, b });
         self.cum.push(cum);
     }
+    /// If the channel holds still at `t` (before its first ramp or after a ramp's end), the
+    /// start of its next ramp (∞ if none): until then [`Channel::eval`] gives the same value
+    /// and derivative (0), bit for bit.
+    fn holds_until(&self, t: f64) -> Option<f64> {
+        let i = self.ramps.partition_point(|r| r.t0 <= t);
+        if i > 0 && t < self.ramps[i - 1].t1 {
+            return None;
+        }
+        Some(self.ramps.get(i).map_or(f64::INFINITY, |r| r.t0))
+    }
     /// (value, derivative, integral from 0) at t.
     fn eval(&self, t: f64) -> (f64, f64, f64) {
         let i = self.ramps.partition_point(|r| r.t0 <= t);
@@ -167,6 +177,18 @@ impl Profile {
         let rx = Matrix3::new(1.0, 0.0, 0.0, 0.0, ct, -st, 0.0, st, ct);
         let ry = Matrix3::new(cg, 0.0, sg, 0.0, 1.0, 0.0, -sg, 0.0, cg);
         Kinematics { heading: psi, pitch: theta, roll: gamma, vel, vel_dot, w_nb_b, c_bn: rz * rx * ry }
+    }
+
+    /// If every channel holds still at `t` and the turn rate there is 0, the time until which
+    /// they do: [`Profile::kinematics`] is then the same bits over [t, that time). (A still
+    /// rate channel's integral is `c + 0·(t − t₁)`, the same for every t; a non-zero rate turns
+    /// the heading.)
+    fn still_until(&self, t: f64) -> Option<f64> {
+        let r = self.rate.holds_until(t)?;
+        if self.rate.eval(t).0 != 0.0 {
+            return None;
+        }
+        Some(r.min(self.speed.holds_until(t)?).min(self.vert.holds_until(t)?))
     }
 }
 
@@ -607,6 +629,19 @@ pub struct TruthGen<'a> {
     lon: f64,
     h: f64,
     dist: f64,
+    /// The motion of a node where every channel held still and the turn rate was 0, and the
+    /// time span [from, until) over which it is the same bits ([`Profile::still_until`]).
+    still: Option<(f64, f64, NodeMotion)>,
+}
+
+/// What a quadrature node needs of the kinematics.
+#[derive(Clone, Copy)]
+struct NodeMotion {
+    vel: Vector3<f64>,
+    vel_dot: Vector3<f64>,
+    w_nb_b: Vector3<f64>,
+    c_nb: Matrix3<f64>,
+    speed: f64,
 }
 
 /// Gauss–Legendre 3-point nodes and weights on [0, 1].
@@ -620,7 +655,7 @@ impl<'a> TruthGen<'a> {
     /// A generator starting at t = 0 at (`lat0`, `lon0`), depth `depth0` (positive down),
     /// sample interval `dt`.
     pub fn new(earth: &'a dyn EarthModel, profile: &'a Profile, lat0: f64, lon0: f64, depth0: f64, dt: f64) -> Self {
-        TruthGen { earth, profile, dt, i: 0, lat: lat0, lon: lon0, h: -depth0, dist: 0.0 }
+        TruthGen { earth, profile, dt, i: 0, lat: lat0, lon: lon0, h: -depth0, dist: 0.0, still: None }
     }
 
     /// Samples generated so far (the state is that at `samples() · dt`).
@@ -644,7 +679,29 @@ impl<'a> TruthGen<'a> {
         }
     }
 
+    /// The node motion at `t`: the kept one while the channels hold still (straight legs at
+    /// constant speed and depth: the same bits as evaluating it again), else evaluated.
+    #[inline]
+    fn motion(&mut self, t: f64) -> NodeMotion {
+        if let Some((from, until, m)) = self.still {
+            if t >= from && t < until {
+                return m;
+            }
+        }
+        let k = self.profile.kinematics(t);
+        let m = NodeMotion { vel: k.vel, vel_dot: k.vel_dot, w_nb_b: k.w_nb_b, c_nb: k.c_bn.transpose(), speed: k.vel.norm() };
+        self.still = self.profile.still_until(t).map(|until| (t, until, m));
+        m
+    }
+
     /// The error-free increments of the next sample, advancing the position.
+    ///
+    /// Cost: the sample's start takes one sin_cos(L) and R_M, R_N from its sine
+    /// (crate::earth::EarthModel::radii_gravity); each node's sin L and cos L follow from
+    /// them by crate::earth::sin_cos_near (the node is ~1e-9 rad away: exact to rounding),
+    /// tan L as their quotient, and its R_M, R_N, g again from sin L; the kinematics are
+    /// reused while the channels hold still ([`Profile::kinematics`] is a pure function of
+    /// their values). Outside turns and depth changes a sample takes one transcendental.
     #[inline]
     pub fn next_sample(&mut self) -> ImuSample {
         let (nodes, weights) = gauss3();
@@ -654,34 +711,31 @@ impl<'a> TruthGen<'a> {
         let mut dth = Vector3::zeros();
         let mut dv = Vector3::zeros();
         let mut dpos = Vector3::zeros();
-        // The radii at the sample's start, shared by its three nodes. The node terms below are
-        // pos_rate and sensed written out with each Earth quantity computed once (sensed
-        // evaluates ω_ie and ω_en twice, through specific_force_n): the same operations in the
-        // same order, so the same bits as `sensed` (tests/golden_simulate.rs), 2–3× faster.
-        let (_, rm0, rn0, _) = earth.terms(lat, h);
-        let (rm0, rnc0) = (rm0 + h, (rn0 + h) * lat.cos());
+        // The radii at the sample's start, shared by its three nodes.
+        let (s0, c0) = lat.sin_cos();
+        let (rm0, rn0, _) = earth.radii_gravity(s0, h);
+        let (rm0, rnc0) = (rm0 + h, (rn0 + h) * c0);
         let rate = earth.rate();
         for (x, w) in nodes.iter().zip(weights) {
             let tau = x * dt;
-            let k = self.profile.kinematics(t0 + tau);
+            let k = self.motion(t0 + tau);
             let v = &k.vel;
             // Position at the node to first order: its O(a·dt²) error (≈1e-5 m) changes the
             // Earth-dependent terms by ~1e-12 relative, far below anything measured.
             let pr0 = Vector3::new(v.y / rm0, v.x / rnc0, v.z);
             let (ln, hn) = (lat + pr0.x * tau, h + pr0.z * tau);
-            // EarthModel::terms: sin L, R_M, R_N and g with one sine (the same bits).
-            let (sin_l, rm, rn, g) = earth.terms(ln, hn);
+            let (sin_l, cos_l) = crate::earth::sin_cos_near(s0, c0, lat, ln);
+            let (rm, rn, g) = earth.radii_gravity(sin_l, hn);
             let (rm, rn) = (rm + hn, rn + hn);
-            let w_ie = Vector3::new(0.0, rate * ln.cos(), rate * sin_l);
-            let w_en = Vector3::new(-v.y / rm, v.x / rn, v.x * ln.tan() / rn);
-            let c_nb = k.c_bn.transpose();
-            let w_ib = k.w_nb_b + c_nb * (w_ie + w_en);
+            let w_ie = Vector3::new(0.0, rate * cos_l, rate * sin_l);
+            let w_en = Vector3::new(-v.y / rm, v.x / rn, v.x * (sin_l / cos_l) / rn);
+            let w_ib = k.w_nb_b + k.c_nb * (w_ie + w_en);
             let g_n = Vector3::new(0.0, 0.0, -g);
-            let f_b = c_nb * (k.vel_dot + (2.0 * w_ie + w_en).cross(v) - g_n);
+            let f_b = k.c_nb * (k.vel_dot + (2.0 * w_ie + w_en).cross(v) - g_n);
             dth += w * dt * w_ib;
             dv += w * dt * f_b;
-            dpos += w * dt * Vector3::new(v.y / rm, v.x / (rn * ln.cos()), v.z);
-            self.dist += w * dt * v.norm();
+            dpos += w * dt * Vector3::new(v.y / rm, v.x / (rn * cos_l), v.z);
+            self.dist += w * dt * k.speed;
         }
         self.lat += dpos.x;
         self.lon += dpos.y;
@@ -868,6 +922,42 @@ mod tests {
         let r = earth.radius;
         let dn = (last.nav.lat - 25f64.to_radians()) * (r - 65.0);
         assert!((dn - 600.0 * 30f64.to_radians().cos()).abs() < 0.01, "{dn}");
+    }
+
+    #[test]
+    fn kept_motion_is_the_evaluated_motion_bit_for_bit() {
+        // Oracle: Profile::kinematics evaluated afresh at every node time, through a hold, a
+        // turn (rate ramps and plateau), a speed change, a depth change and straight legs.
+        let s = spec(
+            "[[segment]]\ntype = \"straight\"\nduration = \"20 s\"\n\
+             [[segment]]\ntype = \"turn\"\nangle = \"-60 deg\"\nrate = \"3 deg/s\"\n\
+             [[segment]]\ntype = \"straight\"\nduration = \"15 s\"\n\
+             [[segment]]\ntype = \"speed\"\nto = \"3 m/s\"\nduration = \"30 s\"\n\
+             [[segment]]\ntype = \"depth\"\nto = \"80 m\"\nduration = \"100 s\"\n\
+             [[segment]]\ntype = \"straight\"\nduration = \"20 s\"\n",
+        );
+        let earth = SphericalEarth::SEED;
+        let p = s.profile(&earth).unwrap();
+        let mut g = TruthGen::new(&earth, &p, 0.4, 2.0, 50.0, 0.01);
+        let (nodes, _) = gauss3();
+        let (mut kept, mut n) = (0, 0);
+        for i in 0..(p.duration / 0.01) as usize {
+            for x in nodes {
+                let t = i as f64 * 0.01 + x * 0.01;
+                kept += usize::from(g.still.is_some_and(|(a, b, _)| t >= a && t < b));
+                let m = g.motion(t);
+                let k = p.kinematics(t);
+                let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(m.vel.as_slice()), bits(k.vel.as_slice()), "t = {t}");
+                assert_eq!(bits(m.vel_dot.as_slice()), bits(k.vel_dot.as_slice()), "t = {t}");
+                assert_eq!(bits(m.w_nb_b.as_slice()), bits(k.w_nb_b.as_slice()), "t = {t}");
+                assert_eq!(bits(m.c_nb.as_slice()), bits(k.c_bn.transpose().as_slice()), "t = {t}");
+                assert_eq!(m.speed.to_bits(), k.vel.norm().to_bits(), "t = {t}");
+                n += 1;
+            }
+        }
+        // The straight legs (55 s of 215 s) were served from the kept motion.
+        assert!(kept > n / 5, "{kept} of {n}");
     }
 
     #[test]
