@@ -76,7 +76,7 @@
 //! damping loop of crate::strapdown (time constant `depth_sensor.loop_time_constant`) over the
 //! interval since the previous reading (capped at ten nominal intervals).
 
-use crate::aiding::beams::{beam_innovation, rows_pair, water_beam_innovation, MAX_BEAMS};
+use crate::aiding::beams::{beam_innovation, water_beam_innovation, MAX_BEAMS};
 use crate::aiding::{dvl::{body_velocity_rate, dvl_head_velocity, dvl_innovation, time_offset_h, water_innovation}, fix::fix_innovation, heading::heading_innovation, range::{range_innovation, Beacon}};
 use super::config::{EarthChoice, GateOptions, NavConfig};
 use super::model::{exact_discretisation, feedback, fej_transition, oc_transition, AccelStates, Corrections, FilterModel, Jacobians};

@@ -220,7 +220,7 @@ fn run_inner(mut sc: Scenario, a: &SimulateOptions, plan: &mut ChunkPlan, rows: 
         let mut t = stats_table(&McResult { stats: sm.clone(), ..mc.clone() });
         t.name = "statistics_smoothed".into();
         tables.push(t);
-        if !mc.run0.rows.is_empty() {
+        if !mc.run0.track.is_empty() {
             tables.push(smoothed_track_table(&sc, &mc));
             summary["smoothed"]["track_file"] = json!("track_smoothed.csv");
         }
@@ -234,7 +234,7 @@ fn run_inner(mut sc: Scenario, a: &SimulateOptions, plan: &mut ChunkPlan, rows: 
         verdict.insert_into(&mut summary);
     }
     let mut files = vec![("verdict.json".to_string(), serde_json::to_string_pretty(&v).unwrap_or_default())];
-    if !mc.run0.rows.is_empty() {
+    if !mc.run0.track.is_empty() {
         files.push(("track.geojson".to_string(), track_geojson(&sc, &mc)));
     }
     let outcome = Outcome { summary, tables, files };
@@ -549,14 +549,13 @@ fn smoothed_summary(sm: &[closed_loop::EpochStats], mc: &McResult) -> serde_json
 fn smoothed_positions(sc: &Scenario, mc: &McResult) -> Vec<(f64, f64)> {
     let earth = sc.earth.model();
     mc.run0
-        .rows
+        .track
         .iter()
         .zip(&mc.run0.smoothed)
-        .map(|(r, s)| {
-            let tr = &r.truth;
-            let rm = earth.meridian_radius(tr.lat) + tr.h;
-            let rn = (earth.transverse_radius(tr.lat) + tr.h) * tr.lat.cos();
-            (tr.lat + s.err_n / rm, tr.lon + s.err_e / rn)
+        .map(|(&[_, _, lat, lon, h], s)| {
+            let rm = earth.meridian_radius(lat) + h;
+            let rn = (earth.transverse_radius(lat) + h) * lat.cos();
+            (lat + s.err_n / rm, lon + s.err_e / rn)
         })
         .collect()
 }
@@ -582,11 +581,12 @@ fn smoothed_track_table(sc: &Scenario, mc: &McResult) -> Table {
 /// track.geojson: run 0's true and estimated tracks, and with smoothing the smoothed one
 /// (RFC 7946 positions, \[lon, lat\] in degrees).
 fn track_geojson(sc: &Scenario, mc: &McResult) -> String {
-    let rows = &mc.run0.rows;
+    // Run 0's track (RunResult::track: kept also when nav.csv was streamed).
+    let rows = &mc.run0.track;
     let deg = |lat: f64, lon: f64| json!([lon.to_degrees(), lat.to_degrees()]);
     let mut lines: Vec<(serde_json::Value, Vec<serde_json::Value>)> = vec![
-        (json!({"name": "truth", "scenario": sc.name, "run": 0, "stroke": "#1f77b4"}), rows.iter().map(|r| deg(r.truth.lat, r.truth.lon)).collect()),
-        (json!({"name": "SINS/DVL estimate", "scenario": sc.name, "run": 0, "stroke": "#ff7f0e"}), rows.iter().map(|r| deg(r.est.lat, r.est.lon)).collect()),
+        (json!({"name": "truth", "scenario": sc.name, "run": 0, "stroke": "#1f77b4"}), rows.iter().map(|r| deg(r[2], r[3])).collect()),
+        (json!({"name": "SINS/DVL estimate", "scenario": sc.name, "run": 0, "stroke": "#ff7f0e"}), rows.iter().map(|r| deg(r[0], r[1])).collect()),
     ];
     if mc.smoothed.is_some() && mc.run0.smoothed.len() == rows.len() {
         let pts: Vec<serde_json::Value> = smoothed_positions(sc, mc).into_iter().filter(|p| p.0.is_finite() && p.1.is_finite()).map(|(a, b)| deg(a, b)).collect();
@@ -682,7 +682,7 @@ fn plot_track(path: &Path, sc: &Scenario, mc: &McResult) -> Result<()> {
     let xy = |lat: f64, lon: f64| ((lon - lon0) * rn, (lat - lat0) * rm);
     let mut truth = vec![(0.0, 0.0)];
     let mut est = vec![(0.0, 0.0)];
-    for &[lat_est, lon_est, lat_true, lon_true] in rows {
+    for &[lat_est, lon_est, lat_true, lon_true, _] in rows {
         truth.push(xy(lat_true, lon_true));
         est.push(xy(lat_est, lon_est));
     }

@@ -485,9 +485,10 @@ pub struct RunResult {
     /// The nav.csv rows (empty unless [`RunOptions::keep_rows`], and with
     /// [`RunOptions::row_sink`], where they went instead).
     pub rows: Vec<NavRow>,
-    /// With [`RunOptions::keep_rows`]: the estimated and true (latitude, longitude), rad, at
-    /// every output epoch, for track.svg (32 B an epoch, kept also when the rows are streamed).
-    pub track: Vec<[f64; 4]>,
+    /// With [`RunOptions::keep_rows`]: the estimated and true (latitude, longitude), rad, and
+    /// the true height, m, at every output epoch, for track.svg, track.geojson and the smoothed
+    /// track (40 B an epoch, kept also when the rows are streamed).
+    pub track: Vec<[f64; 5]>,
     /// What became of the pings.
     pub counts: Counts,
     /// The filter's accumulated corrections.
@@ -905,7 +906,7 @@ pub fn run_once(sc: &Scenario, truth: &dyn TruthSource, kind: FilterKind, seed: 
                 true_euler: (rec.heading, rec.pitch, rec.roll),
                 var_heading,
             };
-            track.push([est.lat, est.lon, rec.nav.lat, rec.nav.lon]);
+            track.push([est.lat, est.lon, rec.nav.lat, rec.nav.lon, rec.nav.h]);
             match stream_rows {
                 Some(sink) => (sink.0)(&row)?,
                 None => rows.push(row),
