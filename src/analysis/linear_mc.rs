@@ -39,9 +39,14 @@
 //! run keeps K stored epochs (5 matrices 13×13, 6.8 kB each: 10 MB) and K gains C_k (2 MB).
 //! Smoothing needs a gain shared by all runs: f64, a non-adaptive filter, no gate.
 //!
-//! Reproducibility: run r draws from ChaCha8 seeded with `seed`, stream r. Runs are grouped in
-//! fixed chunks whose sums are added in chunk order, so results are bit-identical for any
-//! number of threads.
+//! Reproducibility: run r draws its normal deviates from stream r of `seed` in
+//! [`crate::math::normal_lanes`] (xoshiro256++ keyed by ChaCha8(`seed`, stream r), ziggurat
+//! deviates), and a chunk's CHUNK runs draw theirs together, one lane a run, vectorised. A
+//! run's numbers depend only on (seed, r), not on its chunk, its lane or the thread. Runs are
+//! grouped in fixed chunks whose sums are added in chunk order, so results are bit-identical
+//! for any number of threads. (Until this generator, the runs drew from ChaCha8 itself through
+//! rand_distr's `StandardNormal`: the Monte Carlo numbers of `paper` and `compare` changed once,
+//! with the same statistics.)
 //!
 //! # Streaming fold and sharding ([`ChunkPlan`])
 //!
@@ -70,9 +75,7 @@ use crate::math::words::{WordError, WordReader, WordWriter};
 pub use crate::math::words::ChunkPlan;
 use crate::paper::seed::{NoiseScale, SeedModel};
 use nalgebra::{Matrix2, SMatrix, SVector, SymmetricEigen};
-use rand::SeedableRng;
-use rand_chacha::ChaCha8Rng;
-use rand_distr::{Distribution, StandardNormal};
+use crate::math::normal_lanes::NormalLanes;
 use rayon::prelude::*;
 
 /// Runs per chunk of the deterministic reduction; the shared-gain kernel also propagates
@@ -237,6 +240,82 @@ pub struct LinearResult {
     pub smoothed: Option<Vec<SmoothedRow>>,
     /// Position fixes applied per run (0 without fixes).
     pub fixes_per_run: usize,
+}
+
+/// The model of a linear-model experiment, epoch by epoch, as the Monte Carlo draws its truth
+/// and as an f64 filter sees it: for a peer implementation of the same Monte Carlo (`auvnav
+/// paper --dump-model FILE.json`, python/benchmarks/paper_mc.py). Matrices are row-major.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct ModelDump {
+    /// What the fields are (units, order), for a reader of the file.
+    pub description: &'static str,
+    /// Filter step T, s.
+    pub step_s: f64,
+    /// Filter epochs K.
+    pub epochs: usize,
+    /// Monte Carlo runs of the study.
+    pub runs: usize,
+    /// Seed of the study.
+    pub seed: u64,
+    /// The states' names, in index order.
+    pub states: Vec<&'static str>,
+    /// Diagonal of the filter's P₀.
+    pub p0_filter_diag: Vec<f64>,
+    /// Diagonal of the truth's P₀ (X₀ ~ N(0, P₀ᵗ)).
+    pub p0_truth_diag: Vec<f64>,
+    /// The filter's R, 2×2.
+    pub r_filter: Vec<f64>,
+    /// The truth's R, 2×2.
+    pub r_truth: Vec<f64>,
+    /// Φ_k of every epoch k = 1 … K, 13×13 each.
+    pub phi: Vec<Vec<f64>>,
+    /// The filter's Q_k of every epoch, 13×13.
+    pub q_filter: Vec<Vec<f64>>,
+    /// The truth's Q_k of every epoch, 13×13.
+    pub q_truth: Vec<Vec<f64>>,
+    /// H_k of every epoch, 2×13.
+    pub h: Vec<Vec<f64>>,
+    /// Metres per radian of latitude at every epoch (δL → north error).
+    pub m_per_lat: Vec<f64>,
+    /// Metres per radian of longitude at every epoch (δλ → east error).
+    pub m_per_lon: Vec<f64>,
+}
+
+/// The model of `case` ([`ModelDump`]), from the same [`SeedModel`] calls as the covariance run.
+pub fn model_dump(case: &LinearCase) -> ModelDump {
+    let m = &case.model;
+    let one = NoiseScale::ONE;
+    let flat = |a: &[f64]| a.to_vec();
+    let row_major = |a: &StateMatrix| flat(a.transpose().as_slice());
+    let per_epoch: Vec<_> = (1..=m.epochs)
+        .into_par_iter()
+        .map(|k| {
+            let (phi, q) = m.discretise(k, &one, case.discretisation);
+            let (_, q_true) = m.discretise(k, &case.truth, case.discretisation);
+            let h = m.measurement_matrix(k as f64 * m.step);
+            let lat = m.lat_at_epoch(k);
+            (row_major(&phi), row_major(&q), row_major(&q_true), flat(h.transpose().as_slice()), m.earth.radius, m.earth.radius * lat.cos())
+        })
+        .collect();
+    let r = |s: &NoiseScale| flat(m.r(s).transpose().as_slice());
+    ModelDump {
+        description: "auvnav paper's linear 13-state model: X0 ~ N(0, diag(p0_truth_diag)), X_k = phi_k X_{k-1} + W_k, W_k ~ N(0, q_truth_k), Z_k = h_k X_k + V_k, V_k ~ N(0, r_truth); the filter uses p0_filter_diag, q_filter_k, r_filter from X^_0 = 0. Matrices row-major; states in radians, m/s, rad/s; north error = dL * m_per_lat, east = dlambda * m_per_lon (m).",
+        step_s: m.step,
+        epochs: m.epochs,
+        runs: case.runs,
+        seed: case.seed,
+        states: idx::NAMES.to_vec(),
+        p0_filter_diag: flat(m.p0_diag(&one).as_slice()),
+        p0_truth_diag: flat(m.p0_diag(&case.truth).as_slice()),
+        r_filter: r(&one),
+        r_truth: r(&case.truth),
+        m_per_lat: per_epoch.iter().map(|e| e.4).collect(),
+        m_per_lon: per_epoch.iter().map(|e| e.5).collect(),
+        phi: per_epoch.iter().map(|e| e.0.clone()).collect(),
+        q_filter: per_epoch.iter().map(|e| e.1.clone()).collect(),
+        q_truth: per_epoch.iter().map(|e| e.2.clone()).collect(),
+        h: per_epoch.into_iter().map(|e| e.3).collect(),
+    }
 }
 
 /// Matrices of one epoch, precomputed once for all runs.
@@ -452,16 +531,14 @@ fn smoother_prep<T: Real>(stored: &[RtsEpoch<N>], epochs: &[Epoch<T>]) -> Result
     Ok(SmootherPrep { gains, sigmas, p_pos_inv })
 }
 
-/// The random stream of run `run`: ChaCha8 with key `seed` and stream `run`.
-fn run_rng(seed: u64, run: usize) -> ChaCha8Rng {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    rng.set_stream(run as u64);
-    rng
+/// The random stream of run `run` alone (module docs): stream `run` of `seed`.
+fn run_rng(seed: u64, run: usize) -> NormalLanes<1> {
+    NormalLanes::new(seed, run as u64)
 }
 
 #[inline]
-fn normal(rng: &mut ChaCha8Rng) -> f64 {
-    StandardNormal.sample(rng)
+fn normal(rng: &mut NormalLanes<1>) -> f64 {
+    rng.next_normal()[0]
 }
 
 /// Per-epoch sums: [Σδn², Σδe², ΣNEES, ΣNIS, Σσ_n², Σσ_e²].
@@ -596,7 +673,7 @@ pub fn chunks(runs: usize) -> usize {
 /// the process noise (the non-zero diagonal entries, or all N for a full Q) and the M
 /// measurement noises. Both Monte Carlo paths use it, so they see the same numbers.
 struct Truth<'a, T: Real> {
-    rng: ChaCha8Rng,
+    rng: NormalLanes<1>,
     prep: &'a Prepared<T>,
 }
 
@@ -723,23 +800,28 @@ impl<T: Real> SparseEpoch<T> {
 /// N×CHUNK lane arrays: `x[i][b]` is state i of run b.
 type Lanes<T, const R: usize> = [[T; CHUNK]; R];
 
-/// The random draws of a chunk's runs, one stream per lane, in the order of [`Truth`].
+/// The random draws of a chunk's runs, one stream per lane, in the order of [`Truth`]: lane b
+/// is run `runs.start + b`'s stream, every draw is made for all CHUNK lanes at once (the lanes
+/// past the chunk's last run draw too, from the streams of the next runs' numbers, and are
+/// never read).
 struct LaneNoise {
-    rngs: Vec<ChaCha8Rng>,
+    gen: NormalLanes<CHUNK>,
     active: usize,
 }
 
 impl LaneNoise {
     fn new(seed: u64, runs: &std::ops::Range<usize>) -> Self {
-        LaneNoise { rngs: (0..CHUNK).map(|b| run_rng(seed, runs.start + b)).collect(), active: runs.len() }
+        LaneNoise { gen: NormalLanes::new(seed, runs.start as u64), active: runs.len() }
     }
 
     /// X₀ (or E₀, since X̂₀ = 0) of every lane.
+    #[inline(always)]
     fn initial<T: Real>(&mut self, prep: &Prepared<T>) -> Lanes<f64, N> {
         let mut x = [[0.0f64; CHUNK]; N];
-        for (b, rng) in self.rngs.iter_mut().enumerate().take(self.active) {
-            for i in 0..N {
-                x[i][b] = prep.p0_true_sqrt[i] * normal(rng);
+        for (i, xi) in x.iter_mut().enumerate() {
+            let z = self.gen.next_normal();
+            for b in 0..CHUNK {
+                xi[b] = prep.p0_true_sqrt[i] * z[b];
             }
         }
         x
@@ -747,31 +829,37 @@ impl LaneNoise {
 
     /// The truth's process noise W (already multiplied by Q_k's square root), DVL noise V
     /// and fix noise V_f (zero when the epoch has no fix) of one epoch.
+    #[inline(always)]
     fn epoch<T: Real>(
         &mut self,
         prep: &Prepared<T>,
         e: &Epoch<T>,
         sp: &SparseEpoch<T>,
     ) -> (Lanes<f64, N>, Lanes<f64, M>, Lanes<f64, M>) {
+        let g = &mut self.gen;
         let mut w = [[0.0f64; CHUNK]; N];
         let mut v = [[0.0f64; CHUNK]; M];
         let mut vf = [[0.0f64; CHUNK]; M];
-        for (b, rng) in self.rngs.iter_mut().enumerate().take(self.active) {
-            if e.q_sqrt.is_some() {
-                for wi in w.iter_mut() {
-                    wi[b] = normal(rng);
-                }
-            } else {
-                for &i in &sp.noisy {
-                    w[i][b] = normal(rng);
-                }
+        if e.q_sqrt.is_some() {
+            for wi in w.iter_mut() {
+                *wi = g.next_normal();
             }
-            for i in 0..M {
-                v[i][b] = prep.r_true_sqrt[i] * normal(rng);
+        } else {
+            for &i in &sp.noisy {
+                w[i] = g.next_normal();
             }
-            if let Some(f) = &e.fix {
-                for i in 0..M {
-                    vf[i][b] = f.r_true_sqrt[i] * normal(rng);
+        }
+        for (i, vi) in v.iter_mut().enumerate() {
+            let z = g.next_normal();
+            for b in 0..CHUNK {
+                vi[b] = prep.r_true_sqrt[i] * z[b];
+            }
+        }
+        if let Some(f) = &e.fix {
+            for (i, vi) in vf.iter_mut().enumerate() {
+                let z = g.next_normal();
+                for b in 0..CHUNK {
+                    vi[b] = f.r_true_sqrt[i] * z[b];
                 }
             }
         }

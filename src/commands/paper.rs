@@ -65,6 +65,11 @@ pub(crate) struct PaperArgs {
     /// statistics (shard.json, partials.bin) to --out; `auvnav merge` combines the N shards.
     #[arg(long)]
     pub shard: Option<String>,
+    /// Also write the study's model (Φ_k, Q_k, H_k of every epoch, P₀, R of the filter and of
+    /// the truth) to this JSON file, for a peer implementation of the same Monte Carlo
+    /// (python/benchmarks/paper_mc.py).
+    #[arg(long)]
+    pub dump_model: Option<std::path::PathBuf>,
     #[command(flatten)]
     pub tuning: TuningArgs,
     #[command(flatten)]
@@ -99,6 +104,11 @@ pub(crate) fn run(a: &PaperArgs) -> Result<()> {
     let spec = a.shard.as_deref().map(|s| crate::report::shard::ShardSpec::parse(s, a.runs)).transpose()?;
     let max_cpu = crate::math::units::parse_option_quantity(&a.max_cpu_time, crate::math::units::Dim::Time, "max-cpu-time")?;
     crate::report::limits::check_paper(&a.options(), crate::report::limits::runs_computed(a.runs, spec.as_ref().map(|s| s.count)), max_cpu)?;
+    if let Some(path) = &a.dump_model {
+        let dump = crate::report::paper::model_dump(&a.options())?;
+        std::fs::write(path, serde_json::to_vec(&dump)?)
+            .map_err(|e| anyhow::anyhow!("--dump-model {}: cannot write: {e}", path.display()))?;
+    }
     if let Some(spec) = spec {
         let dir = a.out.dir(&format!("paper-shard-{}-of-{}", spec.index, spec.count), &SHARD_OUTPUTS)?;
         let bar = runs_bar(a.runs.div_ceil(spec.count), "Monte Carlo shard");

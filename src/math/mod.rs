@@ -2,6 +2,7 @@
 //! discretisation of linear stochastic systems. Uses no other layer.
 
 pub mod discretize;
+pub mod normal_lanes;
 pub mod real;
 pub mod structured;
 pub mod units;

@@ -13,6 +13,9 @@
 //! - **series Φ**: Φ = Σ (AT)ⁿ/n! of the same A (the Navigator's discretisation each epoch);
 //! - **mechanization**: [`Strapdown::update`] on 100 Hz samples of the seed's straight run,
 //!   on the sphere and on WGS-84 (M samples/s; two samples an update);
+//! - **normal deviates**: [`crate::math::normal_lanes`] on 8 lanes, ns a deviate (limit: the
+//!   generator's measured ns a word), and ChaCha8 + rand_distr's ziggurat (the generator the
+//!   paper Monte Carlo used before), for comparison;
 //! - **PD0 decode** (with a file): [`crate::formats::pd0::decode`] of the file repeated to at
 //!   least 32 MiB in memory (MB/s; limit: one read of the bytes at the copy bandwidth), and
 //!   the same followed by the `pd0` command's CSV rows written to a sink;
@@ -156,6 +159,59 @@ pub fn update_flops(nnz_h: usize, nnz_ikh: usize) -> f64 {
 
 fn row(kernel: &str, unit: &'static str, measured: f64, target: Option<f64>, limit: Option<f64>, better: Better, note: String) -> BenchRow {
     BenchRow { kernel: kernel.to_string(), unit, measured, target, limit, better, note }
+}
+
+/// The normal-deviate rows: xoshiro256++ words and ziggurat deviates on 8 lanes
+/// ([`crate::math::normal_lanes`]), ns each, and ChaCha8 + rand_distr's ziggurat, one stream
+/// (the generator before it), for comparison.
+fn normal_rows(secs: f64) -> Vec<BenchRow> {
+    use crate::math::normal_lanes::NormalLanes;
+    use rand::SeedableRng;
+    use rand_distr::Distribution;
+    const BATCH: usize = 1024;
+    let mut g = NormalLanes::<8>::new(1, 0);
+    let t_word = time_per_call(secs, || {
+        let mut acc = [0u64; 8];
+        for _ in 0..BATCH {
+            let w = g.next_u64();
+            for b in 0..8 {
+                acc[b] ^= w[b];
+            }
+        }
+        black_box(acc);
+    }) / (8 * BATCH) as f64;
+    let t_normal = time_per_call(secs, || {
+        let mut acc = [0.0f64; 8];
+        for _ in 0..BATCH {
+            let z = g.next_normal();
+            for b in 0..8 {
+                acc[b] += z[b];
+            }
+        }
+        black_box(acc);
+    }) / (8 * BATCH) as f64;
+    let mut c = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+    let t_chacha = time_per_call(secs, || {
+        let mut acc = 0.0f64;
+        for _ in 0..BATCH {
+            let z: f64 = rand_distr::StandardNormal.sample(&mut c);
+            acc += z;
+        }
+        black_box(acc);
+    }) / BATCH as f64;
+    vec![
+        row("xoshiro256++ words, 8 lanes", "ns", t_word * 1e9, None, None, Better::Lower, "a 64-bit word a lane a step: the normals' limit".into()),
+        row(
+            "normal deviates, 8 lanes (paper's Monte Carlo)",
+            "ns",
+            t_normal * 1e9,
+            None,
+            Some(t_word * 1e9),
+            Better::Lower,
+            "ziggurat on xoshiro256++ words; limit: one word a deviate".into(),
+        ),
+        row("normal deviates, ChaCha8 + rand_distr (before)", "ns", t_chacha * 1e9, None, None, Better::Lower, "one stream, for comparison".into()),
+    ]
 }
 
 /// Run every kernel and return the table's rows.
@@ -329,6 +385,10 @@ pub fn run(opt: &BenchOptions) -> Result<Vec<BenchRow>> {
         Better::Higher,
         format!("+ ≈ {WGS84_EXTRA_FLOPS:.0} flops of radii and normal gravity"),
     ));
+
+    // Normal deviates of the paper Monte Carlo (crate::math::normal_lanes), 8 lanes, per
+    // deviate; the limit is the generator's own word rate (a deviate needs at least a word).
+    rows.extend(normal_rows(secs));
 
     // PD0 decode, and decode + the `pd0` command's CSV rows.
     match &opt.pd0 {

@@ -84,6 +84,29 @@ pub(crate) fn check_runs_streaming(runs: usize, epochs: usize) -> Result<()> {
     Ok(())
 }
 
+/// The linear-model experiment of options `a`: the parameter set (ill-conditioned if asked),
+/// the truth's noise scale, discretisation, runs and seed.
+fn linear_case(a: &PaperOptions) -> Result<LinearCase> {
+    let mut params = crate::paper::params::resolve(&a.params)?;
+    if a.case == Case::IllConditioned {
+        params = ill_conditioned(params);
+    }
+    let model = SeedModel::new(params);
+    let truth = match a.noise {
+        NoiseCase::Matched => NoiseScale::ONE,
+        NoiseCase::Mismatched => NoiseScale::mismatched(a.mismatch_factor),
+    };
+    Ok(LinearCase { model, truth, discretisation: a.discretisation, runs: a.runs, seed: a.seed })
+}
+
+/// `paper --dump-model`: the model of study `a` as its Monte Carlo uses it
+/// ([`linear_mc::ModelDump`]), for a peer implementation (python/benchmarks/paper_mc.py).
+pub(crate) fn model_dump(a: &PaperOptions) -> Result<linear_mc::ModelDump> {
+    check_runs_positive(a.runs)?;
+    check_mismatch(a.mismatch_factor)?;
+    Ok(linear_mc::model_dump(&linear_case(a)?))
+}
+
 /// Run `auvnav paper` with options `a`; `progress` is told of each finished Monte Carlo run.
 pub(crate) fn run(a: &PaperOptions, progress: &(dyn Fn(u64) + Sync)) -> Result<PaperRun> {
     run_planned(a, &mut ChunkPlan::All, progress)
@@ -108,17 +131,8 @@ pub(crate) fn run_planned(a: &PaperOptions, plan: &mut ChunkPlan, progress: &(dy
             })
         }
     };
-    let mut params = crate::paper::params::resolve(&a.params)?;
-    if a.case == Case::IllConditioned {
-        params = ill_conditioned(params);
-    }
-    let model = SeedModel::new(params);
-    check_runs_streaming(a.runs, model.epochs)?;
-    let truth = match a.noise {
-        NoiseCase::Matched => NoiseScale::ONE,
-        NoiseCase::Mismatched => NoiseScale::mismatched(a.mismatch_factor),
-    };
-    let case = LinearCase { model, truth, discretisation: a.discretisation, runs: a.runs, seed: a.seed };
+    let case = linear_case(a)?;
+    check_runs_streaming(a.runs, case.model.epochs)?;
     let fixes = a.fixes.as_deref().map(|t| linear_mc::LinearFixes::parse(t, "--fixes")).transpose()?;
     let post = linear_mc::PostOptions { fixes, smooth: a.smooth };
     if fixes.is_some() && matches!(a.filter, FilterKind::SageHusa | FilterKind::Vb) {
