@@ -47,7 +47,8 @@ fn ziggurat_tables_are_the_equal_area_layers_of_the_normal() {
     let v = ZIG_R * f(ZIG_R) + (std::f64::consts::PI / 2.0).sqrt() * statrs::function::erf::erfc(ZIG_R / 2f64.sqrt());
     assert_eq!(ZIG_X[1], ZIG_R);
     assert_eq!(ZIG_X[256], 0.0);
-    assert!((ZIG_X[0] * f(ZIG_R) / v - 1.0).abs() < 1e-12, "base strip");
+    // The tables were generated with V to 12 digits (0.00492867323399, 3e-12 relative).
+    assert!((ZIG_X[0] * f(ZIG_R) / v - 1.0).abs() < 1e-10, "base strip");
     for i in 0..257 {
         assert!((ZIG_F[i] - f(ZIG_X[i])).abs() <= 1e-15, "f(x_{i})");
     }

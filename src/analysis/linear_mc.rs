@@ -747,14 +747,28 @@ fn nonzeros<T: Real, const R: usize, const C: usize>(a: &SMatrix<T, R, C>) -> Ve
 }
 
 /// y = A x for a sparse A and CHUNK right-hand sides stored lane-wise (x[j][b] is state j of
-/// run b), so the inner loop runs over contiguous lanes and vectorises.
+/// run b), so the inner loop runs over contiguous lanes and vectorises. The entries come row by
+/// row ([`nonzeros`]): a row's sum is kept in registers, 0 + a_{ij₁} x_{j₁} + a_{ij₂} x_{j₂} + …
+/// in the entries' order, and stored once (the same additions in the same order as adding each
+/// term into y, so the same bits, without a store and reload per term).
 #[inline(always)]
 fn sparse_mul<T: Real, const R: usize, const C: usize>(a: &[(usize, usize, T)], x: &[[T; CHUNK]; C]) -> [[T; CHUNK]; R] {
     let mut y = [[T::zero(); CHUNK]; R];
-    for &(i, j, v) in a {
-        let (yi, xj) = (&mut y[i], &x[j]);
-        for (yb, xb) in yi.iter_mut().zip(xj) {
-            *yb += v * *xb;
+    let mut k = 0;
+    while k < a.len() {
+        let i = a[k].0;
+        let mut acc = [T::zero(); CHUNK];
+        while k < a.len() && a[k].0 == i {
+            let (_, j, v) = a[k];
+            for (yb, xb) in acc.iter_mut().zip(&x[j]) {
+                *yb += v * *xb;
+            }
+            k += 1;
+        }
+        // acc is never −0 (a sum from +0), so y[i] + acc = acc when row i is new: the bits of
+        // the term-by-term sum.
+        for (yb, ab) in y[i].iter_mut().zip(acc) {
+            *yb += ab;
         }
     }
     y

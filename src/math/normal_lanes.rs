@@ -125,9 +125,13 @@ impl<const L: usize> NormalLanes<L> {
         NormalLanes { s }
     }
 
-    /// The next 64-bit word of every lane.
+    /// The next 64-bit word of every lane: 4 lanes an operation ([`wide::u64x4`]: one AVX2
+    /// register, or two SSE2 ones) when L is a multiple of 4, one lane at a time otherwise.
     #[inline(always)]
     pub fn next_u64(&mut self) -> [u64; L] {
+        if L % 4 == 0 {
+            return self.next_u64_x4();
+        }
         let [s0, s1, s2, s3] = &mut self.s;
         let mut out = [0u64; L];
         for b in 0..L {
@@ -139,6 +143,35 @@ impl<const L: usize> NormalLanes<L> {
             s0[b] ^= s3[b];
             s2[b] ^= t;
             s3[b] = s3[b].rotate_left(45);
+        }
+        out
+    }
+
+    /// [`Self::next_u64`] for L a multiple of 4, in [`wide::u64x4`] vectors (the compiler does
+    /// not vectorise the scalar loop: without AVX-512 a 64-bit rotation is two shifts and an or).
+    #[inline(always)]
+    fn next_u64_x4(&mut self) -> [u64; L] {
+        use wide::u64x4;
+        #[inline(always)]
+        fn rotl(x: u64x4, k: u32) -> u64x4 {
+            (x << k) | (x >> (64 - k))
+        }
+        let mut out = [0u64; L];
+        let ld = |a: &[u64; L], c: usize| u64x4::new([a[4 * c], a[4 * c + 1], a[4 * c + 2], a[4 * c + 3]]);
+        for c in 0..L / 4 {
+            let (mut s0, mut s1, mut s2, mut s3) = (ld(&self.s[0], c), ld(&self.s[1], c), ld(&self.s[2], c), ld(&self.s[3], c));
+            let o = rotl(s0 + s3, 23) + s0;
+            let t = s1 << 17u32;
+            s2 ^= s0;
+            s3 ^= s1;
+            s1 ^= s2;
+            s0 ^= s3;
+            s2 ^= t;
+            s3 = rotl(s3, 45);
+            for (j, v) in [s0, s1, s2, s3].into_iter().enumerate() {
+                self.s[j][4 * c..4 * c + 4].copy_from_slice(&v.to_array());
+            }
+            out[4 * c..4 * c + 4].copy_from_slice(&o.to_array());
         }
         out
     }
