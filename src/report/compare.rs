@@ -4,8 +4,9 @@
 //! Cases: the seed's linear 13-state model in its matched and mis-modelled noise cases
 //! (default: both), or the validation example of Huang et al. (2018) (`huang2018`), or the
 //! full nonlinear simulation of a scenario file. Every filter sees the same truth and
-//! measurements because the Monte Carlo engines seed run r with stream r of ChaCha8(seed)
-//! independently of the filter. The seed cases add `kf-true`, the Joseph filter given the
+//! measurements because the Monte Carlo engines seed run r with stream r of their generator
+//! (the seed cases: [`crate::math::normal_lanes`]; the others: ChaCha8(seed)) independently of
+//! the filter. The seed cases add `kf-true`, the Joseph filter given the
 //! truth's noise (the optimal filter); the Huang case adds the paper's reference filters.
 //!
 //! The `us_per_step` column is single-thread wall time of one predict + update over repeated
