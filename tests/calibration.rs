@@ -194,7 +194,9 @@ fn bias_as_the_filter_models_it(mut sc: Scenario) -> Scenario {
     sc
 }
 
-/// The issue's check as stated (issue 12, item 4): 32 runs of the whole mission (6210 s,
+/// The issue's check (issue 12, item 4) with the IMU bias simulated as the filter models it —
+/// so not the check as stated, which is [`issue_check_two_hours_grade_bias`] (fails): 32 runs
+/// of the whole mission (6210 s,
 /// tactical MEMS) with its 10-minute outage; with the calibration states the mean NEES within
 /// the 99 % χ²(64)/32 interval at ≥ 97 % of the epochs after the first minute and the yaw
 /// misalignment within its σ (Σ(e/σ)² inside the 99 % χ²(32) interval, ≥ 45 % of the runs
@@ -207,7 +209,7 @@ fn bias_as_the_filter_models_it(mut sc: Scenario) -> Scenario {
 /// [`issue_check_two_hours_dvl_scale`] (fails). Oracles: the truth of each run, χ²
 /// intervals. About 2 min (64 runs of 6210 s) on a loaded 2-core machine.
 #[test]
-fn issue_check_two_hours_with_the_outage() {
+fn two_hours_with_the_outage_bias_as_the_filter_models_it() {
     let f = monte_carlo(bias_as_the_filter_models_it(scenario()), 32);
     let (lo, hi) = f.chi2;
     let (s2, in1, in2, _) = f.get("dvl_misalignment_z");
@@ -216,8 +218,25 @@ fn issue_check_two_hours_with_the_outage() {
     assert!(f.avg_without > f.hi, "without the calibration states the filter should be optimistic: mean NEES {:.3}", f.avg_without);
 }
 
+/// The issue's check as stated: the same criteria as
+/// [`two_hours_with_the_outage_bias_as_the_filter_models_it`] on the scenario's own tactical-MEMS
+/// IMU (a random-constant bias plus a Markov part, which the filter models as one Markov
+/// process). **It fails** on the NEES: 48 % of the epochs inside (optimistic before the outage,
+/// pessimistic after it; docs/calibration.md, "The 2 h check's NEES"). What would pass it is a
+/// filter bias model of a random constant plus a Markov process (two states an axis): not built.
+#[test]
+#[ignore = "fails: NEES inside its interval at 48 % of the epochs (the filter's one-Markov bias vs the grade's constant + Markov); about 2 min"]
+fn issue_check_two_hours_grade_bias() {
+    let f = monte_carlo(scenario(), 32);
+    let (lo, hi) = f.chi2;
+    let (s2, in1, in2, _) = f.get("dvl_misalignment_z");
+    assert!(f.inside >= 0.97, "with the calibration states the NEES leaves its interval: {:.1} % of epochs inside", f.inside * 100.0);
+    assert!(s2 >= lo && s2 <= hi && in1 >= 0.45 && in2 >= 0.85, "yaw misalignment: Σ(e/σ)² {s2:.1} (interval [{lo:.1}, {hi:.1}]), {in1:.2} within 1σ, {in2:.2} within 2σ");
+}
+
 /// The rest of the issue's check: the DVL scale factor within its σ after the 2 h mission (the
-/// same runs and criteria as the yaw misalignment's in [`issue_check_two_hours_with_the_outage`]).
+/// same runs and criteria as the yaw misalignment's in
+/// [`two_hours_with_the_outage_bias_as_the_filter_models_it`]).
 /// **It fails**: Σ(e/σ)² 50.0 (inside [15.1, 56.3]) and 59 % within 1σ, but 26 of 32 runs
 /// (81 %) within 2σ — six runs beyond 2σ, where N(0, 1) gives 1.5 on average (P(≥ 6) ≈ 0.3 %).
 /// The worst runs are those with the largest drawn truths (|δC| 0.49–0.79 %), whose estimates

@@ -397,3 +397,30 @@ fn water_pings_during_the_in_motion_alignment_are_counted_unused() {
     let c = nav.counts();
     assert_eq!((c.dvl_water_alignment_unused, c.dvl_unused, c.dvl_no_lock, c.dvl_alignment), (3, 3, 1, 0), "{c:?}");
 }
+
+/// `Navigator::push` takes water-track pings as events (`Event::DvlWater`, `Event::WaterBeams`)
+/// and gives what the direct calls give. Oracle: the counts of the pings pushed, the same
+/// navigator fed by `dvl_water`/`dvl_water_beams` (its counts and refusals).
+#[test]
+fn water_track_events_are_the_direct_calls() {
+    use auvnav::nav::navigator::{BeamsEvent, DvlEvent, Event};
+    let sc = scenario();
+    let cfg = auvnav::sim::closed_loop::nav_config(&sc, FilterKind::Joseph, false);
+    let start = auvnav::nav::navigator::Start::InMotion { lat: 0.35, lon: -0.7, depth: 2500.0, window: 60.0 };
+    let mut pushed = auvnav::nav::Navigator::new(&cfg, start).unwrap();
+    let mut direct = auvnav::nav::Navigator::new(&cfg, start).unwrap();
+    for k in 1..=3 {
+        let e = DvlEvent { t: k as f64, velocity: Some(Vector3::new(0.0, 2.0, 0.0)), covariance: None };
+        pushed.push(&Event::DvlWater(e)).unwrap();
+        direct.dvl_water(&e).unwrap();
+    }
+    assert_eq!(format!("{:?}", pushed.counts()), format!("{:?}", direct.counts()));
+    assert_eq!(pushed.counts().dvl_water_alignment_unused, 3);
+    // Without `[dvl.beams]` a beam ping is refused the same way by both entries.
+    let mut beams = [None; auvnav::aiding::beams::MAX_BEAMS];
+    beams[0] = Some(1.0);
+    let b = BeamsEvent { t: 4.0, beams };
+    let (p, d) = (pushed.push(&Event::WaterBeams(b)).unwrap_err().to_string(), direct.dvl_water_beams(&b).unwrap_err().to_string());
+    assert_eq!(p, d);
+    assert!(p.contains("dvl.beams"), "{p}");
+}

@@ -311,6 +311,10 @@ pub enum Event {
     Tick(f64),
     /// A DVL ping used beam by beam.
     Beams(BeamsEvent),
+    /// A water-track DVL ping: the velocity through the water ([`Navigator::dvl_water`]).
+    DvlWater(DvlEvent),
+    /// A water-track DVL ping used beam by beam ([`Navigator::dvl_water_beams`]).
+    WaterBeams(BeamsEvent),
 }
 
 /// How the navigation starts.
@@ -1865,6 +1869,8 @@ impl Navigator {
             Event::Heading(e) => self.heading(e),
             Event::Tick(t) => self.tick(*t),
             Event::Beams(e) => self.dvl_beams(e),
+            Event::DvlWater(e) => self.dvl_water(e),
+            Event::WaterBeams(e) => self.dvl_water_beams(e),
         }
     }
 

@@ -288,7 +288,8 @@ fn event_time(e: &Event) -> f64 {
         Event::Imu(i) => i.t,
         Event::Dvl(d) => d.t,
         Event::Depth(d) => d.t,
-        Event::Beams(b) => b.t,
+        Event::Beams(b) | Event::WaterBeams(b) => b.t,
+        Event::DvlWater(d) => d.t,
         Event::Tick(t) => *t,
     }
 }
