@@ -15,6 +15,9 @@
 //!   the rows kept in memory grew it by ≈ 1 kB an epoch (15 MB between these two), the streamed
 //!   ones do not. The wait4 helper is a copy of tests/stream_memory.rs's `peak_rss_kb`.
 
+#[allow(dead_code)]
+mod hostile_common;
+
 use auvnav::earth::EarthModel;
 use auvnav::ins::ImuSample;
 use auvnav::sim::closed_loop;
@@ -142,24 +145,14 @@ fn streamed_nav_csv_is_the_librarys_table_byte_for_byte() {
 }
 
 /// Peak resident memory (kB) of `auvnav simulate` on `text`: the kernel's ru_maxrss of the
-/// child (a copy of tests/stream_memory.rs's helper).
+/// child (tests/hostile_common's wait4 helper).
 fn peak_rss_kb(text: &str, dir: &Path, name: &str) -> i64 {
     let scenario = dir.join(format!("{name}.toml"));
     std::fs::write(&scenario, text).unwrap();
-    let child = std::process::Command::new(env!("CARGO_BIN_EXE_auvnav"))
-        .args(["simulate", scenario.to_str().unwrap(), "--runs", "1", "--out"])
-        .arg(dir.join(name))
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::null())
-        .spawn()
-        .unwrap();
-    let mut status = 0;
-    // SAFETY: a zeroed rusage is a valid value of the plain C struct; wait4 on our own child.
-    let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
-    let pid = unsafe { libc::wait4(child.id() as libc::pid_t, &mut status, 0, &mut usage) };
-    assert_eq!(pid, child.id() as libc::pid_t);
-    assert!(libc::WIFEXITED(status) && libc::WEXITSTATUS(status) == 0, "auvnav simulate {name}: status {status}");
-    usage.ru_maxrss
+    let out = dir.join(name);
+    let m = hostile_common::run_measured(&["simulate", scenario.to_str().unwrap(), "--runs", "1", "--out", out.to_str().unwrap()], None, std::time::Duration::from_secs(600));
+    assert_eq!(m.code, 0, "auvnav simulate {name}: {}", m.stderr);
+    m.peak_kb
 }
 
 #[test]

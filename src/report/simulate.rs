@@ -233,10 +233,7 @@ fn run_inner(mut sc: Scenario, a: &SimulateOptions, plan: &mut ChunkPlan, rows: 
     if verdict.failed() {
         verdict.insert_into(&mut summary);
     }
-    let mut files = vec![("verdict.json".to_string(), serde_json::to_string_pretty(&v).unwrap_or_default())];
-    if !mc.run0.track.is_empty() {
-        files.push(("track.geojson".to_string(), track_geojson(&sc, &mc)));
-    }
+    let files = vec![("verdict.json".to_string(), serde_json::to_string_pretty(&v).unwrap_or_default())];
     let outcome = Outcome { summary, tables, files };
     Ok(Some(SimulateRun { outcome, scenario: sc, mc, kind, distance, seconds: (t_truth, t_mc), verdict }))
 }
@@ -579,20 +576,38 @@ fn smoothed_track_table(sc: &Scenario, mc: &McResult) -> Table {
 }
 
 /// track.geojson: run 0's true and estimated tracks, and with smoothing the smoothed one
-/// (RFC 7946 positions, \[lon, lat\] in degrees).
-fn track_geojson(sc: &Scenario, mc: &McResult) -> String {
-    // Run 0's track (RunResult::track: kept also when nav.csv was streamed).
+/// (RFC 7946 positions, \[lon, lat\] in degrees), written into `dir` position by position
+/// (crate::report::track_csv::GeoJsonStream: no per-point JSON value in memory). Nothing
+/// without a kept track (a shard's runs).
+pub(crate) fn write_track_geojson(dir: &Path, run: &SimulateRun) -> Result<()> {
+    let (sc, mc) = (&run.scenario, &run.mc);
     let rows = &mc.run0.track;
-    let deg = |lat: f64, lon: f64| json!([lon.to_degrees(), lat.to_degrees()]);
-    let mut lines: Vec<(serde_json::Value, Vec<serde_json::Value>)> = vec![
-        (json!({"name": "truth", "scenario": sc.name, "run": 0, "stroke": "#1f77b4"}), rows.iter().map(|r| deg(r[2], r[3])).collect()),
-        (json!({"name": "SINS/DVL estimate", "scenario": sc.name, "run": 0, "stroke": "#ff7f0e"}), rows.iter().map(|r| deg(r[0], r[1])).collect()),
-    ];
-    if mc.smoothed.is_some() && mc.run0.smoothed.len() == rows.len() {
-        let pts: Vec<serde_json::Value> = smoothed_positions(sc, mc).into_iter().filter(|p| p.0.is_finite() && p.1.is_finite()).map(|(a, b)| deg(a, b)).collect();
-        lines.push((json!({"name": "SINS/DVL smoothed (RTS)", "scenario": sc.name, "run": 0, "stroke": "#d62728"}), pts));
+    if rows.is_empty() {
+        return Ok(());
     }
-    crate::report::track_csv::geojson(&lines)
+    let smoothed = mc.smoothed.is_some() && mc.run0.smoothed.len() == rows.len();
+    let mut props = vec![
+        json!({"name": "truth", "scenario": sc.name, "run": 0, "stroke": "#1f77b4"}),
+        json!({"name": "SINS/DVL estimate", "scenario": sc.name, "run": 0, "stroke": "#ff7f0e"}),
+    ];
+    if smoothed {
+        props.push(json!({"name": "SINS/DVL smoothed (RTS)", "scenario": sc.name, "run": 0, "stroke": "#d62728"}));
+    }
+    let mut g = crate::report::track_csv::GeoJsonStream::create(&dir.join("track.geojson"), &props)?;
+    for r in rows {
+        g.position(r[3].to_degrees(), r[2].to_degrees())?;
+    }
+    g.next_line()?;
+    for r in rows {
+        g.position(r[1].to_degrees(), r[0].to_degrees())?;
+    }
+    if smoothed {
+        g.next_line()?;
+        for (lat, lon) in smoothed_positions(sc, mc).into_iter().filter(|p| p.0.is_finite() && p.1.is_finite()) {
+            g.position(lon.to_degrees(), lat.to_degrees())?;
+        }
+    }
+    g.finish()
 }
 
 fn stats_table(mc: &McResult) -> Table {
