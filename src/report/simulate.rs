@@ -579,6 +579,7 @@ fn smoothed_track_table(sc: &Scenario, mc: &McResult) -> Table {
 /// (RFC 7946 positions, \[lon, lat\] in degrees), written into `dir` position by position
 /// (crate::report::track_csv::GeoJsonStream: no per-point JSON value in memory). Nothing
 /// without a kept track (a shard's runs).
+#[cfg(feature = "cli")]
 pub(crate) fn write_track_geojson(dir: &Path, run: &SimulateRun) -> Result<()> {
     let (sc, mc) = (&run.scenario, &run.mc);
     let rows = &mc.run0.track;
