@@ -233,7 +233,10 @@ fn run_inner(mut sc: Scenario, a: &SimulateOptions, plan: &mut ChunkPlan, rows: 
     if verdict.failed() {
         verdict.insert_into(&mut summary);
     }
-    let files = vec![("verdict.json".to_string(), serde_json::to_string_pretty(&v).unwrap_or_default())];
+    let mut files = vec![("verdict.json".to_string(), serde_json::to_string_pretty(&v).unwrap_or_default())];
+    if !mc.run0.track.is_empty() {
+        files.push(("track.geojson".to_string(), track_geojson(&sc, &mc)?));
+    }
     let outcome = Outcome { summary, tables, files };
     Ok(Some(SimulateRun { outcome, scenario: sc, mc, kind, distance, seconds: (t_truth, t_mc), verdict }))
 }
@@ -576,16 +579,10 @@ fn smoothed_track_table(sc: &Scenario, mc: &McResult) -> Table {
 }
 
 /// track.geojson: run 0's true and estimated tracks, and with smoothing the smoothed one
-/// (RFC 7946 positions, \[lon, lat\] in degrees), written into `dir` position by position
-/// (crate::report::track_csv::GeoJsonStream: no per-point JSON value in memory). Nothing
-/// without a kept track (a shard's runs).
-#[cfg(feature = "cli")]
-pub(crate) fn write_track_geojson(dir: &Path, run: &SimulateRun) -> Result<()> {
-    let (sc, mc) = (&run.scenario, &run.mc);
+/// (RFC 7946 positions, \[lon, lat\] in degrees), printed position by position
+/// (crate::report::track_csv::GeoJsonStream: no per-point JSON value in memory, only the text).
+fn track_geojson(sc: &Scenario, mc: &McResult) -> Result<String> {
     let rows = &mc.run0.track;
-    if rows.is_empty() {
-        return Ok(());
-    }
     let smoothed = mc.smoothed.is_some() && mc.run0.smoothed.len() == rows.len();
     let mut props = vec![
         json!({"name": "truth", "scenario": sc.name, "run": 0, "stroke": "#1f77b4"}),
@@ -594,7 +591,7 @@ pub(crate) fn write_track_geojson(dir: &Path, run: &SimulateRun) -> Result<()> {
     if smoothed {
         props.push(json!({"name": "SINS/DVL smoothed (RTS)", "scenario": sc.name, "run": 0, "stroke": "#d62728"}));
     }
-    let mut g = crate::report::track_csv::GeoJsonStream::create(&dir.join("track.geojson"), &props)?;
+    let mut g = crate::report::track_csv::GeoJsonStream::in_memory("track.geojson", &props)?;
     for r in rows {
         g.position(r[3].to_degrees(), r[2].to_degrees())?;
     }
@@ -608,7 +605,7 @@ pub(crate) fn write_track_geojson(dir: &Path, run: &SimulateRun) -> Result<()> {
             g.position(lon.to_degrees(), lat.to_degrees())?;
         }
     }
-    g.finish()
+    g.into_text()
 }
 
 fn stats_table(mc: &McResult) -> Table {

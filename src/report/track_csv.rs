@@ -124,8 +124,8 @@ fn collection(features: Vec<serde_json::Value>) -> String {
 /// placeholder for each line's coordinates, and each position is printed where its
 /// placeholder was, with the indentation the pretty printer gives it. Only the current
 /// position is in memory.
-pub struct GeoJsonStream {
-    w: std::io::BufWriter<std::fs::File>,
+pub struct GeoJsonStream<W: std::io::Write = std::io::BufWriter<std::fs::File>> {
+    w: W,
     path: PathBuf,
     /// The text between the placeholders (one more than the lines), and each placeholder's
     /// indentation.
@@ -136,32 +136,58 @@ pub struct GeoJsonStream {
     count: u64,
 }
 
+impl GeoJsonStream<Vec<u8>> {
+    /// The same text into memory (`name` for error messages): [`GeoJsonStream::into_text`].
+    pub fn in_memory(name: &str, props: &[serde_json::Value]) -> Result<GeoJsonStream<Vec<u8>>> {
+        let (pieces, indent) = placeholders(props)?;
+        let mut w = Vec::new();
+        w.extend_from_slice(pieces[0].as_bytes());
+        Ok(GeoJsonStream { w, path: PathBuf::from(name), pieces, indent, line: 0, count: 0 })
+    }
+
+    /// End the lines not yet ended; the text.
+    pub fn into_text(mut self) -> Result<String> {
+        while self.line + 1 < self.pieces.len() {
+            self.next_line()?;
+        }
+        String::from_utf8(self.w).map_err(|_| Error::invalid("track.geojson", "not UTF-8"))
+    }
+}
+
+/// The collection's text cut at each line's coordinates placeholder, and each placeholder's
+/// indentation.
+fn placeholders(props: &[serde_json::Value]) -> Result<(Vec<String>, Vec<String>)> {
+    let mark = |i: usize| format!("@@auvnav-coordinates-{i}@@");
+    let features = props.iter().enumerate().map(|(i, p)| feature(p, "LineString", serde_json::json!(mark(i)))).collect();
+    let mut text = collection(features);
+    let (mut pieces, mut indent) = (Vec::new(), Vec::new());
+    for i in 0..props.len() {
+        let m = format!("\"{}\"", mark(i));
+        let at = text.find(&m).ok_or_else(|| Error::invalid("properties", "a GeoJSON line's properties hold its placeholder"))?;
+        let line_start = text[..at].rfind('\n').map(|k| k + 1).unwrap_or(0);
+        indent.push(text[line_start..at].chars().take_while(|c| *c == ' ').collect());
+        pieces.push(text[..at].to_string());
+        text = text[at + m.len()..].to_string();
+    }
+    pieces.push(text);
+    Ok((pieces, indent))
+}
+
 impl GeoJsonStream {
     /// Create `path` for one line per properties in `props`, and begin the first.
     pub fn create(path: &Path, props: &[serde_json::Value]) -> Result<GeoJsonStream> {
-        let mark = |i: usize| format!("@@auvnav-coordinates-{i}@@");
-        let features = props.iter().enumerate().map(|(i, p)| feature(p, "LineString", serde_json::json!(mark(i)))).collect();
-        let mut text = collection(features);
-        let (mut pieces, mut indent) = (Vec::new(), Vec::new());
-        for i in 0..props.len() {
-            let m = format!("\"{}\"", mark(i));
-            let at = text.find(&m).ok_or_else(|| Error::invalid("properties", "a GeoJSON line's properties hold its placeholder"))?;
-            let line_start = text[..at].rfind('\n').map(|k| k + 1).unwrap_or(0);
-            indent.push(text[line_start..at].chars().take_while(|c| *c == ' ').collect());
-            pieces.push(text[..at].to_string());
-            text = text[at + m.len()..].to_string();
-        }
-        pieces.push(text);
+        let (pieces, indent) = placeholders(props)?;
         use std::io::Write;
         let f = std::fs::File::create(path).map_err(|e| Error::write(path, e))?;
         let mut w = std::io::BufWriter::new(f);
         w.write_all(pieces[0].as_bytes()).map_err(|e| Error::write(path, e))?;
         Ok(GeoJsonStream { w, path: path.to_path_buf(), pieces, indent, line: 0, count: 0 })
     }
+}
 
+impl<W: std::io::Write> GeoJsonStream<W> {
     /// The next position of the current line (RFC 7946: [lon, lat], degrees).
     pub fn position(&mut self, lon_deg: f64, lat_deg: f64) -> Result<()> {
-        use std::io::Write;
         let item = serde_json::to_string_pretty(&serde_json::json!([lon_deg, lat_deg])).unwrap_or_default();
         let pad = format!("{}  ", self.indent[self.line]);
         let mut out = String::from(if self.count == 0 { "[\n" } else { ",\n" });
@@ -178,7 +204,6 @@ impl GeoJsonStream {
 
     /// End the current line and begin the next (or end the file after the last).
     pub fn next_line(&mut self) -> Result<()> {
-        use std::io::Write;
         let close = if self.count == 0 { "[]".to_string() } else { format!("\n{}]", self.indent[self.line]) };
         self.line += 1;
         self.count = 0;
@@ -188,7 +213,6 @@ impl GeoJsonStream {
 
     /// Flush what was written so far.
     pub fn flush(&mut self) -> Result<()> {
-        use std::io::Write;
         self.w.flush().map_err(|e| Error::write(&self.path, e))
     }
 
