@@ -13,7 +13,7 @@
 //! - the peak resident memory of `auvnav simulate` (the child's `ru_maxrss` from wait4, the
 //!   kernel's own count) of a mission and of one twice as long, every DVL epoch an output row:
 //!   the rows kept in memory grew it by ≈ 1 kB an epoch (15 MB between these two), the streamed
-//!   ones do not. The wait4 helper is a copy of tests/stream_memory.rs's `peak_rss_kb`.
+//!   ones do not. The wait4 helper is tests/hostile_common's `simulate_peak_rss_kb`.
 
 #[allow(dead_code)]
 mod hostile_common;
@@ -144,17 +144,6 @@ fn streamed_nav_csv_is_the_librarys_table_byte_for_byte() {
     }
 }
 
-/// Peak resident memory (kB) of `auvnav simulate` on `text`: the kernel's ru_maxrss of the
-/// child (tests/hostile_common's wait4 helper).
-fn peak_rss_kb(text: &str, dir: &Path, name: &str) -> i64 {
-    let scenario = dir.join(format!("{name}.toml"));
-    std::fs::write(&scenario, text).unwrap();
-    let out = dir.join(name);
-    let m = hostile_common::run_measured(&["simulate", scenario.to_str().unwrap(), "--runs", "1", "--out", out.to_str().unwrap()], None, std::time::Duration::from_secs(600));
-    assert_eq!(m.code, 0, "auvnav simulate {name}: {}", m.stderr);
-    m.peak_kb
-}
-
 #[test]
 fn streamed_rows_do_not_grow_the_memory_of_a_longer_mission() {
     let dir = tempfile::tempdir().unwrap();
@@ -173,8 +162,8 @@ fn streamed_rows_do_not_grow_the_memory_of_a_longer_mission() {
     // columns, the text statuses): 15 MB (the binary before the change: 24.9 → 40.1 MB).
     // Streamed, what is left per epoch is the statistics over runs, run 0's epoch errors,
     // its track and the monitor's counts (≈ 0.4 kB: 6 MB).
-    let short = peak_rss_kb(&text(14_400), dir.path(), "four-hours");
-    let long = peak_rss_kb(&text(28_800), dir.path(), "eight-hours");
+    let short = hostile_common::simulate_peak_rss_kb(&text(14_400), dir.path(), "four-hours");
+    let long = hostile_common::simulate_peak_rss_kb(&text(28_800), dir.path(), "eight-hours");
     let growth_mb = (long - short) as f64 / 1024.0;
     assert!(short > 1000, "ru_maxrss {short} kB: not measured");
     assert!(growth_mb < 9.0, "peak RSS {short} kB at 4 h, {long} kB at 8 h: grew {growth_mb:.1} MB");

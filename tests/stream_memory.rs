@@ -108,18 +108,6 @@ fn the_day_long_scenario_is_24_hours_at_200_hz_with_a_1_hz_dvl() {
     assert!((sc.profile.duration - 86_400.0).abs() < 0.01, "{}", sc.profile.duration);
 }
 
-/// Peak resident memory (kB) of `auvnav simulate` on `text`: the kernel's ru_maxrss of the child
-/// (hostile_common::run_measured).
-fn peak_rss_kb(text: &str, dir: &Path, name: &str) -> i64 {
-    let scenario = dir.join(format!("{name}.toml"));
-    std::fs::write(&scenario, text).unwrap();
-    let out = dir.join(name);
-    let args = ["simulate", scenario.to_str().unwrap(), "--runs", "1", "--out", out.to_str().unwrap()];
-    let m = hostile_common::run_measured(&args, None, std::time::Duration::from_secs(900));
-    assert_eq!(m.code, 0, "auvnav simulate {name}: {}", m.stderr);
-    m.peak_kb
-}
-
 #[test]
 fn peak_memory_of_simulate_does_not_grow_with_the_mission() {
     let dir = tempfile::tempdir().unwrap();
@@ -135,8 +123,8 @@ fn peak_memory_of_simulate_does_not_grow_with_the_mission() {
     };
     // 1 h and 6 h at 50 Hz: 0.18 M and 1.08 M IMU samples; a stored truth is 48 bytes a sample
     // (52 MB at 6 h), the streamed one nothing.
-    let short = peak_rss_kb(&text(3600), dir.path(), "one-hour");
-    let long = peak_rss_kb(&text(6 * 3600), dir.path(), "six-hours");
+    let short = hostile_common::simulate_peak_rss_kb(&text(3600), dir.path(), "one-hour");
+    let long = hostile_common::simulate_peak_rss_kb(&text(6 * 3600), dir.path(), "six-hours");
     let growth_mb = (long - short) as f64 / 1024.0;
     // What does grow: the update NIS of the consistency monitor (16 bytes a ping: 0.3 MB more)
     // and the 60 s output rows (0.1 MB); 8 MB is allocator slack.

@@ -97,3 +97,15 @@ pub fn run_measured(args: &[&str], stdout: Option<&std::path::Path>, limit: std:
     let code = if libc::WIFEXITED(status) { libc::WEXITSTATUS(status) } else { 128 + libc::WTERMSIG(status) };
     Measured { code, stderr: reader.join().unwrap(), peak_kb: ru.ru_maxrss }
 }
+
+/// Peak resident memory (kB) of `auvnav simulate DIR/NAME.toml --runs 1` on the scenario `text`
+/// ([`run_measured`]); the run must succeed (stream_memory, speed).
+pub fn simulate_peak_rss_kb(text: &str, dir: &std::path::Path, name: &str) -> i64 {
+    let scenario = dir.join(format!("{name}.toml"));
+    std::fs::write(&scenario, text).unwrap();
+    let out = dir.join(name);
+    let args = ["simulate", scenario.to_str().unwrap(), "--runs", "1", "--out", out.to_str().unwrap()];
+    let m = run_measured(&args, None, std::time::Duration::from_secs(900));
+    assert_eq!(m.code, 0, "auvnav simulate {name}: {}", m.stderr);
+    m.peak_kb
+}
