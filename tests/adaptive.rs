@@ -39,7 +39,7 @@ fn huang<T: Real>(runs: usize) -> Vec<(String, f64, f64, usize)> {
         Entry { label: "vb".into(), noise: NoiseModel::Nominal, make: vb.as_ref() },
         Entry { label: "sage-husa".into(), noise: NoiseModel::Nominal, make: sh.as_ref() },
     ];
-    huang2018::run::<T>(&entries, runs, 3)
+    huang2018::run::<T>(&entries, runs, 3, &Monitor::new(MonitorConfig::default(), 2, huang2018::STEPS))
         .into_iter()
         .map(|r| (r.label.clone(), r.armse_pos(), r.nees_pos_mean(), r.failed_updates))
         .collect()

@@ -207,6 +207,15 @@ fn compare_shards_merge_to_the_single_run_except_wall_time() {
     shards_merge_to_the_single_run("compare", &["compare", "--runs", "20"], 3, &mask_us_per_step);
 }
 
+/// Huang et al.'s example (every filter in one Monte Carlo of chunks of 8 runs): 21 runs = 3
+/// chunks (the last of 5) over 2 shards; the VB filter's failed-update count, run 0's
+/// diagnostics and each run's monitor outcome come back from the shards, and f32.
+#[test]
+fn compare_huang2018_shards_merge_to_the_single_run_except_wall_time() {
+    shards_merge_to_the_single_run("compare-huang", &["compare", "--case", "huang2018", "--runs", "21"], 2, &mask_us_per_step);
+    shards_merge_to_the_single_run("compare-huang-f32", &["compare", "--case", "huang2018", "--runs", "9", "--precision", "f32"], 3, &mask_us_per_step);
+}
+
 fn refused(args: &[&str], expect: &[&str]) {
     let (code, _, err) = auvnav(args);
     assert_eq!(code, 2, "{args:?}: {err}");
@@ -267,8 +276,11 @@ fn bad_shards_and_bad_merges_are_refused_naming_the_folder_and_the_field() {
     let (p1, p2) = (shard("p1", "1/2", &["--params", s(&pfile)]), shard("p2", "2/2", &["--params", s(&pfile)]));
     std::fs::write(&pfile, printed.replacen("step = \"10 s\"", "step = \"5 s\"", 1)).unwrap();
     refused(&["merge", s(&p1), s(&p2), "--out", o], &["`params`", "changed"]);
-    // What cannot be sharded is refused by name.
-    refused(&["compare", "--case", "huang2018", "--runs", "4", "--shard", "1/2", "--out", o], &["--shard", "huang2018"]);
+    // A shard of another case of compare is refused by the option that differs.
+    let (h1, h2) = (tmp("h1"), tmp("h2"));
+    ok(&["compare", "--case", "huang2018", "--runs", "4", "--shard", "1/2", "--out", s(&h1)]);
+    ok(&["compare", "--case", "seed", "--runs", "4", "--shard", "2/2", "--out", s(&h2)]);
+    refused(&["merge", s(&h1), s(&h2), "--out", o], &["`case`"]);
 }
 
 /// The Monte Carlo's monitor tally (each run's NIS summed into windows as it runs, then only

@@ -16,10 +16,14 @@
 //! mean over k of RMSE_pos(k); NEES of the position block (2 dof) averaged over runs and time.
 //!
 //! Reproducibility: run s draws from ChaCha8 seeded with `seed`, stream s; all filters see the
-//! same truth and measurements; per-run results are reduced in run order (thread-count
-//! independent).
+//! same truth and measurements; runs are summed in chunks of [`CHUNK`] and the chunks folded
+//! in chunk order ([`run_planned`]), so the results do not depend on the thread count, and
+//! `compare --case huang2018 --shard I/N` merges to the same bits (crate::report::shard).
 
+use crate::analysis::consistency::{Monitor, RunOutcome};
+use crate::analysis::diagnostics::PdDiagnostics;
 use crate::filters::{Joseph, KalmanFilter};
+use crate::math::words::{ChunkPlan, WordError, WordReader, WordWriter};
 use crate::math::real::{cast, widen, Real};
 use nalgebra::{Matrix2, SMatrix, SVector};
 use rand::SeedableRng;
@@ -119,8 +123,9 @@ pub struct FilterResult {
     pub nees_pos: Vec<f64>,
     /// Mean over runs of the NIS at each step.
     pub nis: Vec<f64>,
-    /// Per run, per step NIS.
-    pub nis_runs: Vec<Vec<f64>>,
+    /// Each run's consistency-monitor outcome (first alarm, alarming windows), in run order:
+    /// what [`Monitor::summarise_outcomes`] needs, instead of every run's NIS sequence.
+    pub monitor_runs: Vec<RunOutcome>,
     /// Updates that failed (singular innovation covariance, factorisation).
     pub failed_updates: usize,
     /// Run 0: positive-definiteness diagnostics of the posterior at every step.
@@ -166,91 +171,240 @@ pub fn simulate_run(seed: u64, run: usize) -> (V4, Vec<V4>, Vec<SVector<f64, 2>>
     (xh0, xs, zs)
 }
 
-struct RunOut {
-    /// Per filter, per step: [pos err², vel err², NEES_pos, NIS].
-    per_filter: Vec<Vec<[f64; 4]>>,
-    failed: Vec<usize>,
-    pd: Option<Vec<Vec<crate::analysis::diagnostics::PdDiagnostics>>>,
+/// Runs a chunk holds: the unit of the fixed-order fold and of `--shard`.
+pub const CHUNK: usize = 8;
+
+/// Chunks of a Monte Carlo of `runs` runs (each of at most [`CHUNK`] runs).
+pub fn chunks(runs: usize) -> usize {
+    runs.div_ceil(CHUNK)
 }
 
-/// Run every entry on the same `runs` Monte Carlo runs.
-pub fn run<T: Real>(entries: &[Entry<T>], runs: usize, seed: u64) -> Vec<FilterResult> {
-    let f64_f = transition();
-    let h64 = observation();
-    let (f_t, h_t): (SMatrix<T, 4, 4>, SMatrix<T, 2, 4>) = (cast(&f64_f), cast(&h64));
-    let outs: Vec<RunOut> = (0..runs)
-        .into_par_iter()
-        .map(|run| {
-            let (xh0, xs, zs) = simulate_run(seed, run);
-            let mut per_filter = Vec::with_capacity(entries.len());
-            let mut failed = Vec::with_capacity(entries.len());
-            let mut pd_all = (run == 0).then(Vec::new);
-            for e in entries {
-                let mut filt = (e.make)(cast(&xh0), cast(&p0()));
-                let mut rows = Vec::with_capacity(STEPS);
-                let mut fails = 0;
-                let mut pd = Vec::new();
-                for k in 1..=STEPS {
-                    let (q, r) = e.noise.at(k);
-                    filt.predict(&f_t, &cast(&q));
-                    let nis = match filt.update(&cast(&zs[k - 1]), &h_t, &cast(&r)) {
-                        Ok(i) => i.nis.as_f64(),
-                        Err(_) => {
-                            fails += 1;
-                            f64::NAN
-                        }
-                    };
-                    let err = xs[k - 1] - widen(&filt.state());
-                    let p = filt.covariance();
-                    if pd_all.is_some() {
-                        pd.push(crate::analysis::diagnostics::PdDiagnostics::of(&p));
-                    }
-                    let p = widen(&p);
-                    let pp = Matrix2::new(p[(0, 0)], p[(0, 1)], p[(1, 0)], p[(1, 1)]);
-                    let ep = nalgebra::Vector2::new(err[0], err[1]);
-                    let nees = pp.cholesky().map(|c| (ep.transpose() * c.inverse() * ep)[0]).unwrap_or(f64::NAN);
-                    rows.push([err[0] * err[0] + err[1] * err[1], err[2] * err[2] + err[3] * err[3], nees, nis]);
-                }
-                if let Some(v) = &mut pd_all {
-                    v.push(pd);
-                }
-                per_filter.push(rows);
-                failed.push(fails);
-            }
-            RunOut { per_filter, failed, pd: pd_all }
-        })
-        .collect();
+/// Largest number of entries a chunk record may claim (a corrupt record must not allocate
+/// without bound).
+const MAX_ENTRIES: usize = 64;
 
-    let n = runs.max(1) as f64;
-    let mut pd_run0 = outs.first().and_then(|o| o.pd.clone()).unwrap_or_default();
-    entries
-        .iter()
-        .enumerate()
-        .map(|(i, e)| {
-            let mut sum = vec![[0.0f64; 4]; STEPS];
-            let mut nis_runs = Vec::with_capacity(runs);
-            let mut failed = 0;
-            for o in &outs {
-                for (s, r) in sum.iter_mut().zip(&o.per_filter[i]) {
-                    for j in 0..4 {
-                        s[j] += r[j];
+/// What one chunk of runs returns, per entry: the per-step sums over the chunk's runs
+/// [Σ pos err², Σ vel err², Σ NEES_pos, Σ NIS] (summed in run order from 0), each run's
+/// monitor outcome, the failed updates, and (chunk 0 only) run 0's diagnostics.
+#[derive(Debug, Clone, PartialEq)]
+struct ChunkOut {
+    runs: usize,
+    sums: Vec<Vec<[f64; 4]>>,
+    mon: Vec<Vec<RunOutcome>>,
+    failed: Vec<usize>,
+    pd: Option<Vec<Vec<PdDiagnostics>>>,
+}
+
+impl ChunkOut {
+    /// The chunk as exact words (crate::math::words): runs, entries, then per entry the steps,
+    /// the sums, the monitor outcomes and the failed updates; then run 0's diagnostics.
+    fn encode(&self) -> Vec<u64> {
+        let mut w = WordWriter::new();
+        w.usize(self.runs);
+        w.usize(self.sums.len());
+        for ((s, m), f) in self.sums.iter().zip(&self.mon).zip(&self.failed) {
+            w.usize(s.len());
+            for a in s {
+                w.f64s(a);
+            }
+            w.usize(m.len());
+            for o in m {
+                w.opt(o.first_alarm);
+                w.usize(o.alarms);
+            }
+            w.usize(*f);
+        }
+        match &self.pd {
+            None => w.u64(0),
+            Some(pd) => {
+                w.u64(1);
+                w.usize(pd.len());
+                for e in pd {
+                    w.usize(e.len());
+                    for d in e {
+                        w.f64s(&[d.max_asymmetry, d.max_relative_asymmetry, d.min_corr_eigenvalue]);
+                        w.u64(u64::from(d.cholesky_ok));
+                        w.usize(d.negative_diagonals);
                     }
                 }
-                nis_runs.push(o.per_filter[i].iter().map(|r| r[3]).collect());
-                failed += o.failed[i];
             }
-            FilterResult {
+        }
+        w.words
+    }
+
+    /// [`ChunkOut::encode`] read back.
+    fn decode(words: &[u64]) -> Result<ChunkOut, WordError> {
+        let mut r = WordReader::new(words);
+        let runs = r.len("runs of the chunk", CHUNK)?;
+        let n = r.len("entries", MAX_ENTRIES)?;
+        let (mut sums, mut mon, mut failed) = (Vec::with_capacity(n), Vec::with_capacity(n), Vec::with_capacity(n));
+        for _ in 0..n {
+            let k = r.len("steps", STEPS)?;
+            sums.push((0..k).map(|_| r.f64s(4, "step sums").map(|v| [v[0], v[1], v[2], v[3]])).collect::<Result<Vec<_>, _>>()?);
+            let m = r.len("monitor outcomes", CHUNK)?;
+            mon.push((0..m).map(|_| Ok(RunOutcome { first_alarm: r.opt("first alarm")?, alarms: r.len("alarms", STEPS)? })).collect::<Result<Vec<_>, WordError>>()?);
+            failed.push(r.len("failed updates", CHUNK * STEPS)?);
+        }
+        let pd = match r.len("run-0 diagnostics flag", 1)? {
+            0 => None,
+            _ => {
+                let ne = r.len("run-0 diagnostics entries", MAX_ENTRIES)?;
+                let mut all = Vec::with_capacity(ne);
+                for _ in 0..ne {
+                    let len = r.len("run-0 diagnostics", STEPS)?;
+                    all.push(
+                        (0..len)
+                            .map(|_| {
+                                let v = r.f64s(3, "diagnostics")?;
+                                Ok(PdDiagnostics {
+                                    max_asymmetry: v[0],
+                                    max_relative_asymmetry: v[1],
+                                    min_corr_eigenvalue: v[2],
+                                    cholesky_ok: r.len("Cholesky flag", 1)? == 1,
+                                    negative_diagonals: r.len("negative diagonals", 4)?,
+                                })
+                            })
+                            .collect::<Result<Vec<_>, WordError>>()?,
+                    );
+                }
+                Some(all)
+            }
+        };
+        r.finish()?;
+        Ok(ChunkOut { runs, sums, mon, failed, pd })
+    }
+}
+
+/// Every entry on the runs `runs` (one chunk).
+fn chunk<T: Real>(entries: &[Entry<T>], runs: std::ops::Range<usize>, seed: u64, monitor: &Monitor) -> ChunkOut {
+    let (f_t, h_t): (SMatrix<T, 4, 4>, SMatrix<T, 2, 4>) = (cast(&transition()), cast(&observation()));
+    let with_pd = runs.start == 0;
+    let mut out = ChunkOut {
+        runs: runs.len(),
+        sums: vec![vec![[0.0; 4]; STEPS]; entries.len()],
+        mon: vec![Vec::with_capacity(runs.len()); entries.len()],
+        failed: vec![0; entries.len()],
+        pd: with_pd.then(Vec::new),
+    };
+    let mut nis = Vec::with_capacity(STEPS);
+    for run in runs {
+        let (xh0, xs, zs) = simulate_run(seed, run);
+        for (i, e) in entries.iter().enumerate() {
+            let mut filt = (e.make)(cast(&xh0), cast(&p0()));
+            let mut pd = Vec::new();
+            nis.clear();
+            for k in 1..=STEPS {
+                let (q, r) = e.noise.at(k);
+                filt.predict(&f_t, &cast(&q));
+                let v = match filt.update(&cast(&zs[k - 1]), &h_t, &cast(&r)) {
+                    Ok(i) => i.nis.as_f64(),
+                    Err(_) => {
+                        out.failed[i] += 1;
+                        f64::NAN
+                    }
+                };
+                let err = xs[k - 1] - widen(&filt.state());
+                let p = filt.covariance();
+                if with_pd && run == 0 {
+                    pd.push(PdDiagnostics::of(&p));
+                }
+                let p = widen(&p);
+                let pp = Matrix2::new(p[(0, 0)], p[(0, 1)], p[(1, 0)], p[(1, 1)]);
+                let ep = nalgebra::Vector2::new(err[0], err[1]);
+                let nees = pp.cholesky().map(|c| (ep.transpose() * c.inverse() * ep)[0]).unwrap_or(f64::NAN);
+                let s = &mut out.sums[i][k - 1];
+                for (j, x) in [err[0] * err[0] + err[1] * err[1], err[2] * err[2] + err[3] * err[3], nees, v].into_iter().enumerate() {
+                    s[j] += x;
+                }
+                nis.push(v);
+            }
+            out.mon[i].push(monitor.outcome(&nis));
+            if let (Some(all), 0) = (&mut out.pd, run) {
+                all.push(pd);
+            }
+        }
+    }
+    out
+}
+
+/// Run every entry on the same `runs` Monte Carlo runs, each run's NIS sequence tested by
+/// `monitor` (its windows for [`STEPS`] steps of 2 components).
+pub fn run<T: Real>(entries: &[Entry<T>], runs: usize, seed: u64, monitor: &Monitor) -> Vec<FilterResult> {
+    run_planned(entries, runs, seed, monitor, &mut ChunkPlan::All).expect("a single-process run reads and writes no shard")
+}
+
+/// [`run`] with its chunks computed, sharded or read back as `plan` says
+/// (crate::report::shard): runs are cut into chunks of [`CHUNK`], each chunk's sums start
+/// from zero and are added in run order, and the chunks are folded in chunk order, a window
+/// of chunks at a time — so the results are the same bits for any thread count and for any
+/// sharding, and memory does not grow with the run count beyond each run's monitor outcome.
+/// A shard's results are those of its own runs (the command writes its chunks instead).
+pub fn run_planned<T: Real>(entries: &[Entry<T>], runs: usize, seed: u64, monitor: &Monitor, plan: &mut ChunkPlan) -> crate::error::Result<Vec<FilterResult>> {
+    let n_chunks = chunks(runs);
+    let range = match plan {
+        ChunkPlan::Shard { index, count, .. } => crate::math::words::shard_chunks(*index, *count, n_chunks),
+        _ => 0..n_chunks,
+    };
+    let runs_here = (range.start * CHUNK).min(runs)..(range.end * CHUNK).min(runs);
+    let mut total = vec![vec![[0.0f64; 4]; STEPS]; entries.len()];
+    let mut mon = vec![Vec::with_capacity(runs_here.len()); entries.len()];
+    let mut failed = vec![0usize; entries.len()];
+    let mut pd_run0: Vec<Vec<PdDiagnostics>> = vec![Vec::new(); entries.len()];
+    let window = 4 * rayon::current_num_threads().max(1);
+    let mut start = range.start;
+    while start < range.end {
+        let end = (start + window).min(range.end);
+        let outs: Vec<ChunkOut> = match plan {
+            ChunkPlan::Merged { source } => (start..end)
+                .map(|c| {
+                    let bad = |m: String| crate::error::Error::invalid("shard", format!("chunk {c} of the Huang et al. Monte Carlo: {m}"));
+                    let out = ChunkOut::decode(&source(c)?).map_err(|e| bad(e.to_string()))?;
+                    let want = ((c + 1) * CHUNK).min(runs) - c * CHUNK;
+                    if out.runs != want || out.sums.len() != entries.len() || out.sums.iter().any(|s| s.len() != STEPS) || out.mon.iter().any(|m| m.len() != want) {
+                        return Err(bad(format!("it holds {} runs of {} filters, the study has {want} runs of {} filters of {STEPS} steps", out.runs, out.sums.len(), entries.len())));
+                    }
+                    Ok(out)
+                })
+                .collect::<crate::error::Result<_>>()?,
+            _ => (start..end).into_par_iter().map(|c| chunk(entries, c * CHUNK..((c + 1) * CHUNK).min(runs), seed, monitor)).collect(),
+        };
+        for (c, out) in (start..end).zip(outs) {
+            if let ChunkPlan::Shard { sink, .. } = plan {
+                sink(c, out.encode())?;
+            }
+            for i in 0..entries.len() {
+                for (t, a) in total[i].iter_mut().zip(&out.sums[i]) {
+                    for j in 0..4 {
+                        t[j] += a[j];
+                    }
+                }
+                mon[i].extend_from_slice(&out.mon[i]);
+                failed[i] += out.failed[i];
+            }
+            if let Some(pd) = out.pd {
+                for (d, p) in pd_run0.iter_mut().zip(pd) {
+                    *d = p;
+                }
+            }
+        }
+        start = end;
+    }
+    let n = runs_here.len().max(1) as f64;
+    Ok(entries
+            .iter()
+            .zip(total)
+            .zip(mon.into_iter().zip(failed).zip(pd_run0))
+            .map(|((e, sum), ((monitor_runs, failed_updates), pd_run0))| FilterResult {
                 label: e.label.clone(),
                 rmse_pos: sum.iter().map(|s| (s[0] / n).sqrt()).collect(),
                 rmse_vel: sum.iter().map(|s| (s[1] / n).sqrt()).collect(),
                 nees_pos: sum.iter().map(|s| s[2] / n).collect(),
                 nis: sum.iter().map(|s| s[3] / n).collect(),
-                nis_runs,
-                failed_updates: failed,
-                pd_run0: if pd_run0.len() > i { std::mem::take(&mut pd_run0[i]) } else { Vec::new() },
-            }
-        })
-        .collect()
+                monitor_runs,
+                failed_updates,
+                pd_run0,
+            })
+            .collect())
 }
 
 /// The Joseph filter as a constructor, for the kf-nominal/kf-true references.
@@ -261,6 +415,59 @@ pub fn joseph<T: Real>(x0: SVector<T, 4>, p0: SMatrix<T, 4, 4>) -> Box<dyn Kalma
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The chunked fold against a direct computation (oracle: each run filtered on its own by
+    /// the Joseph filter and the squared errors summed in run order): the same RMSE to
+    /// rounding, 19 runs = 3 chunks; the same bits with 1 and 2 threads; each run's monitor
+    /// outcome equals the monitor applied to that run's own NIS sequence.
+    #[test]
+    fn chunked_fold_equals_runs_filtered_one_by_one_and_ignores_threads() {
+        let jos = joseph::<f64>;
+        let entries = [Entry { label: "kf-nominal".into(), noise: NoiseModel::Nominal, make: &jos }];
+        let monitor = Monitor::new(crate::analysis::consistency::MonitorConfig::default(), 2, STEPS);
+        let runs = 19;
+        let pool = |n| rayon::ThreadPoolBuilder::new().num_threads(n).build().unwrap();
+        let a = pool(1).install(|| run(&entries, runs, 4, &monitor));
+        let b = pool(2).install(|| run(&entries, runs, 4, &monitor));
+        for (x, y) in a[0].rmse_pos.iter().zip(&b[0].rmse_pos).chain(a[0].nees_pos.iter().zip(&b[0].nees_pos)) {
+            assert_eq!(x.to_bits(), y.to_bits());
+        }
+        let (f, h) = (transition(), observation());
+        let mut sum = vec![0.0; STEPS];
+        for r in 0..runs {
+            let (xh0, xs, zs) = simulate_run(4, r);
+            let mut filt: Box<dyn KalmanFilter<f64, 4, 2>> = joseph::<f64>(xh0, p0());
+            let mut nis = Vec::new();
+            for k in 1..=STEPS {
+                let (q, rr) = NoiseModel::Nominal.at(k);
+                filt.predict(&f, &q);
+                nis.push(filt.update(&zs[k - 1], &h, &rr).unwrap().nis);
+                let e = xs[k - 1] - filt.state();
+                sum[k - 1] += e[0] * e[0] + e[1] * e[1];
+            }
+            assert_eq!(a[0].monitor_runs[r], monitor.outcome(&nis), "run {r}");
+        }
+        for k in 0..STEPS {
+            let want = (sum[k] / runs as f64).sqrt();
+            assert!((a[0].rmse_pos[k] - want).abs() <= 1e-12 * want, "step {k}: {} vs {want}", a[0].rmse_pos[k]);
+        }
+    }
+
+    /// A chunk record survives its words exactly, and a record that claims more runs than a
+    /// chunk holds is refused, naming the word.
+    #[test]
+    fn chunk_records_round_trip_and_bad_lengths_are_refused() {
+        let jos = joseph::<f64>;
+        let entries = [Entry { label: "kf-true".into(), noise: NoiseModel::TrueConstant, make: &jos }];
+        let monitor = Monitor::new(crate::analysis::consistency::MonitorConfig::default(), 2, STEPS);
+        let c = chunk(&entries, 0..2, 1, &monitor);
+        let w = c.encode();
+        assert_eq!(ChunkOut::decode(&w).unwrap(), c);
+        let mut bad = w.clone();
+        bad[0] = 99;
+        assert!(ChunkOut::decode(&bad).unwrap_err().to_string().contains("word 0"));
+        assert!(ChunkOut::decode(&w[..w.len() - 1]).is_err());
+    }
 
     /// The simulated truth has the specified noise: the sample covariance of the process
     /// increments w_k = x_k − F x_{k−1} at k ≈ 500 matches Q_k (Monte Carlo oracle).

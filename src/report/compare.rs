@@ -134,6 +134,25 @@ pub(crate) enum Planned<'a> {
     Merged(&'a mut crate::report::shard::ShardSet),
 }
 
+impl Planned<'_> {
+    /// Run Monte Carlo `j` of the study (of `chunks` chunks) with the chunk plan this plan
+    /// gives it: every chunk, this shard's chunks into the sink, or the shards' chunks read
+    /// back.
+    fn for_mc<R>(&mut self, j: usize, chunks: usize, f: impl FnOnce(&mut ChunkPlan) -> R) -> R {
+        match self {
+            Planned::All => f(&mut ChunkPlan::All),
+            Planned::Shard { index, count, sink } => {
+                let mut one = |ch: usize, w: Vec<u64>| sink(j, ch, w);
+                f(&mut ChunkPlan::Shard { index: *index, count: *count, sink: &mut one })
+            }
+            Planned::Merged(set) => {
+                let mut src = |ch: usize| set.chunk(j, ch, chunks);
+                f(&mut ChunkPlan::Merged { source: &mut src })
+            }
+        }
+    }
+}
+
 /// The input files a comparison's shards record and its merge reads again: the parameter
 /// file, and with `--scenario` the scenario's text.
 fn inputs(a: &CompareOptions) -> Vec<(String, String)> {
@@ -168,13 +187,6 @@ pub(crate) fn run_planned(a: &CompareOptions, on_case: &mut dyn FnMut(String), p
     check_mismatch(a.mismatch_factor)?;
     let tuning = a.tuning.tuning()?;
     let monitor = a.monitor.config()?;
-    let sharded = !matches!(plan, Planned::All);
-    if sharded && a.scenario.is_none() && a.case == CompareCase::Huang2018 {
-        return Err(Error::invalid(
-            "shard",
-            "--shard: compare shards the seed's cases (--case seed, matched, mismatched) and --scenario; --case huang2018 runs in one process",
-        ));
-    }
     if let Some(path) = &a.scenario {
         return run_scenario(a, path, &monitor, plan);
     }
@@ -202,8 +214,8 @@ pub(crate) fn run_planned(a: &CompareOptions, on_case: &mut dyn FnMut(String), p
     for (name, c) in &cases {
         let start = Instant::now();
         let rows = match (c, a.precision) {
-            (CompareCase::Huang2018, Precision::F64) => huang_rows::<f64>(a, &tuning, &monitor),
-            (CompareCase::Huang2018, Precision::F32) => huang_rows::<f32>(a, &tuning, &monitor),
+            (CompareCase::Huang2018, Precision::F64) => huang_rows::<f64>(a, &tuning, &monitor, plan, &mut mc_index)?,
+            (CompareCase::Huang2018, Precision::F32) => huang_rows::<f32>(a, &tuning, &monitor, plan, &mut mc_index)?,
             (_, Precision::F64) => seed_rows::<f64>(a, *c, &tuning, &monitor, plan, &mut mc_index)?,
             (_, Precision::F32) => seed_rows::<f32>(a, *c, &tuning, &monitor, plan, &mut mc_index)?,
         };
@@ -252,19 +264,7 @@ fn run_scenario(a: &CompareOptions, path: &Path, mon: &MonitorConfig, plan: &mut
     let test = closed_loop::WindowTest { window: mon.window, first_alarm: &alarm };
     for (j, kind) in FilterKind::ALL.into_iter().enumerate() {
         let start = Instant::now();
-        let mc = match plan {
-            Planned::All => closed_loop::monte_carlo_planned(&sc, &truth, kind, a.runs, a.seed, None, Some(&test), &mut ChunkPlan::All, &|_| {})?,
-            Planned::Shard { index, count, sink } => {
-                let mut one = |ch: usize, w: Vec<u64>| sink(j, ch, w);
-                let mut p = ChunkPlan::Shard { index: *index, count: *count, sink: &mut one };
-                closed_loop::monte_carlo_planned(&sc, &truth, kind, a.runs, a.seed, None, Some(&test), &mut p, &|_| {})?
-            }
-            Planned::Merged(set) => {
-                let chunks = closed_loop::chunks(a.runs);
-                let mut src = |ch: usize| set.chunk(j, ch, chunks);
-                closed_loop::monte_carlo_planned(&sc, &truth, kind, a.runs, a.seed, None, Some(&test), &mut ChunkPlan::Merged { source: &mut src }, &|_| {})?
-            }
-        };
+        let mc = plan.for_mc(j, closed_loop::chunks(a.runs), |p| closed_loop::monte_carlo_planned(&sc, &truth, kind, a.runs, a.seed, None, Some(&test), p, &|_| {}))?;
         // A shard's chunks went to its sink: it has no rows.
         let Some(mc) = mc else { continue };
         let secs = start.elapsed().as_secs_f64();
@@ -341,19 +341,7 @@ fn seed_rows<T: Real>(
         let post = linear_mc::PostOptions::default();
         let j = *mc_index;
         *mc_index += 1;
-        let res = match plan {
-            Planned::All => linear_mc::run_planned::<T>(case, &make, None, &post, Some(&monitor), &mut ChunkPlan::All, &|_| {})?,
-            Planned::Shard { index, count, sink } => {
-                let mut one = |ch: usize, w: Vec<u64>| sink(j, ch, w);
-                let mut p = ChunkPlan::Shard { index: *index, count: *count, sink: &mut one };
-                linear_mc::run_planned::<T>(case, &make, None, &post, Some(&monitor), &mut p, &|_| {})?
-            }
-            Planned::Merged(set) => {
-                let chunks = linear_mc::chunks(case.runs);
-                let mut src = |ch: usize| set.chunk(j, ch, chunks);
-                linear_mc::run_planned::<T>(case, &make, None, &post, Some(&monitor), &mut ChunkPlan::Merged { source: &mut src }, &|_| {})?
-            }
-        };
+        let res = plan.for_mc(j, linear_mc::chunks(case.runs), |p| linear_mc::run_planned::<T>(case, &make, None, &post, Some(&monitor), p, &|_| {}))?;
         let step = case.model.step;
         let at = |t: f64| res.rows.iter().find(|r| (r.t - t).abs() < 0.5 * step);
         let checkpoints =
@@ -421,7 +409,9 @@ fn time_loop(mut one_run: impl FnMut() -> usize) -> f64 {
     start.elapsed().as_secs_f64() / steps as f64 * 1e6
 }
 
-fn huang_rows<T: Real>(a: &CompareOptions, tuning: &Tuning, mon: &MonitorConfig) -> Vec<Row> {
+/// Huang et al.'s example: Monte Carlo `mc_index` of the study holds every filter (one chunk
+/// record per 8 runs, crate::analysis::huang2018::run_planned).
+fn huang_rows<T: Real>(a: &CompareOptions, tuning: &Tuning, mon: &MonitorConfig, plan: &mut Planned, mc_index: &mut usize) -> Result<Vec<Row>> {
     let kinds: Vec<FilterKind> = FilterKind::ALL.to_vec();
     let makers: Vec<Box<dyn Fn(SVector<T, 4>, SMatrix<T, 4, 4>) -> Box<dyn KalmanFilter<T, 4, 2>> + Sync>> = kinds
         .iter()
@@ -440,20 +430,24 @@ fn huang_rows<T: Real>(a: &CompareOptions, tuning: &Tuning, mon: &MonitorConfig)
     for (k, m) in kinds.iter().zip(&makers) {
         entries.push(Entry { label: k.name().into(), noise: NoiseModel::Nominal, make: m.as_ref() });
     }
-    let results = huang2018::run::<T>(&entries, a.runs, a.seed);
+    let monitor = Monitor::new(*mon, 2, huang2018::STEPS);
+    let j = *mc_index;
+    *mc_index += 1;
+    let results = plan.for_mc(j, huang2018::chunks(a.runs), |p| huang2018::run_planned::<T>(&entries, a.runs, a.seed, &monitor, p))?;
+    let shard = matches!(plan, Planned::Shard { .. });
     let (f, h) = (cast::<T, 4, 4>(&huang2018::transition()), cast::<T, 2, 4>(&huang2018::observation()));
     let (_, zs) = {
         let (_, xs, zs) = huang2018::simulate_run(a.seed, 0);
         (xs, zs)
     };
-    let monitor = Monitor::new(*mon, 2, huang2018::STEPS);
     let times: Vec<f64> = (1..=huang2018::STEPS).map(|k| k as f64 * huang2018::DT).collect();
-    results
+    Ok(results
         .into_iter()
         .zip(&entries)
         .map(|(r, e)| {
-            let ms = monitor.summarise(&r.nis_runs, &times);
-            let us = time_loop(|| {
+            let ms = monitor.summarise_outcomes(&r.monitor_runs, &times);
+            // A shard's rows are not written: no need to time the filter.
+            let us = if shard { f64::NAN } else { time_loop(|| {
                 let mut filt = (e.make)(cast(&huang2018::x0()), cast(&huang2018::p0()));
                 for (k, z) in zs.iter().enumerate() {
                     let (q, rr) = e.noise.at(k + 1);
@@ -461,7 +455,7 @@ fn huang_rows<T: Real>(a: &CompareOptions, tuning: &Tuning, mon: &MonitorConfig)
                     let _ = std::hint::black_box(filt.update(&cast(z), &h, &cast(&rr)));
                 }
                 zs.len()
-            });
+            }) };
             Row {
                 filter: r.label.clone(),
                 checkpoints: Vec::new(),
@@ -480,7 +474,7 @@ fn huang_rows<T: Real>(a: &CompareOptions, tuning: &Tuning, mon: &MonitorConfig)
                 sigma: Vec::new(),
             }
         })
-        .collect()
+        .collect())
 }
 
 fn fmt_opt(v: Option<f64>) -> String {
