@@ -126,9 +126,12 @@ fn streamed_nav_csv_is_the_librarys_table_byte_for_byte() {
             .unwrap();
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     };
-    let (streamed, kept) = (dir.path().join("streamed"), dir.path().join("kept"));
+    // With --report the rows are streamed too (the page gets them thinned): both runs must
+    // equal the library's, which keeps every row.
+    let (streamed, kept) = (dir.path().join("streamed"), dir.path().join("report"));
     run(&[], &streamed);
     run(&["--report"], &kept);
+    assert!(kept.join("report.html").exists());
     let opts = auvnav::report::api::SimulateOptions { runs: 2, seed: 4, ..Default::default() };
     let outcome = auvnav::report::api::simulate(&scenario, &opts).unwrap();
     let lib = dir.path().join("lib");
@@ -169,4 +172,15 @@ fn streamed_rows_do_not_grow_the_memory_of_a_longer_mission() {
     assert!(growth_mb < 9.0, "peak RSS {short} kB at 4 h, {long} kB at 8 h: grew {growth_mb:.1} MB");
     let rows = std::fs::read_to_string(dir.path().join("eight-hours/nav.csv")).unwrap().lines().count();
     assert_eq!(rows, 28_840 + 1, "nav.csv rows (the turn adds 40 s) and its header");
+    // With the report page: the page draws run 0's rows thinned to at most 5000
+    // (track_csv::Thinned), so they do not grow the memory either; the page is written and
+    // holds no more rows than that.
+    let short = hostile_common::simulate_peak_rss_kb_with(&text(14_400), dir.path(), "four-hours-report", &["--report"]);
+    let long = hostile_common::simulate_peak_rss_kb_with(&text(28_800), dir.path(), "eight-hours-report", &["--report"]);
+    let growth_mb = (long - short) as f64 / 1024.0;
+    assert!(growth_mb < 9.0, "with --report: peak RSS {short} kB at 4 h, {long} kB at 8 h: grew {growth_mb:.1} MB");
+    let page = std::fs::read_to_string(dir.path().join("eight-hours-report/report.html")).unwrap();
+    assert!(page.len() > 10_000, "report.html of {} bytes", page.len());
+    let rows = std::fs::read_to_string(dir.path().join("eight-hours-report/nav.csv")).unwrap().lines().count();
+    assert_eq!(rows, 28_840 + 1, "nav.csv with --report: every row");
 }

@@ -65,22 +65,14 @@ pub(crate) fn run(a: &SimulateArgs) -> Result<()> {
         return Ok(());
     }
     let bar = runs_bar(a.runs, "simulate");
-    if a.report {
-        // The page draws run 0's rows: they are kept in memory.
-        let run = crate::report::simulate::run(sc, &opts, &|n| bar.inc(n));
-        bar.finish_and_clear();
-        let text = std::fs::read_to_string(&a.scenario).with_context(|| format!("cannot read {}", a.scenario.display()))?;
-        let run = run?;
-        let dir = a.out.dir(&format!("simulate-{}", run.scenario.name), &output_names(&run))?;
-        return write(a, run, &dir, &text);
-    }
     // nav.csv is written row by row as run 0 runs (memory independent of the mission's
-    // length), so the folder is made first.
+    // length), so the folder is made first; the report page gets run 0's rows thinned.
     crate::report::simulate::validate(&sc, &opts)?;
+    let text = if a.report { std::fs::read_to_string(&a.scenario).with_context(|| format!("cannot read {}", a.scenario.display()))? } else { String::new() };
     let dir = a.out.dir(&format!("simulate-{}", sc.name), &SIMULATE_OUTPUTS)?;
-    let run = crate::report::simulate::run_streamed(sc, &opts, &dir.join("nav.csv"), &|n| bar.inc(n));
+    let run = crate::report::simulate::run_streamed(sc, &opts, &dir.join("nav.csv"), a.report, &|n| bar.inc(n));
     bar.finish_and_clear();
-    write(a, run?, &dir, "")
+    write(a, run?, &dir, &text)
 }
 
 /// Every file a simulate run may write (the smoothed table only with --smooth, the page only

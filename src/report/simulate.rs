@@ -14,6 +14,7 @@ use crate::error::Result;
 use crate::filters::FilterKind;
 use crate::report::api::{Outcome, SimulateOptions, Style, Table};
 use crate::report::{fixed, num};
+use crate::report::track_csv::{Thinned, MAX_DRAWN_POINTS};
 use crate::math::words::ChunkPlan;
 use crate::sim::closed_loop::{self, McResult};
 #[cfg(feature = "cli")]
@@ -66,13 +67,20 @@ pub(crate) fn run(sc: Scenario, a: &SimulateOptions, progress: &(dyn Fn(u64) + S
 
 /// [`run`], writing nav.csv to `nav_csv` row by row as run 0 produces its epochs (the same
 /// bytes as the table [`run`] returns, which is then left out of the outcome's tables): the
-/// rows are never all in memory. On an error the partial file is removed.
-pub(crate) fn run_streamed(sc: Scenario, a: &SimulateOptions, nav_csv: &std::path::Path, progress: &(dyn Fn(u64) + Sync)) -> Result<SimulateRun> {
-    let sink = NavCsvSink::create(nav_csv)?;
+/// rows are never all in memory. With `page_rows`, run 0's rows are also kept thinned to at
+/// most [`MAX_DRAWN_POINTS`] evenly spaced rows and the last
+/// ([`crate::report::track_csv::Thinned`]) in the run's `run0.rows`, for the report page (a
+/// run of at most that many rows keeps them all). On an error the partial file is removed.
+pub(crate) fn run_streamed(sc: Scenario, a: &SimulateOptions, nav_csv: &std::path::Path, page_rows: bool, progress: &(dyn Fn(u64) + Sync)) -> Result<SimulateRun> {
+    let sink = NavCsvSink::create(nav_csv, page_rows)?;
     let rows = closed_loop::RowSink(sink.as_sink());
     let run = run_inner(sc, a, &mut ChunkPlan::All, Some(rows), progress).and_then(|r| {
         sink.finish()?;
-        Ok(r.expect("a whole Monte Carlo"))
+        let mut r = r.expect("a whole Monte Carlo");
+        if let Some(t) = sink.page.lock().unwrap_or_else(|p| p.into_inner()).take() {
+            r.mc.run0.rows = t.finish();
+        }
+        Ok(r)
     });
     if run.is_err() {
         let _ = std::fs::remove_file(nav_csv);
@@ -101,15 +109,21 @@ pub(crate) fn validate(sc: &Scenario, a: &SimulateOptions) -> Result<()> {
 struct NavCsvSink {
     path: std::path::PathBuf,
     w: std::sync::Mutex<csv::Writer<std::fs::File>>,
+    /// The rows kept for the report page, thinned.
+    page: std::sync::Mutex<Option<Thinned<closed_loop::NavRow>>>,
 }
 
 impl NavCsvSink {
-    fn create(path: &std::path::Path) -> Result<std::sync::Arc<NavCsvSink>> {
+    fn create(path: &std::path::Path, page_rows: bool) -> Result<std::sync::Arc<NavCsvSink>> {
         let mut w = csv::Writer::from_path(path).map_err(|e| crate::error::Error::write(path, e))?;
         w.write_record(nav_rows_table(&[]).headers()).map_err(|e| crate::error::Error::write(path, e))?;
-        Ok(std::sync::Arc::new(NavCsvSink { path: path.to_path_buf(), w: std::sync::Mutex::new(w) }))
+        let page = std::sync::Mutex::new(page_rows.then(|| Thinned::new(MAX_DRAWN_POINTS)));
+        Ok(std::sync::Arc::new(NavCsvSink { path: path.to_path_buf(), w: std::sync::Mutex::new(w), page }))
     }
     fn write(&self, row: &closed_loop::NavRow) -> Result<()> {
+        if let Some(t) = self.page.lock().unwrap_or_else(|p| p.into_inner()).as_mut() {
+            t.push(row.clone());
+        }
         let t = nav_rows_table(std::slice::from_ref(row));
         let cells: Vec<String> = (0..t.columns.len()).map(|j| t.cell(0, j)).collect();
         let mut w = self.w.lock().unwrap_or_else(|p| p.into_inner());

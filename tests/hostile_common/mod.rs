@@ -101,10 +101,16 @@ pub fn run_measured(args: &[&str], stdout: Option<&std::path::Path>, limit: std:
 /// Peak resident memory (kB) of `auvnav simulate DIR/NAME.toml --runs 1` on the scenario `text`
 /// ([`run_measured`]); the run must succeed (stream_memory, speed).
 pub fn simulate_peak_rss_kb(text: &str, dir: &std::path::Path, name: &str) -> i64 {
+    simulate_peak_rss_kb_with(text, dir, name, &[])
+}
+
+/// [`simulate_peak_rss_kb`] with more arguments (e.g. `--report`).
+pub fn simulate_peak_rss_kb_with(text: &str, dir: &std::path::Path, name: &str, extra: &[&str]) -> i64 {
     let scenario = dir.join(format!("{name}.toml"));
     std::fs::write(&scenario, text).unwrap();
     let out = dir.join(name);
-    let args = ["simulate", scenario.to_str().unwrap(), "--runs", "1", "--out", out.to_str().unwrap()];
+    let mut args = vec!["simulate", scenario.to_str().unwrap(), "--runs", "1", "--out", out.to_str().unwrap()];
+    args.extend_from_slice(extra);
     let m = run_measured(&args, None, std::time::Duration::from_secs(900));
     assert_eq!(m.code, 0, "auvnav simulate {name}: {}", m.stderr);
     m.peak_kb
