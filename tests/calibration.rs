@@ -24,6 +24,23 @@ fn layout(names: &[&str]) -> StateLayout {
     StateLayout::from_names(names).expect("layout")
 }
 
+/// scenarios/calibration.toml's layout before the two-state bias blocks: the IMU biases one
+/// Markov state per axis (σ² = b² + σ_m²).
+const ONE_STATE_BIAS: [&str; 7] = ["nav", "gyro_bias", "dvl_offset", "dvl_drift_angle", "dvl_scale", "accel_bias", "dvl_misalignment"];
+
+/// "Without the calibration states": `l` without the DVL scale and misalignment (the scale
+/// pinned), its IMU bias blocks kept — so the comparison isolates the DVL calibration.
+fn without_dvl_calibration(l: &StateLayout) -> StateLayout {
+    let mut names = vec!["nav", "gyro_bias", "dvl_offset", "dvl_drift_angle", "accel_bias"];
+    if l.gyro_bias_constant.is_some() {
+        names.push("gyro_bias_constant");
+    }
+    if l.accel_bias_constant.is_some() {
+        names.push("accel_bias_constant");
+    }
+    layout(&names)
+}
+
 /// A layout run in a larger engine (padding states decoupled: P = 1, Φ = I, Q = 0, H = 0)
 /// gives the same run as in the engine of its own size: the 16-state layout at 16 (the S16/W16
 /// path), 20 and 28, and the 19-state calibration layout at 20 and 28. Oracle: the unpadded
@@ -61,6 +78,55 @@ fn padded_engines_equal_the_unpadded_one() {
         // no longer one run bit for bit: a list evaluates H's DVL columns at a held velocity,
         // the count at the INS velocity as the seed (docs/calibration.md, "The DVL scale bias").
     }
+}
+
+/// The two-state IMU bias (crate::nav::layout, "Two-state IMU bias") on a truth that is
+/// exactly its model: the grade's IMU (a random-constant bias b plus a Markov part σ_m, τ
+/// 10 min, white noise) without the scale factors, which no state of the layout estimates; 32
+/// runs of the first 40 minutes of scenarios/calibration.toml with its layout. Oracle: each
+/// run's simulated bias parts (the constant drawn, the Markov part at the end); for every
+/// gyro and accelerometer axis and both parts, Σ over the runs of ((estimate − truth)/σ)² is
+/// inside the 99.9 % χ²(32) interval (12 statistics: ≈ 1 % family-wise), and the total bias
+/// error (constant + Markov) is smaller than the prior σ on the axes the run observes (gyro
+/// x, y through the tilt).
+#[test]
+fn two_state_bias_estimates_are_consistent_with_their_sigma() {
+    let mut sc = short(2400.0);
+    assert!(sc.filter.layout.gyro_bias_constant.is_some() && sc.filter.layout.accel_bias_constant.is_some(), "the scenario's layout has the two-state bias");
+    (sc.imu.gyro.scale_factor, sc.imu.accel.scale_factor) = (0.0, 0.0);
+    let rs = runs(&sc, 32);
+    let (lo, hi) = (chi2_quantile(0.0005, 32), chi2_quantile(0.9995, 32));
+    let get = |r: &RunResult, name: &str| -> (f64, f64, f64) {
+        let cal = r.calibration.as_ref().expect("named layout");
+        let i = cal.iter().position(|c| c.name == name).expect("estimated");
+        (cal[i].value, r.calibration_truth[i], cal[i].sigma)
+    };
+    let mut failures = Vec::new();
+    for sensor in ["gyro_bias", "accel_bias"] {
+        for axis in ["x", "y", "z"] {
+            for part in ["_constant_", "_"] {
+                let name = format!("{sensor}{part}{axis}");
+                let s2: f64 = rs.iter().map(|r| get(r, &name)).map(|(v, t, s)| ((v - t) / s).powi(2)).sum();
+                let sig = rs.iter().map(|r| get(r, &name).2).sum::<f64>() / 32.0;
+                println!("{name}: Σ(e/σ)² {s2:.1} over 32 runs (99.9 % interval [{lo:.1}, {hi:.1}]), mean σ {sig:.4}");
+                if !(s2 >= lo && s2 <= hi) {
+                    failures.push(format!("{name}: Σ(e/σ)² {s2:.1}"));
+                }
+            }
+        }
+    }
+    let prior = sc.imu.gyro.bias.hypot(sc.imu.gyro.markov_sigma).to_degrees() * 3600.0;
+    for axis in ["x", "y"] {
+        let rms = (rs.iter().map(|r| {
+            let ((c, ct, _), (m, mt, _)) = (get(r, &format!("gyro_bias_constant_{axis}")), get(r, &format!("gyro_bias_{axis}")));
+            (c + m - ct - mt).powi(2)
+        }).sum::<f64>() / 32.0).sqrt();
+        println!("gyro {axis}: RMS error of the total drift {rms:.3} deg/h (prior σ {prior:.3})");
+        if rms >= 0.5 * prior {
+            failures.push(format!("gyro {axis}: total drift RMS error {rms:.3} deg/h, not learned"));
+        }
+    }
+    assert!(failures.is_empty(), "{failures:?}");
 }
 
 /// Mean over runs of the horizontal-position NEES at every epoch, and the two-sided 99 %
@@ -134,7 +200,7 @@ fn monte_carlo(sc: Scenario, count: u64) -> Figures {
         cal.push((name, s2, frac(1.0), frac(2.0), sig / prior));
     }
     let mut without_sc = sc.clone();
-    without_sc.filter.layout = layout(&["nav", "gyro_bias", "dvl_offset", "dvl_drift_angle", "accel_bias"]);
+    without_sc.filter.layout = without_dvl_calibration(&sc.filter.layout);
     without_sc.filter.states = without_sc.filter.layout.size;
     without_sc.filter.misalignment_sigma = 0.0;
     let without = runs(&without_sc, count);

@@ -559,6 +559,8 @@ impl NavConfig {
             (l.gyro_scale.is_some(), self.imu.gyro.scale_factor, "gyro_scale", "imu.gyro.scale_factor"),
             (l.accel_scale.is_some(), self.imu.accel.scale_factor, "accel_scale", "imu.accel.scale_factor"),
             (l.accel_bias.is_some(), self.imu.accel.bias.hypot(self.imu.accel.markov_sigma), "accel_bias", "imu.accel.bias"),
+            (l.gyro_bias_constant.is_some(), self.imu.gyro.bias, "gyro_bias_constant", "imu.gyro.bias"),
+            (l.accel_bias_constant.is_some(), self.imu.accel.bias, "accel_bias_constant", "imu.accel.bias"),
         ];
         for (listed, sigma, block, key) in need {
             if listed && !(sigma > 0.0) {

@@ -16,6 +16,23 @@
 //! | `accel_scale` | δs_a,x,y,z | random constant | `imu.accel.scale_factor` |
 //! | `current` | δc_E, δc_N (ocean current, m/s) | first-order Gauss–Markov | `[filter.current] sigma` |
 //! | `time_offset` | δτ (DVL–IMU clock offset, s) | random constant | `[filter.time_offset] sigma` |
+//! | `gyro_bias_constant` | ε_c,x,y,z (body, rad/s) | random constant | `imu.gyro.bias` |
+//! | `accel_bias_constant` | ∇_c,x,y,z (body, m/s²) | random constant | `imu.accel.bias` (needs `accel_bias`) |
+//!
+//! Two-state IMU bias (`gyro_bias_constant`, `accel_bias_constant`; docs/calibration.md,
+//! "The two-state bias model"). The IMU models give each bias a random constant b (the
+//! run-to-run, turn-on bias) plus a first-order Gauss–Markov part σ_m, τ (the in-run bias
+//! instability): ε = ε_c + ε_m. Without the block the filter's one bias state per axis is a
+//! Markov process with σ² = b² + σ_m² and the Markov τ (crate::nav::model): it lets the
+//! constant decorrelate in τ, which is optimistic on the heading a constant ε_z drifts
+//! (variance b²t², not 2σ²τt) and forgets in τ what an outage's free-inertial drift needs.
+//! With the block the constant is its own state, a random constant (P₀ = b², Q = 0,
+//! ε̇_c = 0), and the Markov state (slots 7–9, or `accel_bias`) keeps σ_m and τ only
+//! (ε̇_m = −ε_m/τ + w, P₀ = σ_m², Q_c = 2σ_m²/τ). The constant enters the error dynamics
+//! exactly as the Markov part does, since the sensor sees their sum:
+//!   φ̇ ⊇ −C_b^n ε_c,      δV̇_{E,N} ⊇ [C_b^n ∇_c]_{E,N}.
+//! Feedback: ε̂_c is added to a correction of its own (crate::ins::corrections), which does
+//! not decay (the Markov correction decays as e^{−Δt/τ}); the mechanization subtracts the sum.
 //!
 //! DVL–IMU clock offset (`time_offset`, crate::aiding::dvl, "Clock offset"). A DVL velocity
 //! stamped t describes the vehicle at t − δt (δt > 0: the DVL stamps late; δt is what remains
@@ -88,6 +105,10 @@ pub enum Block {
     Current,
     /// DVL–IMU clock offset δτ (1).
     TimeOffset,
+    /// Random-constant part of the gyro drift ε_c (3; the Markov part stays in slots 7–9).
+    GyroBiasConstant,
+    /// Random-constant part of the accelerometer bias ∇_c (3; with `accel_bias`, its Markov part).
+    AccelBiasConstant,
 }
 
 impl Block {
@@ -105,9 +126,11 @@ impl Block {
             "accel_scale" => Block::AccelScale,
             "current" => Block::Current,
             "time_offset" => Block::TimeOffset,
+            "gyro_bias_constant" => Block::GyroBiasConstant,
+            "accel_bias_constant" => Block::AccelBiasConstant,
             other => invalid!(
                 "filter.states",
-                "`filter.states`: unknown block `{other}` (known: nav, gyro_bias, dvl_offset, dvl_drift_angle, dvl_scale, accel_bias, dvl_misalignment, gyro_scale, accel_scale, current, time_offset)"
+                "`filter.states`: unknown block `{other}` (known: nav, gyro_bias, dvl_offset, dvl_drift_angle, dvl_scale, accel_bias, dvl_misalignment, gyro_scale, accel_scale, current, time_offset, gyro_bias_constant, accel_bias_constant)"
             ),
         })
     }
@@ -126,6 +149,8 @@ impl Block {
             Block::AccelScale => "accel_scale",
             Block::Current => "current",
             Block::TimeOffset => "time_offset",
+            Block::GyroBiasConstant => "gyro_bias_constant",
+            Block::AccelBiasConstant => "accel_bias_constant",
         }
     }
 }
@@ -152,11 +177,15 @@ pub struct StateLayout {
     pub current: Option<usize>,
     /// Index of the DVL–IMU clock offset δτ.
     pub time_offset: Option<usize>,
+    /// First index of the gyro drift's random-constant part ε_c.
+    pub gyro_bias_constant: Option<usize>,
+    /// First index of the accelerometer bias's random-constant part ∇_c.
+    pub accel_bias_constant: Option<usize>,
 }
 
 impl StateLayout {
     /// The seed's 13 states.
-    pub const SEED: StateLayout = StateLayout { size: 13, named: false, seed_dvl: [true; 3], accel_bias: None, dvl_misalignment: None, gyro_scale: None, accel_scale: None, current: None, time_offset: None };
+    pub const SEED: StateLayout = StateLayout { size: 13, named: false, seed_dvl: [true; 3], accel_bias: None, dvl_misalignment: None, gyro_scale: None, accel_scale: None, current: None, time_offset: None, gyro_bias_constant: None, accel_bias_constant: None };
     /// The 13 seed states and the accelerometer biases (13–15).
     pub const EXTENDED: StateLayout = StateLayout { size: 16, accel_bias: Some(13), ..StateLayout::SEED };
 
@@ -187,7 +216,12 @@ impl StateLayout {
                 Block::AccelScale => l.accel_scale = take(3),
                 Block::Current => l.current = take(2),
                 Block::TimeOffset => l.time_offset = take(1),
+                Block::GyroBiasConstant => l.gyro_bias_constant = take(3),
+                Block::AccelBiasConstant => l.accel_bias_constant = take(3),
             }
+        }
+        if l.accel_bias_constant.is_some() && l.accel_bias.is_none() {
+            invalid!("filter.states", "the block `accel_bias_constant` is the constant part of the accelerometer bias: list `accel_bias` (its Markov part) too");
         }
         for must in [Block::Nav, Block::GyroBias] {
             if !seen.contains(&must) {
@@ -228,6 +262,8 @@ impl StateLayout {
         put(self.dvl_misalignment, ["dvl_misalignment_x_rad", "dvl_misalignment_y_rad", "dvl_misalignment_z_rad"]);
         put(self.gyro_scale, ["gyro_scale_x", "gyro_scale_y", "gyro_scale_z"]);
         put(self.accel_scale, ["accel_scale_x", "accel_scale_y", "accel_scale_z"]);
+        put(self.gyro_bias_constant, ["gyro_bias_constant_x_radps", "gyro_bias_constant_y_radps", "gyro_bias_constant_z_radps"]);
+        put(self.accel_bias_constant, ["accel_bias_constant_x_mps2", "accel_bias_constant_y_mps2", "accel_bias_constant_z_mps2"]);
         if let Some(a) = self.current {
             for (k, name) in ["current_east_mps", "current_north_mps"].into_iter().enumerate() {
                 if a + k - 13 < v.len() {
@@ -259,6 +295,10 @@ pub struct BlockModel {
     /// Prior σ of the DVL–IMU clock offset (`[filter.time_offset] sigma`), s; 0 without the
     /// block.
     pub time_offset_sigma: f64,
+    /// Prior σ of the gyro drift's random-constant part (`imu.gyro.bias`), rad/s.
+    pub gyro_bias_sigma: f64,
+    /// Prior σ of the accelerometer bias's random-constant part (`imu.accel.bias`), m/s².
+    pub accel_bias_sigma: f64,
 }
 
 /// The ocean-current states' first-order Gauss–Markov model (module docs, "Ocean current").
@@ -290,7 +330,7 @@ impl CurrentModel {
 impl BlockModel {
     /// The model of `layout` with the IMU's scale-factor σ and the misalignment σ.
     pub fn new(layout: StateLayout, imu: &ImuModel, misalignment_sigma: f64) -> BlockModel {
-        BlockModel { layout, misalignment_sigma, gyro_scale_sigma: imu.gyro.scale_factor, accel_scale_sigma: imu.accel.scale_factor, current: None, time_offset_sigma: 0.0 }
+        BlockModel { layout, misalignment_sigma, gyro_scale_sigma: imu.gyro.scale_factor, accel_scale_sigma: imu.accel.scale_factor, current: None, time_offset_sigma: 0.0, gyro_bias_sigma: imu.gyro.bias, accel_bias_sigma: imu.accel.bias }
     }
 
     /// With the current block's model (module docs, "Ocean current").
@@ -330,7 +370,13 @@ impl BlockModel {
             v[i] = pad;
         }
         let l = &self.layout;
-        for (at, s) in [(l.dvl_misalignment, self.misalignment_sigma), (l.gyro_scale, self.gyro_scale_sigma), (l.accel_scale, self.accel_scale_sigma)] {
+        for (at, s) in [
+            (l.dvl_misalignment, self.misalignment_sigma),
+            (l.gyro_scale, self.gyro_scale_sigma),
+            (l.accel_scale, self.accel_scale_sigma),
+            (l.gyro_bias_constant, self.gyro_bias_sigma),
+            (l.accel_bias_constant, self.accel_bias_sigma),
+        ] {
             if let Some(a) = at {
                 for k in 0..3 {
                     v[a + k] = if p0 { s * s } else { 0.0 };
@@ -355,6 +401,25 @@ impl BlockModel {
     /// Q's diagonal of the calibration and padding states: 0.
     pub fn q<const N: usize>(&self, v: &mut SVector<f64, N>) {
         self.fill(v, false, 0.0);
+    }
+
+    /// The A columns of the random-constant bias blocks at attitude `c_bn` (module docs,
+    /// "Two-state IMU bias"): the Markov bias's, φ̇ ⊇ −C_b^n ε_c and δV̇_{E,N} ⊇ [C_b^n ∇_c]_{E,N};
+    /// nothing without the blocks.
+    pub fn embed_bias_constant_a<const N: usize>(&self, a: &mut SMatrix<f64, N, N>, c_bn: &Matrix3<f64>) {
+        if let Some(g) = self.layout.gyro_bias_constant {
+            for i in 0..3 {
+                for j in 0..3 {
+                    a[(idx::PHI_E + i, g + j)] = -c_bn[(i, j)];
+                }
+            }
+        }
+        if let Some(s) = self.layout.accel_bias_constant {
+            for j in 0..3 {
+                a[(idx::VE, s + j)] = c_bn[(0, j)];
+                a[(idx::VN, s + j)] = c_bn[(1, j)];
+            }
+        }
     }
 
     /// The A entries of the scale-factor blocks at attitude `c_bn`, body rate ω_ib^b `w_b`
@@ -456,6 +521,81 @@ mod tests {
                     let (g, acc) = ((gp[r] - gm[r]) / (2.0 * d), (ap[r] - am[r]) / (2.0 * d));
                     assert!((a[(row, 13 + j)] - g).abs() < 1e-9 * (1.0 + g.abs()), "gyro scale A[{row},{}] {} vs {g}", 13 + j, a[(row, 13 + j)]);
                     assert!((a[(row, 16 + j)] - acc).abs() < 1e-7 * (1.0 + acc.abs()), "accel scale A[{row},{}] {} vs {acc}", 16 + j, a[(row, 16 + j)]);
+                }
+            }
+        }
+    }
+
+    /// The two-state bias blocks: composed in list order, `accel_bias_constant` refused
+    /// without `accel_bias`, P₀ = b² and Q = 0 (random constants) from the IMU's `bias`.
+    #[test]
+    fn bias_constant_blocks_are_composed_and_take_the_constant_sigma() {
+        let l = StateLayout::from_names(&["nav", "gyro_bias", "dvl_scale", "accel_bias", "dvl_misalignment", "gyro_bias_constant", "accel_bias_constant"]).unwrap();
+        assert_eq!((l.size, l.accel_bias, l.dvl_misalignment, l.gyro_bias_constant, l.accel_bias_constant, l.engine_size()), (25, Some(13), Some(16), Some(19), Some(22), 28));
+        assert_eq!(l.extra_names(28)[6..12], ["gyro_bias_constant_x_radps", "gyro_bias_constant_y_radps", "gyro_bias_constant_z_radps", "accel_bias_constant_x_mps2", "accel_bias_constant_y_mps2", "accel_bias_constant_z_mps2"]);
+        let e = StateLayout::from_names(&["nav", "gyro_bias", "accel_bias_constant"]).unwrap_err().to_string();
+        assert!(e.contains("filter.states") && e.contains("accel_bias"), "{e}");
+        let imu = crate::ins::imu_model::model_from(Some("tactical-mems"), None, None).unwrap();
+        let b = BlockModel::new(l, &imu, 0.0);
+        let (mut p0, mut q) = (SVector::<f64, 28>::zeros(), SVector::<f64, 28>::repeat(7.0));
+        b.p0(&mut p0);
+        b.q(&mut q);
+        for k in 0..3 {
+            assert_eq!((p0[19 + k], q[19 + k]), (imu.gyro.bias.powi(2), 0.0));
+            assert_eq!((p0[22 + k], q[22 + k]), (imu.accel.bias.powi(2), 0.0));
+        }
+        assert!(imu.gyro.bias > 0.0 && imu.accel.bias > 0.0);
+    }
+
+    /// The random-constant bias blocks' A columns against finite differences of the nonlinear
+    /// navigation equations (crate::ins::rates): a bias the mechanization does not correct
+    /// makes it see ω + ε_c (or f + ∇_c); the rate of φ (from Ċ_n^p = −[φ̇×]) and of δV is
+    /// differenced. They must also equal the Markov bias's columns (crate::ins::error_model's
+    /// ε columns, the `accel_bias` block's), since the sensor sees the sum of the two parts.
+    #[test]
+    fn bias_constant_columns_are_the_jacobian_of_the_navigation_equations() {
+        use crate::earth::SphericalEarth;
+        use crate::ins::error_model::{system_matrix, CorrelationTimes};
+        use crate::ins::{dcm_from_euler, rates, specific_force_n, NavState};
+        let earth = SphericalEarth::SEED;
+        let l = StateLayout::from_names(&["nav", "gyro_bias", "accel_bias", "gyro_bias_constant", "accel_bias_constant"]).unwrap();
+        let b = BlockModel::new(l, &ImuModel::PERFECT, 0.0);
+        let (g, ac) = (l.gyro_bias_constant.unwrap(), l.accel_bias_constant.unwrap());
+        for (psi, pitch, roll, w_b) in [(0.3, 0.02, -0.05, Vector3::new(1e-3, -2e-3, 0.05)), (2.5, -0.1, 0.2, Vector3::new(0.02, 0.01, -0.03))] {
+            let c_bn = dcm_from_euler(psi, pitch, roll);
+            let s = NavState { lat: 0.5, lon: 2.0, h: -30.0, vel: Vector3::new(1.0 * psi.sin(), 1.0 * psi.cos(), 0.1), c_bn };
+            let f_n = specific_force_n(&earth, &s, &Vector3::new(0.05, -0.02, 0.01));
+            let f_b = c_bn.transpose() * f_n;
+            let mut a = SMatrix::<f64, 28, 28>::zeros();
+            b.embed_bias_constant_a(&mut a, &c_bn);
+            let rt = rates(&earth, &s, &f_b, &w_b);
+            let err_rate = |f: &Vector3<f64>, w: &Vector3<f64>| -> [f64; 5] {
+                let rc = rates(&earth, &s, f, w);
+                let c_dot = rc.c_bn * s.c_bn.transpose() - rt.c_bn * s.c_bn.transpose();
+                let anti = 0.5 * (c_dot - c_dot.transpose());
+                [rc.vel.x - rt.vel.x, rc.vel.y - rt.vel.y, -anti[(2, 1)], -anti[(0, 2)], -anti[(1, 0)]]
+            };
+            let tau = CorrelationTimes { gyro: [600.0; 3], dvl_offset: 300.0, drift_angle: 300.0 };
+            let a13 = system_matrix(&earth, &s, &f_n, &tau);
+            let (dw, df) = (1e-7, 1e-5);
+            for j in 0..3 {
+                let e = Vector3::ith(j, 1.0);
+                let (gp, gm) = (err_rate(&f_b, &(w_b + e * dw)), err_rate(&f_b, &(w_b - e * dw)));
+                let (ap, am) = (err_rate(&(f_b + e * df), &w_b), err_rate(&(f_b - e * df), &w_b));
+                for (r, row) in [idx::VE, idx::VN, idx::PHI_E, idx::PHI_N, idx::PHI_U].into_iter().enumerate() {
+                    let (gd, ad) = ((gp[r] - gm[r]) / (2.0 * dw), (ap[r] - am[r]) / (2.0 * df));
+                    assert!((a[(row, g + j)] - gd).abs() < 1e-7 * (1.0 + gd.abs()), "gyro constant A[{row},{}] {} vs {gd}", g + j, a[(row, g + j)]);
+                    assert!((a[(row, ac + j)] - ad).abs() < 1e-7 * (1.0 + ad.abs()), "accel constant A[{row},{}] {} vs {ad}", ac + j, a[(row, ac + j)]);
+                    assert_eq!(a[(row, g + j)], a13[(row, idx::EPS_X + j)], "gyro constant column = the Markov drift's");
+                }
+                assert_eq!((a[(idx::VE, ac + j)], a[(idx::VN, ac + j)]), (c_bn[(0, j)], c_bn[(1, j)]));
+            }
+            // Nothing else: the constants do not move (ε̇_c = ∇̇_c = 0), no other row sees them.
+            for row in 0..28 {
+                if ![idx::VE, idx::VN, idx::PHI_E, idx::PHI_N, idx::PHI_U].contains(&row) {
+                    for j in 0..3 {
+                        assert_eq!((a[(row, g + j)], a[(row, ac + j)]), (0.0, 0.0));
+                    }
                 }
             }
         }

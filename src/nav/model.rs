@@ -175,6 +175,22 @@ impl FilterModel {
         }
     }
 
+    /// The gyro-drift slots 7–9 as the Markov part of the bias only (σ_m and τ, not
+    /// √(b² + σ_m²)), for a layout with the `gyro_bias_constant` block, which carries the random
+    /// constant b (crate::nav::layout, "Two-state IMU bias"): P₀ = σ_m², Q_c = 2σ_m²/τ, A's
+    /// −1/τ. Without a Markov part (σ_m = 0) the slots are held at zero (P₀ = 0, Q = 0).
+    pub fn gyro_markov_only(&mut self, imu: &ImuModel) {
+        let g = &imu.gyro;
+        let tau = if g.markov_sigma > 0.0 { g.markov_time } else { 1e9 };
+        self.tau.gyro = [tau; 3];
+        self.markov_eps = g.markov_sigma;
+        for k in 0..3 {
+            self.p0[idx::EPS_X + k] = g.markov_sigma.powi(2);
+            self.qc[idx::EPS_X + k] = 2.0 * g.markov_sigma.powi(2) / tau;
+            self.qk[idx::EPS_X + k] = markov_q(g.markov_sigma, tau, self.step);
+        }
+    }
+
     /// The seed-style diagonal Q_k over a filter step of `step` s (white noise integrated, the
     /// exact discrete variance of each Markov state); `qk` is this at the nominal `step`.
     pub fn qk_for(&self, step: f64) -> StateVector {
@@ -248,6 +264,16 @@ impl AccelStates {
         let tau = if a.markov_sigma > 0.0 { a.markov_time } else { 1e9 };
         let m = if a.markov_sigma > 0.0 { sigma } else { 0.0 };
         AccelStates { tau, p0: sigma * sigma, qc: 2.0 * m * m / tau, qk: markov_q(m, tau, step), markov_sigma: m, step }
+    }
+
+    /// The Markov part of the accelerometer bias only (σ_m, τ; P₀ = σ_m²), for a layout with
+    /// the `accel_bias_constant` block, which carries the random constant b (crate::nav::layout,
+    /// "Two-state IMU bias"). σ_m = 0: the states are held at zero.
+    pub fn markov_part(imu: &ImuModel, step: f64) -> AccelStates {
+        let a = &imu.accel;
+        let m = a.markov_sigma;
+        let tau = if m > 0.0 { a.markov_time } else { 1e9 };
+        AccelStates { tau, p0: m * m, qc: 2.0 * m * m / tau, qk: markov_q(m, tau, step), markov_sigma: m, step }
     }
 
     /// Q_k of a bias state over a step of `step` s.

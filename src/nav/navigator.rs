@@ -553,9 +553,11 @@ pub struct AidCounts {
 /// Estimated sensor errors (output − true).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct SensorErrors {
-    /// Gyro drift, body axes, rad/s.
+    /// Gyro drift, body axes, rad/s (with `gyro_bias_constant`: the constant and the Markov
+    /// part together).
     pub gyro_drift: [f64; 3],
-    /// Accelerometer bias, body axes, m/s² (16-state filter only).
+    /// Accelerometer bias, body axes, m/s² (16-state filter only; both parts with
+    /// `accel_bias_constant`).
     pub accel_bias: Option<[f64; 3]>,
     /// DVL velocity offset, m/s.
     pub dvl_offset: f64,
@@ -807,7 +809,11 @@ impl<E: EarthModel + Copy, const N: usize> Core<E, N> {
                 fm.pin_dvl(i);
             }
         }
-        let ext = AccelStates::new(&cfg.imu, cfg.dvl.interval);
+        if layout.gyro_bias_constant.is_some() {
+            // The constant part is its own block (crate::nav::layout, "Two-state IMU bias").
+            fm.gyro_markov_only(&cfg.imu);
+        }
+        let ext = if layout.accel_bias_constant.is_some() { AccelStates::markov_part(&cfg.imu, cfg.dvl.interval) } else { AccelStates::new(&cfg.imu, cfg.dvl.interval) };
         let blocks = BlockModel::new(layout, &cfg.imu, cfg.filter.misalignment_sigma).with_current(cfg.filter.current).with_time_offset(cfg.filter.time_offset_sigma);
         let p0 = SMatrix::from_diagonal(&embed_diag::<N>(&blocks, &fm.p0, ext.p0, true));
         let f = &cfg.filter;
@@ -970,12 +976,14 @@ impl<E: EarthModel + Copy, const N: usize> Core<E, N> {
         let scaled = self.blocks.layout.has_imu_scale();
         // The fed-back scale factors (crate::nav::layout): ω = (ω̃ − ε̂) / (1 + ŝ_g).
         let unscale = |x: Vector3<f64>, s: &Vector3<f64>| if scaled { x.component_div(&s.add_scalar(1.0)) } else { x };
-        let dth1 = unscale(a.dth - c.gyro * a.t, &c.gyro_scale);
-        let dv1 = unscale(a.dv - c.accel * a.t, &c.accel_scale);
+        let l = &self.blocks.layout;
+        let (gyro, accel) = (c.gyro_total(l.gyro_bias_constant.is_some()), c.accel_total(l.accel_bias_constant.is_some()));
+        let dth1 = unscale(a.dth - gyro * a.t, &c.gyro_scale);
+        let dv1 = unscale(a.dv - accel * a.t, &c.accel_scale);
         match b {
             Some(b) => {
-                let dth2 = unscale(b.dth - c.gyro * b.t, &c.gyro_scale);
-                let dv2 = unscale(b.dv - c.accel * b.t, &c.accel_scale);
+                let dth2 = unscale(b.dth - gyro * b.t, &c.gyro_scale);
+                let dv2 = unscale(b.dv - accel * b.t, &c.accel_scale);
                 self.sd.update_interval(&dth1, &dv1, &dth2, &dv2, a.t + b.t);
                 self.last_force = (dv1 + dv2) / (a.t + b.t);
                 // ω_ib^b at the end of the pair, extrapolated from the two sample means (each
@@ -1038,6 +1046,7 @@ impl<E: EarthModel + Copy, const N: usize> Core<E, N> {
             self.blocks.embed_a(&mut a_n, &nav.c_bn, &self.lin_w, &(nav.c_bn.transpose() * f));
         }
         self.blocks.embed_current_a(&mut a_n);
+        self.blocks.embed_bias_constant_a(&mut a_n, &nav.c_bn);
         match self.discretisation {
             Discretisation::Seed => {
                 let mut qk = embed_diag::<N>(&self.blocks, &self.fm.qk_for(step), self.ext.qk_for(step), false);
@@ -1468,6 +1477,12 @@ impl<E: EarthModel + Copy, const N: usize> Core<E, N> {
         if let Some(a) = l.accel_scale {
             self.corr.accel_scale += v3(a);
         }
+        if let Some(a) = l.gyro_bias_constant {
+            self.corr.gyro_constant += v3(a);
+        }
+        if let Some(a) = l.accel_bias_constant {
+            self.corr.accel_constant += v3(a);
+        }
         if let Some(a) = l.current {
             // The state is ĉ − c: the estimate moves against it.
             self.current -= Vector2::new(xn[a], xn[a + 1]);
@@ -1566,8 +1581,8 @@ impl<E: EarthModel + Copy, const N: usize> Core<E, N> {
             covariance: DMatrix::from_fn(N, N, |i, j| p[(i, j)]),
             state_names: names,
             sensors: SensorErrors {
-                gyro_drift: [c.gyro.x, c.gyro.y, c.gyro.z],
-                accel_bias: self.blocks.layout.accel_bias.is_some().then_some([c.accel.x, c.accel.y, c.accel.z]),
+                gyro_drift: c.gyro_total(self.blocks.layout.gyro_bias_constant.is_some()).into(),
+                accel_bias: self.blocks.layout.accel_bias.is_some().then_some(c.accel_total(self.blocks.layout.accel_bias_constant.is_some()).into()),
                 dvl_offset: c.dvl_offset,
                 drift_angle: c.drift_angle,
                 scale_factor: c.scale,
@@ -1620,11 +1635,13 @@ impl<E: EarthModel + Copy, const N: usize> Core<E, N> {
         if l.seed_dvl[2] {
             put("dvl_scale", "%", 100.0, c.scale, idx::SCALE);
         }
-        let triads: [(Option<usize>, [&'static str; 3], &'static str, f64, Vector3<f64>); 4] = [
+        let triads: [(Option<usize>, [&'static str; 3], &'static str, f64, Vector3<f64>); 6] = [
             (l.accel_bias, ["accel_bias_x", "accel_bias_y", "accel_bias_z"], "ug", 1.0 / 9.80665e-6, c.accel),
             (l.dvl_misalignment, ["dvl_misalignment_x", "dvl_misalignment_y", "dvl_misalignment_z"], "deg", deg, c.dvl_misalignment),
             (l.gyro_scale, ["gyro_scale_x", "gyro_scale_y", "gyro_scale_z"], "ppm", 1e6, c.gyro_scale),
             (l.accel_scale, ["accel_scale_x", "accel_scale_y", "accel_scale_z"], "ppm", 1e6, c.accel_scale),
+            (l.gyro_bias_constant, ["gyro_bias_constant_x", "gyro_bias_constant_y", "gyro_bias_constant_z"], "deg/h", deg * 3600.0, c.gyro_constant),
+            (l.accel_bias_constant, ["accel_bias_constant_x", "accel_bias_constant_y", "accel_bias_constant_z"], "ug", 1.0 / 9.80665e-6, c.accel_constant),
         ];
         for (at, names, unit, k, val) in triads {
             if let Some(a) = at {

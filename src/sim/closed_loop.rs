@@ -933,6 +933,11 @@ pub fn run_once(sc: &Scenario, truth: &dyn TruthSource, kind: FilterKind, seed: 
     let calibration_truth = calibration.as_ref().map_or_else(Vec::new, |c| {
         let deg = 180.0 / std::f64::consts::PI;
         let (g, a) = (imu.gyro_drift(), imu.accel_bias());
+        // With a two-state bias (crate::nav::layout) `*_bias_*` is the Markov part alone and
+        // `*_bias_constant_*` the random constant.
+        let ((gc, gm), (ac, am)) = (imu.gyro_drift_parts(), imu.accel_bias_parts());
+        let two = |p: &str| c.iter().any(|e| e.name.starts_with(p));
+        let (g, a) = (if two("gyro_bias_constant_") { gm } else { g }, if two("accel_bias_constant_") { am } else { a });
         c.iter()
             .map(|e| {
                 let axis = |n: &str| match n.as_bytes().last() {
@@ -941,6 +946,8 @@ pub fn run_once(sc: &Scenario, truth: &dyn TruthSource, kind: FilterKind, seed: 
                     _ => 2,
                 };
                 match e.name {
+                    n if n.starts_with("gyro_bias_constant_") => gc[axis(n)] * deg * 3600.0,
+                    n if n.starts_with("accel_bias_constant_") => ac[axis(n)] / 9.80665e-6,
                     n if n.starts_with("gyro_bias_") => g[axis(n)] * deg * 3600.0,
                     n if n.starts_with("accel_bias_") => a[axis(n)] / 9.80665e-6,
                     n if n.starts_with("dvl_misalignment_") => dvl_model.misalignment[axis(n)] * deg,

@@ -112,6 +112,14 @@ impl ImuSim {
     pub fn accel_bias(&self) -> Vector3<f64> {
         self.accel.bias + self.accel.markov
     }
+    /// The gyro drift's two parts, (random constant b, Markov part m now), rad/s.
+    pub fn gyro_drift_parts(&self) -> (Vector3<f64>, Vector3<f64>) {
+        (self.gyro.bias, self.gyro.markov)
+    }
+    /// The accelerometer bias's two parts, (random constant, Markov part now), m/s².
+    pub fn accel_bias_parts(&self) -> (Vector3<f64>, Vector3<f64>) {
+        (self.accel.bias, self.accel.markov)
+    }
 }
 
 #[cfg(test)]
