@@ -187,6 +187,14 @@ fn monte_carlo(sc: Scenario, count: u64) -> Figures {
             })
             .collect();
         let s2: f64 = est.iter().map(|(e, s)| (e / s).powi(2)).sum();
+        if name == "dvl_scale" {
+            // The worst runs: (truth, error, σ), %.
+            let mut w: Vec<(f64, f64, f64)> = with.iter().zip(&est).map(|(r, (e, s))| (truth_of(r, name), *e, *s)).collect();
+            w.sort_by(|a, b| (b.1 / b.2).abs().total_cmp(&(a.1 / a.2).abs()));
+            for (t, d, sg) in w.iter().take(6) {
+                println!("  DVL scale: truth {t:+.3} %, error {d:+.3} %, σ {sg:.3} %, e/σ {:+.2}", d / sg);
+            }
+        }
         let frac = |k: f64| est.iter().filter(|(e, s)| e.abs() <= k * s).count() as f64 / est.len() as f64;
         let sig = est.iter().map(|x| x.1).sum::<f64>() / est.len() as f64;
         println!(
@@ -246,12 +254,12 @@ fn misalignment_is_estimated_within_its_sigma_and_the_states_remove_the_optimism
     assert!(f.avg_without > f.hi, "without the calibration states the filter should be optimistic: mean NEES {:.3}", f.avg_without);
 }
 
-/// The scenario with its IMU's bias as the filter models it (docs/calibration.md, "The 2 h
-/// check's NEES"): the filter's bias state is one first-order Gauss–Markov process per axis
-/// with σ² = b² + σ_m² and the Markov time (crate::nav::model::FilterModel::from_models), the
-/// simulated IMU a random constant b plus a Markov σ_m. Here the simulated bias is that
-/// Markov process too (b = 0, σ_m² = b² + σ_m², gyros and accelerometers); the white noise and
-/// the scale factors (not estimated) are the grade's.
+/// The scenario with its IMU's bias simulated as the one-state filter models it
+/// (docs/calibration.md, "The 2 h check's NEES"): one first-order Gauss–Markov process per
+/// axis with σ² = b² + σ_m² and the Markov time (b = 0, gyros and accelerometers); the white
+/// noise and the scale factors (not estimated) are the grade's. With [`ONE_STATE_BIAS`] as the
+/// layout this was the check that passed before the two-state bias (`diagnostic_nees_profile`,
+/// `DIAG_TRUTH_IMU=markov DIAG_LAYOUT=onebias`).
 fn bias_as_the_filter_models_it(mut sc: Scenario) -> Scenario {
     for t in [&mut sc.imu.gyro, &mut sc.imu.accel] {
         t.markov_sigma = (t.bias * t.bias + t.markov_sigma * t.markov_sigma).sqrt();
@@ -260,75 +268,31 @@ fn bias_as_the_filter_models_it(mut sc: Scenario) -> Scenario {
     sc
 }
 
-/// The issue's check (issue 12, item 4) with the IMU bias simulated as the filter models it —
-/// so not the check as stated, which is [`issue_check_two_hours_grade_bias`] (fails): 32 runs
-/// of the whole mission (6210 s,
-/// tactical MEMS) with its 10-minute outage; with the calibration states the mean NEES within
-/// the 99 % χ²(64)/32 interval at ≥ 97 % of the epochs after the first minute and the yaw
-/// misalignment within its σ (Σ(e/σ)² inside the 99 % χ²(32) interval, ≥ 45 % of the runs
-/// within 1σ, ≥ 85 % within 2σ); without them the optimism is printed and the mean NEES must
-/// be above the interval. The IMU's bias is simulated as the filter models it
-/// ([`bias_as_the_filter_models_it`]): with the grade's random-constant bias the filter's
-/// Markov model is optimistic on the heading before the outage and pessimistic on the position
-/// after it (48 % of the epochs inside; docs/calibration.md, "The 2 h check's NEES";
-/// `diagnostic_nees_profile` prints the profile). The DVL scale's part of the check is
-/// [`issue_check_two_hours_dvl_scale`] (fails). Oracles: the truth of each run, χ²
-/// intervals. About 2 min (64 runs of 6210 s) on a loaded 2-core machine.
+/// The issue's check as stated (issue 12, item 4): 32 runs of the whole mission of
+/// scenarios/calibration.toml (6210 s, tactical MEMS with the grade's random-constant +
+/// Markov biases, a 0.5° DVL yaw misalignment and a 0.3 % (1σ) DVL scale draw unknown to the
+/// filter, the 10-minute outage), the filter with the scenario's layout (the DVL calibration
+/// states and the two-state IMU bias, crate::nav::layout). With the calibration states:
+/// - the mean NEES inside the 99 % χ²(64)/32 interval at ≥ 97 % of the epochs after the first
+///   minute;
+/// - the yaw misalignment and the DVL scale within their σ: Σ(e/σ)² inside the 99 % χ²(32)
+///   interval, ≥ 45 % of the runs within 1σ, ≥ 85 % within 2σ (68 % and 95 % for N(0, 1));
+///
+/// without them (the IMU bias blocks kept) the optimism is printed and the mean NEES must be
+/// above the interval. With the one-state bias (σ² = b² + σ_m², [`ONE_STATE_BIAS`]) the NEES
+/// was inside at 48 % of the epochs (docs/calibration.md, "The 2 h check's NEES"). Oracles:
+/// the truth of each run, χ² intervals. About 1–2 min (64 runs of 6210 s) on a loaded 2-core
+/// machine.
 #[test]
-fn two_hours_with_the_outage_bias_as_the_filter_models_it() {
-    let f = monte_carlo(bias_as_the_filter_models_it(scenario()), 32);
-    let (lo, hi) = f.chi2;
-    let (s2, in1, in2, _) = f.get("dvl_misalignment_z");
-    assert!(f.inside >= 0.97, "with the calibration states the NEES leaves its interval: {:.1} % of epochs inside", f.inside * 100.0);
-    assert!(s2 >= lo && s2 <= hi && in1 >= 0.45 && in2 >= 0.85, "yaw misalignment: Σ(e/σ)² {s2:.1} (interval [{lo:.1}, {hi:.1}]), {in1:.2} within 1σ, {in2:.2} within 2σ");
-    assert!(f.avg_without > f.hi, "without the calibration states the filter should be optimistic: mean NEES {:.3}", f.avg_without);
-}
-
-/// The issue's check as stated: the same criteria as
-/// [`two_hours_with_the_outage_bias_as_the_filter_models_it`] on the scenario's own tactical-MEMS
-/// IMU (a random-constant bias plus a Markov part, which the filter models as one Markov
-/// process). **It fails** on the NEES: 48 % of the epochs inside (optimistic before the outage,
-/// pessimistic after it; docs/calibration.md, "The 2 h check's NEES"). What would pass it is a
-/// filter bias model of a random constant plus a Markov process (two states an axis): not built.
-#[test]
-#[ignore = "fails: NEES inside its interval at 48 % of the epochs (the filter's one-Markov bias vs the grade's constant + Markov); about 2 min"]
-fn issue_check_two_hours_grade_bias() {
+fn issue_check_two_hours_with_the_outage() {
     let f = monte_carlo(scenario(), 32);
     let (lo, hi) = f.chi2;
-    let (s2, in1, in2, _) = f.get("dvl_misalignment_z");
     assert!(f.inside >= 0.97, "with the calibration states the NEES leaves its interval: {:.1} % of epochs inside", f.inside * 100.0);
-    assert!(s2 >= lo && s2 <= hi && in1 >= 0.45 && in2 >= 0.85, "yaw misalignment: Σ(e/σ)² {s2:.1} (interval [{lo:.1}, {hi:.1}]), {in1:.2} within 1σ, {in2:.2} within 2σ");
-}
-
-/// The rest of the issue's check: the DVL scale factor within its σ after the 2 h mission (the
-/// same runs and criteria as the yaw misalignment's in
-/// [`two_hours_with_the_outage_bias_as_the_filter_models_it`]).
-/// **It fails**: Σ(e/σ)² 50.0 (inside [15.1, 56.3]) and 59 % within 1σ, but 26 of 32 runs
-/// (81 %) within 2σ — six runs beyond 2σ, where N(0, 1) gives 1.5 on average (P(≥ 6) ≈ 0.3 %).
-/// The worst runs are those with the largest drawn truths (|δC| 0.49–0.79 %), whose estimates
-/// stay near zero or move the wrong way by ≈ 0.1 % (σ 0.94 of the prior: barely learned);
-/// docs/calibration.md, "The 2 h check's NEES". About 1 min (32 runs).
-#[test]
-#[ignore = "fails: DVL scale 26/32 runs within 2σ (85 % required); about 1 min"]
-fn issue_check_two_hours_dvl_scale() {
-    let rs = runs(&bias_as_the_filter_models_it(scenario()), 32);
-    let (lo, hi) = (chi2_quantile(0.005, 32), chi2_quantile(0.995, 32));
-    // (truth, estimate − truth, σ) of each run, %; the worst printed.
-    let mut e: Vec<(f64, f64, f64)> = rs
-        .iter()
-        .map(|r| {
-            let c = r.calibration.as_ref().expect("named layout").iter().find(|c| c.name == "dvl_scale").copied().expect("estimated");
-            (r.true_dvl.2 * 100.0, c.value - r.true_dvl.2 * 100.0, c.sigma)
-        })
-        .collect();
-    e.sort_by(|a, b| (b.1 / b.2).abs().total_cmp(&(a.1 / a.2).abs()));
-    for (t, d, sg) in e.iter().take(8) {
-        println!("DVL scale: truth {t:+.3} %, error {d:+.3} %, σ {sg:.3} %, e/σ {:+.2}", d / sg);
+    for name in ["dvl_misalignment_z", "dvl_scale"] {
+        let (s2, in1, in2, _) = f.get(name);
+        assert!(s2 >= lo && s2 <= hi && in1 >= 0.45 && in2 >= 0.85, "{name}: Σ(e/σ)² {s2:.1} (interval [{lo:.1}, {hi:.1}]), {in1:.2} within 1σ, {in2:.2} within 2σ");
     }
-    let s2: f64 = e.iter().map(|x| (x.1 / x.2).powi(2)).sum();
-    let frac = |k: f64| e.iter().filter(|x| x.1.abs() <= k * x.2).count() as f64 / e.len() as f64;
-    let (in1, in2) = (frac(1.0), frac(2.0));
-    assert!(s2 >= lo && s2 <= hi && in1 >= 0.45 && in2 >= 0.85, "DVL scale: Σ(e/σ)² {s2:.1} (interval [{lo:.1}, {hi:.1}]), {in1:.2} within 1σ, {in2:.2} within 2σ");
+    assert!(f.avg_without > f.hi, "without the calibration states the filter should be optimistic: mean NEES {:.3}", f.avg_without);
 }
 
 /// Diagnostic (prints, asserts nothing): the DVL scale estimate against the truth on the first
@@ -511,7 +475,8 @@ fn diagnostic_scale_estimate_by_error_group() {
 /// σ_m² and the Markov time per axis, no scale factors), `markov` = the same with the scale
 /// factors kept, `noscale` = the scenario's without its scale factors. `DIAG_FILTER_IMU=matched`
 /// makes the scenario itself (truth and filter) the matched IMU. `DIAG_RUNS` (32),
-/// `DIAG_LAYOUT=without` (no calibration states), `DIAG_T` the duration.
+/// `DIAG_LAYOUT=without` (no DVL calibration states), `DIAG_LAYOUT=onebias` (the IMU bias as
+/// one Markov state per axis, [`ONE_STATE_BIAS`]), `DIAG_T` the duration.
 #[test]
 #[ignore = "diagnostic printout"]
 fn diagnostic_nees_profile() {
@@ -520,11 +485,15 @@ fn diagnostic_nees_profile() {
         Some(t) => short(t),
         None => scenario(),
     };
-    if std::env::var("DIAG_LAYOUT").as_deref() == Ok("without") {
-        sc.filter.layout = layout(&["nav", "gyro_bias", "dvl_offset", "dvl_drift_angle", "accel_bias"]);
-        sc.filter.states = sc.filter.layout.size;
-        sc.filter.misalignment_sigma = 0.0;
+    match std::env::var("DIAG_LAYOUT").as_deref() {
+        Ok("without") => {
+            sc.filter.layout = without_dvl_calibration(&sc.filter.layout);
+            sc.filter.misalignment_sigma = 0.0;
+        }
+        Ok("onebias") => sc.filter.layout = layout(&ONE_STATE_BIAS),
+        _ => {}
     }
+    sc.filter.states = sc.filter.layout.size;
     let markov = |t: Triad| Triad { bias: 0.0, markov_sigma: (t.bias * t.bias + t.markov_sigma * t.markov_sigma).sqrt(), ..t };
     let noscale = |t: Triad| Triad { scale_factor: 0.0, ..t };
     if std::env::var("DIAG_FILTER_IMU").as_deref() == Ok("matched") {
