@@ -221,7 +221,7 @@ impl StateLayout {
             }
         }
         if l.accel_bias_constant.is_some() && l.accel_bias.is_none() {
-            invalid!("filter.states", "the block `accel_bias_constant` is the constant part of the accelerometer bias: list `accel_bias` (its Markov part) too");
+            invalid!("filter.states", "`filter.states`: the block `accel_bias_constant` is the constant part of the accelerometer bias: list `accel_bias` (its Markov part) too");
         }
         for must in [Block::Nav, Block::GyroBias] {
             if !seen.contains(&must) {
