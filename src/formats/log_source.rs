@@ -87,7 +87,7 @@
 //! sensor's `bias` (a per-run draw of the simulation; the engine has no depth-bias state).
 
 use super::accounting::At;
-use super::logs::{read_fixes, read_headings, read_ranges, DepthReader, DepthRow, DvlReader, DvlRow, ImuReader, ImuRow, LogStats};
+use super::logs::{DepthReader, DepthRow, DvlReader, DvlRow, FixReader, FixRow, HeadingReader, HeadingRow, ImuRow, ImuReader, LogStats, RangeReader, RangeRow};
 use crate::aiding::range::Beacon;
 use crate::aiding::depth::{DepthModel, DepthSpec};
 use crate::aiding::dvl::DvlSpec;
@@ -562,8 +562,9 @@ pub struct LogsRun {
     pub t_start: f64,
     /// Largest |lag| of an applied measurement, s.
     pub max_abs_lag: f64,
-    /// Intervals between DVL rows longer than five nominal intervals (from, to), s.
-    pub dvl_gaps: Vec<(f64, f64)>,
+    /// Intervals between DVL rows longer than five nominal intervals: all counted, the first
+    /// and last [`GapList::KEEP`] listed.
+    pub dvl_gaps: GapList,
     /// IMU rows on the grid whose predecessors were missing (bridged).
     pub imu_rows_bridged: usize,
     /// The DVL–IMU clock offset estimated from the logs before the run (reported, not
@@ -579,13 +580,57 @@ pub struct LogsRun {
     pub heading: Option<LogStats>,
     /// The declination added to the magnetic headings (None: no magnetic row).
     pub heading_declination: Option<HeadingDeclination>,
-    /// Every fix and range applied, with the filter's outcome.
+    /// Every fix, range and heading applied, with the filter's outcome ([`run_logs`]; empty
+    /// from [`run_logs_streamed`], which hands each to its caller).
     pub aid_records: Vec<AidRecord>,
     /// DVL rows used beam by beam (module docs, "Beams"; among the rows used).
     pub dvl_per_beam: u64,
     /// The water-track rows (`track` = `water`, module docs, "Water track") among the DVL
     /// log's.
     pub dvl_water: WaterTrackCounts,
+}
+
+/// The gaps between DVL rows (from, to), s, in bounded memory: every gap counted and its
+/// length summed, the first [`GapList::KEEP`] and the last [`GapList::KEEP`] listed (a log
+/// that alternates rows and gaps would otherwise list as many gaps as rows).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct GapList {
+    /// The first gaps, in time order (at most [`GapList::KEEP`]).
+    pub first: Vec<(f64, f64)>,
+    /// The last gaps after those, in time order (at most [`GapList::KEEP`]).
+    pub last: std::collections::VecDeque<(f64, f64)>,
+    /// Every gap.
+    pub count: u64,
+    /// Their summed length, s.
+    pub total_s: f64,
+    /// The gaps neither among the first nor the last, and their summed length, s.
+    pub omitted: (u64, f64),
+}
+
+impl GapList {
+    /// Gaps listed at each end.
+    pub const KEEP: usize = 500;
+
+    /// Count the gap (from, to).
+    pub fn push(&mut self, from: f64, to: f64) {
+        self.count += 1;
+        self.total_s += to - from;
+        if self.first.len() < Self::KEEP {
+            self.first.push((from, to));
+            return;
+        }
+        if self.last.len() == Self::KEEP {
+            let (a, b) = self.last.pop_front().expect("KEEP > 0");
+            self.omitted.0 += 1;
+            self.omitted.1 += b - a;
+        }
+        self.last.push_back((from, to));
+    }
+
+    /// The gaps listed, in time order.
+    pub fn listed(&self) -> impl Iterator<Item = &(f64, f64)> {
+        self.first.iter().chain(self.last.iter())
+    }
 }
 
 /// What became of the DVL log's water-track rows (among the DVL log's accounting).
@@ -675,8 +720,24 @@ pub struct AidRecord {
 
 /// Read the logs of a resolved configuration and run them through the engine, calling
 /// `epoch` after each DVL row's update with the record and the navigator (for the track) and
-/// once at the start with no record.
-pub fn run_logs(setup: &LogsSetup, mut epoch: impl FnMut(Option<&UpdateRecord>, &Navigator, &str)) -> Result<LogsRun> {
+/// once at the start with no record. Every fix, range and heading record is kept in
+/// [`LogsRun::aid_records`] (one per row of those logs: [`run_logs_streamed`] does not keep
+/// them).
+pub fn run_logs(setup: &LogsSetup, epoch: impl FnMut(Option<&UpdateRecord>, &Navigator, &str)) -> Result<LogsRun> {
+    let mut records = Vec::new();
+    let mut run = run_logs_streamed(setup, epoch, |a| records.push(*a))?;
+    run.aid_records = records;
+    Ok(run)
+}
+
+/// [`run_logs`], handing each fix, range and heading record to `aid` as the filter produces
+/// it instead of keeping it ([`LogsRun::aid_records`] is empty): what the run holds does not
+/// grow with the logs (module docs, "Memory").
+pub fn run_logs_streamed(
+    setup: &LogsSetup,
+    mut epoch: impl FnMut(Option<&UpdateRecord>, &Navigator, &str),
+    mut aid: impl FnMut(&AidRecord),
+) -> Result<LogsRun> {
     // The IMU log is read row by row, several times (module docs, "Memory"): here its reader's
     // accounting, count, first and last times and median interval.
     let off = setup.time_offsets;
@@ -721,7 +782,7 @@ pub fn run_logs(setup: &LogsSetup, mut epoch: impl FnMut(Option<&UpdateRecord>, 
         super::clock::MAX_OFFSET,
     )?;
     drop(clock_rows);
-    let (aid_rows, mut aid_st) = aid_events(setup)?;
+    let (aid_logs, mut aid_st) = aid_events(setup)?;
     if let (Some(b), Some(line)) = (setup.nav.beams.as_ref(), dvl_first_line) {
         if dvl_beam_columns > b.directions.len() {
             return Err(log_error(
@@ -791,10 +852,11 @@ pub fn run_logs(setup: &LogsSetup, mut epoch: impl FnMut(Option<&UpdateRecord>, 
     }
     let imu_name = setup.imu.display().to_string();
     let mut max_abs_lag: f64 = 0.0;
-    let mut dvl_gaps = Vec::new();
+    let mut dvl_gaps = GapList::default();
     let mut last_dvl_t: Option<f64> = None;
     let nominal = cfg.dvl.interval;
-    let mut a = 0usize;
+    // The fixes, ranges and headings, one ahead per log, merged by time.
+    let mut aid_rows = aid_logs.merge()?;
     // The DVL and depth rows, one ahead, as the merge takes them.
     let mut dvl_iter = dvl.rows()?;
     let mut dvl_next = dvl_iter.next().transpose()?;
@@ -807,7 +869,6 @@ pub fn run_logs(setup: &LogsSetup, mut epoch: impl FnMut(Option<&UpdateRecord>, 
     let mut dvl_lines: std::collections::VecDeque<(u64, bool, bool)> = std::collections::VecDeque::new();
     // The same for the fixes and ranges.
     let mut aid_lines: std::collections::VecDeque<(AidSource, u64, Option<Event>)> = std::collections::VecDeque::new();
-    let mut aid_records = Vec::new();
     let t_imu_end = imu_last.t;
     // The IMU rows through the clock, one event ahead (the rows it does not use were counted).
     let mut imu_iter = imu.rows()?;
@@ -825,13 +886,12 @@ pub fn run_logs(setup: &LogsSetup, mut epoch: impl FnMut(Option<&UpdateRecord>, 
         let ti = imu_next.map(|e| e.0.t).unwrap_or(f64::INFINITY);
         let tk = depth_next.as_ref().map(|d| d.t).unwrap_or(f64::INFINITY);
         let tj = dvl_next.as_ref().map(|d| d.t).unwrap_or(f64::INFINITY);
-        let ta = aid_rows.get(a).map(|e| e.0).unwrap_or(f64::INFINITY);
+        let ta = aid_rows.peek_time();
         if ti.is_infinite() && tk.is_infinite() && tj.is_infinite() && ta.is_infinite() {
             break;
         }
         if ta < ti && ta < tk && ta < tj {
-            let (t, ev, src, line) = aid_rows[a];
-            a += 1;
+            let (t, ev, src, line) = aid_rows.next()?.expect("an aiding event is next");
             let st = aid_st.get_mut(src);
             if t > t_imu_end + 1e-9 {
                 st.unuse(At::Line(line), "after the end of the IMU log", format!("time {t} s after the last IMU row"));
@@ -904,7 +964,7 @@ pub fn run_logs(setup: &LogsSetup, mut epoch: impl FnMut(Option<&UpdateRecord>, 
             }
             if let Some(t0) = last_dvl_t {
                 if r.t - t0 > 5.0 * nominal {
-                    dvl_gaps.push((t0, r.t));
+                    dvl_gaps.push(t0, r.t);
                 }
             }
             last_dvl_t = Some(r.t);
@@ -935,7 +995,7 @@ pub fn run_logs(setup: &LogsSetup, mut epoch: impl FnMut(Option<&UpdateRecord>, 
             if r.aid == Aid::Fix || r.aid == Aid::Range || r.aid == Aid::Heading {
                 let (src, line, event) = aid_lines.pop_front().unwrap_or((AidSource::Usbl, 0, None));
                 aid_st.account(src, line, &r);
-                aid_records.push(AidRecord { source: src, line, t: r.t, status: r.status.name(), nis: r.nis, innovation: r.innovation, t_state: r.t_state, event });
+                aid(&AidRecord { source: src, line, t: r.t, status: r.status.name(), nis: r.nis, innovation: r.innovation, t_state: r.t_state, event });
             } else if r.aid == Aid::Dvl || r.aid == Aid::DvlBeams {
                 recs.push(r);
             }
@@ -993,7 +1053,7 @@ pub fn run_logs(setup: &LogsSetup, mut epoch: impl FnMut(Option<&UpdateRecord>, 
         ranges,
         heading,
         heading_declination,
-        aid_records,
+        aid_records: Vec::new(),
         dvl_per_beam,
         dvl_water,
     })
@@ -1033,36 +1093,131 @@ impl AidStats {
     }
 }
 
-/// The fix and range rows of a setup as engine events (time, event, log, line), in time order
-/// (USBL before GPS before ranges at equal times), with their logs' accounting.
-fn aid_events(setup: &LogsSetup) -> Result<(Vec<(f64, Event, AidSource, u64)>, AidStats)> {
-    let mut out = Vec::new();
+/// A fix, range or heading as the merge gives it to the run: (time, event, log, line).
+type AidEvent = (f64, Event, AidSource, u64);
+
+/// One aiding log's events in its row order (times increasing: the readers refuse a row that
+/// does not advance, and a constant latency keeps the order).
+type AidIter<'a> = Box<dyn Iterator<Item = Result<AidEvent>> + 'a>;
+
+/// The fix, range and heading logs of a setup (module docs, "Memory"), each read once by
+/// [`aid_events`] for its accounting (and whether a heading is magnetic), then again from its
+/// start by [`AidLogs::merge`] for the run.
+struct AidLogs<'a> {
+    usbl: Option<(Passes<'a, FixReader>, &'a AidLog)>,
+    gps: Option<(Passes<'a, FixReader>, &'a AidLog)>,
+    ranges: Option<(Passes<'a, RangeReader>, &'a AidLog)>,
+    /// The log, and the declination added to its magnetic rows, rad.
+    heading: Option<(Passes<'a, HeadingReader>, &'a HeadingLog, f64)>,
+}
+
+impl<'a> AidLogs<'a> {
+    /// The events of every log, merged by time: at equal times USBL before GPS before ranges
+    /// before headings (the order of a stable sort of the logs' rows concatenated in that
+    /// order, which the run used before the logs were streamed).
+    fn merge(&self) -> Result<AidMerge<'_>> {
+        let mut streams: Vec<AidIter<'_>> = Vec::new();
+        for (src, log) in [(AidSource::Usbl, &self.usbl), (AidSource::Gps, &self.gps)] {
+            let Some((p, log)) = log else { continue };
+            let (latency, lever) = (log.latency, Vector3::from(log.lever_arm));
+            streams.push(Box::new(p.rows()?.map(move |r| {
+                r.map(|r: FixRow| {
+                    let t = r.t - latency;
+                    let covariance = nalgebra::Matrix2::new(r.sigma_north * r.sigma_north, 0.0, 0.0, r.sigma_east * r.sigma_east);
+                    (t, Event::Fix(FixEvent { t, lat: r.lat, lon: r.lon, covariance, lever_arm: lever }), src, r.line)
+                })
+            })));
+        }
+        if let Some((p, log)) = &self.ranges {
+            let lever = Vector3::from(log.lever_arm);
+            streams.push(Box::new(p.rows()?.map(move |r| {
+                r.map(|r: RangeRow| {
+                    let beacon = Beacon { lat: r.beacon_lat, lon: r.beacon_lon, depth: r.beacon_depth };
+                    (r.t, Event::Range(RangeEvent { t: r.t, beacon, range: r.range, sigma: r.sigma, lever_arm: lever }), AidSource::Range, r.line)
+                })
+            })));
+        }
+        if let Some((p, log, d_rad)) = &self.heading {
+            let (sigma, d_rad) = (log.sigma, *d_rad);
+            streams.push(Box::new(p.rows()?.map(move |r| {
+                r.map(|r: HeadingRow| {
+                    let heading = if r.magnetic { r.heading + d_rad } else { r.heading };
+                    (r.t, Event::Heading(HeadingEvent { t: r.t, heading, sigma }), AidSource::Heading, r.line)
+                })
+            })));
+        }
+        AidMerge::new(streams)
+    }
+}
+
+/// A k-way merge of the aiding logs' events by time, one event ahead per log.
+struct AidMerge<'a> {
+    streams: Vec<(AidIter<'a>, Option<AidEvent>)>,
+}
+
+impl<'a> AidMerge<'a> {
+    fn new(streams: Vec<AidIter<'a>>) -> Result<AidMerge<'a>> {
+        let mut out = Vec::with_capacity(streams.len());
+        for mut it in streams {
+            let head = it.next().transpose()?;
+            out.push((it, head));
+        }
+        Ok(AidMerge { streams: out })
+    }
+
+    /// The log whose event is next: the earliest time (`f64::total_cmp`, as the sort), the
+    /// first log on a tie.
+    fn next_index(&self) -> Option<usize> {
+        let mut best: Option<(usize, f64)> = None;
+        for (i, (_, head)) in self.streams.iter().enumerate() {
+            if let Some((t, ..)) = head {
+                if best.map_or(true, |(_, tb)| t.total_cmp(&tb).is_lt()) {
+                    best = Some((i, *t));
+                }
+            }
+        }
+        best.map(|b| b.0)
+    }
+
+    /// The next event's time (∞ when every log is done).
+    fn peek_time(&self) -> f64 {
+        self.next_index().and_then(|i| self.streams[i].1.map(|e| e.0)).unwrap_or(f64::INFINITY)
+    }
+
+    /// The next event, its log read one event further.
+    fn next(&mut self) -> Result<Option<AidEvent>> {
+        let Some(i) = self.next_index() else { return Ok(None) };
+        let (it, head) = &mut self.streams[i];
+        let e = head.take();
+        *head = it.next().transpose()?;
+        Ok(e)
+    }
+}
+
+/// The fix, range and heading logs of a setup read once (their readers' errors and
+/// accounting, and the declination of the magnetic headings), ready to be read again by the
+/// run ([`AidLogs::merge`]).
+fn aid_events(setup: &LogsSetup) -> Result<(AidLogs<'_>, AidStats)> {
+    let mut logs = AidLogs { usbl: None, gps: None, ranges: None, heading: None };
     let mut stats = AidStats { usbl: None, gps: None, ranges: None, heading: None, declination: None };
     for (src, log) in [(AidSource::Usbl, &setup.usbl), (AidSource::Gps, &setup.gps)] {
         let Some(log) = log else { continue };
-        let (rows, st) = read_fixes(&log.path)?;
-        for r in rows {
-            let t = r.t - log.latency;
-            let covariance = nalgebra::Matrix2::new(r.sigma_north * r.sigma_north, 0.0, 0.0, r.sigma_east * r.sigma_east);
-            out.push((t, Event::Fix(FixEvent { t, lat: r.lat, lon: r.lon, covariance, lever_arm: Vector3::from(log.lever_arm) }), src, r.line));
+        let p = Passes::<FixReader>::open(&log.path, 0.0, |_| {})?;
+        let st = Some(p.st.clone());
+        match src {
+            AidSource::Usbl => (logs.usbl, stats.usbl) = (Some((p, log)), st),
+            _ => (logs.gps, stats.gps) = (Some((p, log)), st),
         }
-        *match src {
-            AidSource::Usbl => &mut stats.usbl,
-            _ => &mut stats.gps,
-        } = Some(st);
     }
     if let Some(log) = &setup.ranges {
-        let (rows, st) = read_ranges(&log.path)?;
-        for r in rows {
-            let beacon = Beacon { lat: r.beacon_lat, lon: r.beacon_lon, depth: r.beacon_depth };
-            let ev = RangeEvent { t: r.t, beacon, range: r.range, sigma: r.sigma, lever_arm: Vector3::from(log.lever_arm) };
-            out.push((r.t, Event::Range(ev), AidSource::Range, r.line));
-        }
-        stats.ranges = Some(st);
+        let p = Passes::<RangeReader>::open(&log.path, 0.0, |_| {})?;
+        stats.ranges = Some(p.st.clone());
+        logs.ranges = Some((p, log));
     }
     if let Some(log) = &setup.heading {
-        let (rows, st) = read_headings(&log.path)?;
-        let declination = match (rows.iter().any(|r| r.magnetic), log.declination, log.date) {
+        let mut magnetic = false;
+        let p = Passes::<HeadingReader>::open(&log.path, 0.0, |r| magnetic |= r.magnetic)?;
+        let declination = match (magnetic, log.declination, log.date) {
             (false, _, _) => None,
             (true, Some(d), _) => Some(HeadingDeclination { deg: d.to_degrees(), source: "aiding.heading_declination".into() }),
             (true, None, Some((y, day))) => {
@@ -1079,16 +1234,11 @@ fn aid_events(setup: &LogsSetup) -> Result<(Vec<(f64, Event, AidSource, u64)>, A
             ),
         };
         let d_rad = declination.as_ref().map(|d| d.deg.to_radians()).unwrap_or(0.0);
-        for r in rows {
-            let heading = if r.magnetic { r.heading + d_rad } else { r.heading };
-            out.push((r.t, Event::Heading(HeadingEvent { t: r.t, heading, sigma: log.sigma }), AidSource::Heading, r.line));
-        }
-        stats.heading = Some(st);
+        stats.heading = Some(p.st.clone());
         stats.declination = declination;
+        logs.heading = Some((p, log, d_rad));
     }
-    // Stable: at equal times the order above.
-    out.sort_by(|a, b| a.0.total_cmp(&b.0));
-    Ok((out, stats))
+    Ok((logs, stats))
 }
 
 /// Fix metrics of a real-data run, against the fixes themselves (there is no truth): for each
@@ -1147,6 +1297,159 @@ impl FixResiduals {
         r.rms_m = (d.iter().map(|e| e * e).sum::<f64>() / d.len().max(1) as f64).sqrt();
         (r.cep50_m, r.cep95_m) = crate::aiding::fix::cep(&mut d);
         r
+    }
+}
+
+/// [`FixResiduals`] of one log accumulated record by record, for a run whose records are not
+/// kept ([`run_logs_streamed`]): the counts and the sum of squares as they come, the distances
+/// for the CEPs in [`OrderStatistics`] (exact, in bounded memory). Without smoothing the
+/// result is [`FixResiduals::of_smoothed`]'s of the same records, bit for bit.
+#[derive(Debug)]
+pub struct FixResidualsStream {
+    source: AidSource,
+    r: FixResiduals,
+    sum_sq: f64,
+    d: OrderStatistics,
+}
+
+impl FixResidualsStream {
+    /// The metrics of `source`'s records (the others are ignored).
+    pub fn new(source: AidSource) -> FixResidualsStream {
+        FixResidualsStream { source, r: FixResiduals::default(), sum_sq: std::iter::empty::<f64>().sum(), d: OrderStatistics::new(OrderStatistics::IN_MEMORY) }
+    }
+
+    /// Count a record.
+    pub fn push(&mut self, a: &AidRecord) -> Result<()> {
+        if a.source != self.source {
+            return Ok(());
+        }
+        self.r.fixes += 1;
+        *self.r.by_status.entry(a.status).or_default() += 1;
+        if a.status == "updated" || a.status == "forced" {
+            self.r.used += 1;
+        }
+        let e = if self.source == AidSource::Range { a.innovation[0].abs() } else { a.innovation[0].hypot(a.innovation[1]) };
+        if e.is_finite() {
+            self.sum_sq += e * e;
+            self.d.push(e)?;
+        }
+        Ok(())
+    }
+
+    /// The metrics (no smoothed ones).
+    pub fn finish(mut self) -> Result<FixResiduals> {
+        let n = self.d.len();
+        self.r.rms_m = (self.sum_sq / n.max(1) as f64).sqrt();
+        (self.r.cep50_m, self.r.cep95_m) = (self.d.rank_quantile(0.5)?, self.d.rank_quantile(0.95)?);
+        Ok(self.r)
+    }
+}
+
+/// Order statistics of a stream of numbers, exact, in bounded memory: the numbers are held in
+/// memory up to a cap, past it all of them go to a temporary file (8 bytes each), and a
+/// quantile is found by radix selection over the file — four readings, each counting the
+/// next 16 bits of the numbers' total-order keys among those that share the bits found so far
+/// (2¹⁶ counters) — instead of a sort. The element is the one
+/// [`crate::aiding::fix::cep`] picks from the sorted numbers (rank ⌈p·n⌉, at least 1).
+#[derive(Debug)]
+pub struct OrderStatistics {
+    mem: Vec<f64>,
+    cap: usize,
+    file: Option<std::io::BufWriter<std::fs::File>>,
+    n: usize,
+}
+
+impl OrderStatistics {
+    /// Numbers held in memory before they go to a file (2 MiB of them).
+    pub const IN_MEMORY: usize = 1 << 18;
+
+    /// Empty, holding up to `cap` numbers in memory.
+    pub fn new(cap: usize) -> OrderStatistics {
+        OrderStatistics { mem: Vec::new(), cap, file: None, n: 0 }
+    }
+
+    /// How many numbers were pushed.
+    pub fn len(&self) -> usize {
+        self.n
+    }
+
+    /// Whether none was.
+    pub fn is_empty(&self) -> bool {
+        self.n == 0
+    }
+
+    /// Add `x`.
+    pub fn push(&mut self, x: f64) -> Result<()> {
+        use std::io::Write;
+        let io = |e| Error::io("write", std::env::temp_dir(), e);
+        self.n += 1;
+        if self.file.is_none() && self.mem.len() < self.cap {
+            self.mem.push(x);
+            return Ok(());
+        }
+        if self.file.is_none() {
+            let mut w = std::io::BufWriter::with_capacity(64 << 10, tempfile::tempfile().map_err(io)?);
+            for v in self.mem.drain(..) {
+                w.write_all(&v.to_le_bytes()).map_err(io)?;
+            }
+            self.mem = Vec::new();
+            self.file = Some(w);
+        }
+        self.file.as_mut().expect("the file").write_all(&x.to_le_bytes()).map_err(io)
+    }
+
+    /// The element of rank ⌈p·n⌉ (at least 1) in `f64::total_cmp` order; NaN when empty.
+    pub fn rank_quantile(&mut self, p: f64) -> Result<f64> {
+        let n = self.n;
+        if n == 0 {
+            return Ok(f64::NAN);
+        }
+        let k = ((p * n as f64).ceil() as usize).clamp(1, n) - 1;
+        let Some(w) = self.file.as_mut() else {
+            let mut v = self.mem.clone();
+            v.sort_by(f64::total_cmp);
+            return Ok(v[k]);
+        };
+        use std::io::{Read, Seek, Write};
+        let io = |e| Error::io("read", std::env::temp_dir(), e);
+        w.flush().map_err(io)?;
+        // The total-order key: unsigned order of the keys is f64::total_cmp's order.
+        let key = |x: f64| {
+            let b = x.to_bits();
+            if b >> 63 == 1 { !b } else { b | (1 << 63) }
+        };
+        let unkey = |u: u64| f64::from_bits(if u >> 63 == 1 { u & !(1 << 63) } else { !u });
+        let (mut prefix, mut rank) = (0u64, k as u64);
+        let mut counts = vec![0u64; 1 << 16];
+        let mut buf = vec![0u8; 64 << 10];
+        for pass in 0..4u32 {
+            let shift = 48 - 16 * pass;
+            counts.iter_mut().for_each(|c| *c = 0);
+            let f = w.get_mut();
+            f.seek(std::io::SeekFrom::Start(0)).map_err(io)?;
+            let mut left = n * 8;
+            while left > 0 {
+                let m = left.min(buf.len());
+                f.read_exact(&mut buf[..m]).map_err(io)?;
+                for c in buf[..m].chunks_exact(8) {
+                    let u = key(f64::from_le_bytes(c.try_into().expect("8 bytes")));
+                    // Only the numbers whose higher digits are those found so far.
+                    if pass == 0 || (u >> (shift + 16)) == prefix {
+                        counts[((u >> shift) & 0xFFFF) as usize] += 1;
+                    }
+                }
+                left -= m;
+            }
+            let mut digit = 0usize;
+            while rank >= counts[digit] {
+                rank -= counts[digit];
+                digit += 1;
+            }
+            prefix = (prefix << 16) | digit as u64;
+        }
+        let f = w.get_mut();
+        f.seek(std::io::SeekFrom::End(0)).map_err(io)?;
+        Ok(unkey(prefix))
     }
 }
 
@@ -1348,7 +1651,8 @@ impl<'a> ImuSource<'a> {
 /// 100 000 (28 h of a 1 Hz DVL); a longer log's estimate is that of its first rows.
 pub const CLOCK_ROWS: usize = 100_000;
 
-/// A log read row by row ([`DvlReader`], [`DepthReader`]) for [`Passes`].
+/// A log read row by row ([`DvlReader`], [`DepthReader`], [`FixReader`], [`RangeReader`],
+/// [`HeadingReader`]) for [`Passes`].
 trait RowLog: Sized {
     type Row: Clone;
     fn open_path(path: &Path) -> Result<Self>;
@@ -1390,7 +1694,55 @@ impl RowLog for DepthReader {
     }
 }
 
-/// An aiding log (DVL, depth) as the run reads it, as [`ImuSource`] the IMU log: a regular
+impl RowLog for FixReader {
+    type Row = FixRow;
+    fn open_path(path: &Path) -> Result<Self> {
+        FixReader::open_path(path)
+    }
+    fn next_row(&mut self) -> Result<Option<FixRow>> {
+        FixReader::next_row(self)
+    }
+    fn into_stats(self) -> LogStats {
+        self.st
+    }
+    fn shift(row: &mut FixRow, offset: f64) {
+        row.t += offset;
+    }
+}
+
+impl RowLog for RangeReader {
+    type Row = RangeRow;
+    fn open_path(path: &Path) -> Result<Self> {
+        RangeReader::open_path(path)
+    }
+    fn next_row(&mut self) -> Result<Option<RangeRow>> {
+        RangeReader::next_row(self)
+    }
+    fn into_stats(self) -> LogStats {
+        self.st
+    }
+    fn shift(row: &mut RangeRow, offset: f64) {
+        row.t += offset;
+    }
+}
+
+impl RowLog for HeadingReader {
+    type Row = HeadingRow;
+    fn open_path(path: &Path) -> Result<Self> {
+        HeadingReader::open_path(path)
+    }
+    fn next_row(&mut self) -> Result<Option<HeadingRow>> {
+        HeadingReader::next_row(self)
+    }
+    fn into_stats(self) -> LogStats {
+        self.st
+    }
+    fn shift(row: &mut HeadingRow, offset: f64) {
+        row.t += offset;
+    }
+}
+
+/// An aiding log (DVL, depth, fixes, ranges, headings) as the run reads it, as [`ImuSource`] the IMU log: a regular
 /// file is read again from its start for each pass, one row in memory; anything else (a FIFO)
 /// cannot be read twice, so its rows are kept from the first reading.
 struct Passes<'a, L: RowLog> {

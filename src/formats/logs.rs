@@ -758,27 +758,65 @@ pub fn parse_fixes(name: &str, bytes: &[u8]) -> Result<(Vec<FixRow>, LogStats)> 
 }
 
 fn fixes_rows<R: std::io::BufRead>(name: &str, src: Lines<R>) -> Result<(Vec<FixRow>, LogStats)> {
-    let head = ["time_s", "lat", "lon", "sigma_north", "sigma_east"];
-    let o = open(name, src, &head)?;
-    let ka = o.unit("angle_unit", Dim::Angle)?;
-    let kl = o.unit("length_unit", Dim::Length)?;
-    let mut st = LogStats::new(o.name.clone());
+    let mut rdr = FixReader::open(name, src)?;
     let mut out = Vec::new();
-    let mut last = None;
-    for row in o.rows {
-        let (line, r) = &row?;
-        st.records_read += 1;
-        let Some(x) = numeric_row(&mut st, *line, r, head.len(), &o.header, last) else { continue };
-        let row = FixRow { t: x[0], lat: x[1] * ka, lon: x[2] * ka, sigma_north: x[3] * kl, sigma_east: x[4] * kl, line: *line };
-        if let Err((reason, d)) = check_fix(row.lat, &[row.sigma_north, row.sigma_east]) {
-            st.reject(At::Line(*line), reason, d);
-            continue;
-        }
-        last = Some(x[0]);
-        st.records_used += 1;
-        out.push(row);
+    while let Some(r) = rdr.next_row()? {
+        out.push(r);
     }
-    Ok((out, st))
+    Ok((out, rdr.st))
+}
+
+/// A position-fix log read one row at a time (the memory does not grow with the log): the
+/// rows [`read_fixes`] returns, in order, with the same accounting in `st` when the end is
+/// reached.
+pub struct FixReader<R: std::io::BufRead = FileSource> {
+    o: Opened<R>,
+    ka: f64,
+    kl: f64,
+    last: Option<f64>,
+    /// The accounting of the rows read so far.
+    pub st: LogStats,
+}
+
+impl FixReader {
+    /// Open the fix log at `path` (directives and header checked; errors as [`read_fixes`]'s).
+    pub fn open_path(path: &Path) -> Result<FixReader> {
+        let (name, lines) = read(path)?;
+        FixReader::open(&name, lines)
+    }
+}
+
+impl<R: std::io::BufRead> FixReader<R> {
+    const HEAD: [&'static str; 5] = ["time_s", "lat", "lon", "sigma_north", "sigma_east"];
+
+    fn open(name: &str, src: Lines<R>) -> Result<FixReader<R>> {
+        let o = open(name, src, &Self::HEAD)?;
+        let ka = o.unit("angle_unit", Dim::Angle)?;
+        let kl = o.unit("length_unit", Dim::Length)?;
+        let st = LogStats::new(o.name.clone());
+        Ok(FixReader { o, ka, kl, last: None, st })
+    }
+
+    /// The next row accepted (the rejected ones are counted in `st` on the way), `None` at the
+    /// end of the log.
+    pub fn next_row(&mut self) -> Result<Option<FixRow>> {
+        let (ka, kl) = (self.ka, self.kl);
+        let st = &mut self.st;
+        while let Some(row) = self.o.rows.next() {
+            let (line, r) = &row?;
+            st.records_read += 1;
+            let Some(x) = numeric_row(st, *line, r, Self::HEAD.len(), &self.o.header, self.last) else { continue };
+            let row = FixRow { t: x[0], lat: x[1] * ka, lon: x[2] * ka, sigma_north: x[3] * kl, sigma_east: x[4] * kl, line: *line };
+            if let Err((reason, d)) = check_fix(row.lat, &[row.sigma_north, row.sigma_east]) {
+                st.reject(At::Line(*line), reason, d);
+                continue;
+            }
+            self.last = Some(x[0]);
+            st.records_used += 1;
+            return Ok(Some(row));
+        }
+        Ok(None)
+    }
 }
 
 /// Read a beacon-range log: the rows accepted and the accounting of the rest.
@@ -793,58 +831,99 @@ pub fn parse_ranges(name: &str, bytes: &[u8]) -> Result<(Vec<RangeRow>, LogStats
 }
 
 fn ranges_rows<R: std::io::BufRead>(name: &str, src: Lines<R>) -> Result<(Vec<RangeRow>, LogStats)> {
-    let head = ["time_s", "beacon_lat", "beacon_lon", "beacon_depth"];
-    let o = open(name, src, &head)?;
-    let tail: Vec<&str> = o.header[head.len()..].iter().map(String::as_str).collect();
-    let travel_time = match tail[..] {
-        ["range", "sigma"] => false,
-        ["travel_time", "sigma"] => true,
-        _ => {
-            return Err(bad(
-                &o.name,
-                None,
-                format!("{}: header is `{}`, expected `{},range,sigma` or `{},travel_time,sigma`", o.name, o.header.join(","), head.join(","), head.join(",")),
-            ))
-        }
-    };
-    let ka = o.unit("angle_unit", Dim::Angle)?;
-    let kl = o.unit("length_unit", Dim::Length)?;
-    // The range in metres per unit of the fifth column.
-    let k_range = if travel_time {
-        let (v, l) = o.directive("sound_speed")?;
-        let c = parse_quantity(v, Dim::Velocity).map_err(|e| bad(&o.name, Some(l), format!("{} line {l}: `sound_speed`: {e}", o.name)))?;
-        if !(1300.0..=1700.0).contains(&c) {
-            return Err(bad(&o.name, Some(l), format!("{} line {l}: `sound_speed` = {c} m/s is not a speed of sound in sea water (1300 … 1700 m/s)", o.name)));
-        }
-        c
-    } else {
-        if o.directives.contains_key("sound_speed") {
-            return Err(bad(&o.name, None, format!("{}: `sound_speed` applies only to a `travel_time` column; this log has `range`", o.name)));
-        }
-        kl
-    };
-    let ncol = head.len() + 2;
-    let mut st = LogStats::new(o.name.clone());
+    let mut rdr = RangeReader::open(name, src)?;
     let mut out = Vec::new();
-    let mut last = None;
-    for row in o.rows {
-        let (line, r) = &row?;
-        st.records_read += 1;
-        let Some(x) = numeric_row(&mut st, *line, r, ncol, &o.header, last) else { continue };
-        let row = RangeRow { t: x[0], beacon_lat: x[1] * ka, beacon_lon: x[2] * ka, beacon_depth: x[3] * kl, range: x[4] * k_range, sigma: x[5] * kl, line: *line };
-        if let Err((reason, d)) = check_fix(row.beacon_lat, &[row.sigma]) {
-            st.reject(At::Line(*line), reason, d);
-            continue;
-        }
-        if !(row.range >= 0.0) {
-            st.reject(At::Line(*line), "value out of range", format!("range {} m is negative", row.range));
-            continue;
-        }
-        last = Some(x[0]);
-        st.records_used += 1;
-        out.push(row);
+    while let Some(r) = rdr.next_row()? {
+        out.push(r);
     }
-    Ok((out, st))
+    Ok((out, rdr.st))
+}
+
+/// A beacon-range log read one row at a time (the memory does not grow with the log): the
+/// rows [`read_ranges`] returns, in order, with the same accounting in `st` when the end is
+/// reached.
+pub struct RangeReader<R: std::io::BufRead = FileSource> {
+    o: Opened<R>,
+    ka: f64,
+    kl: f64,
+    /// The range in metres per unit of the fifth column.
+    k_range: f64,
+    last: Option<f64>,
+    /// The accounting of the rows read so far.
+    pub st: LogStats,
+}
+
+impl RangeReader {
+    /// Open the range log at `path` (directives and header checked; errors as
+    /// [`read_ranges`]'s).
+    pub fn open_path(path: &Path) -> Result<RangeReader> {
+        let (name, lines) = read(path)?;
+        RangeReader::open(&name, lines)
+    }
+}
+
+impl<R: std::io::BufRead> RangeReader<R> {
+    const HEAD: [&'static str; 4] = ["time_s", "beacon_lat", "beacon_lon", "beacon_depth"];
+
+    fn open(name: &str, src: Lines<R>) -> Result<RangeReader<R>> {
+        let head = Self::HEAD;
+        let o = open(name, src, &head)?;
+        let tail: Vec<&str> = o.header[head.len()..].iter().map(String::as_str).collect();
+        let travel_time = match tail[..] {
+            ["range", "sigma"] => false,
+            ["travel_time", "sigma"] => true,
+            _ => {
+                return Err(bad(
+                    &o.name,
+                    None,
+                    format!("{}: header is `{}`, expected `{},range,sigma` or `{},travel_time,sigma`", o.name, o.header.join(","), head.join(","), head.join(",")),
+                ))
+            }
+        };
+        let ka = o.unit("angle_unit", Dim::Angle)?;
+        let kl = o.unit("length_unit", Dim::Length)?;
+        let k_range = if travel_time {
+            let (v, l) = o.directive("sound_speed")?;
+            let c = parse_quantity(v, Dim::Velocity).map_err(|e| bad(&o.name, Some(l), format!("{} line {l}: `sound_speed`: {e}", o.name)))?;
+            if !(1300.0..=1700.0).contains(&c) {
+                return Err(bad(&o.name, Some(l), format!("{} line {l}: `sound_speed` = {c} m/s is not a speed of sound in sea water (1300 … 1700 m/s)", o.name)));
+            }
+            c
+        } else {
+            if o.directives.contains_key("sound_speed") {
+                return Err(bad(&o.name, None, format!("{}: `sound_speed` applies only to a `travel_time` column; this log has `range`", o.name)));
+            }
+            kl
+        };
+        let st = LogStats::new(o.name.clone());
+        Ok(RangeReader { o, ka, kl, k_range, last: None, st })
+    }
+
+    /// The next row accepted (the rejected ones are counted in `st` on the way), `None` at the
+    /// end of the log.
+    pub fn next_row(&mut self) -> Result<Option<RangeRow>> {
+        let ncol = Self::HEAD.len() + 2;
+        let (ka, kl, k_range) = (self.ka, self.kl, self.k_range);
+        let st = &mut self.st;
+        while let Some(row) = self.o.rows.next() {
+            let (line, r) = &row?;
+            st.records_read += 1;
+            let Some(x) = numeric_row(st, *line, r, ncol, &self.o.header, self.last) else { continue };
+            let row = RangeRow { t: x[0], beacon_lat: x[1] * ka, beacon_lon: x[2] * ka, beacon_depth: x[3] * kl, range: x[4] * k_range, sigma: x[5] * kl, line: *line };
+            if let Err((reason, d)) = check_fix(row.beacon_lat, &[row.sigma]) {
+                st.reject(At::Line(*line), reason, d);
+                continue;
+            }
+            if !(row.range >= 0.0) {
+                st.reject(At::Line(*line), "value out of range", format!("range {} m is negative", row.range));
+                continue;
+            }
+            self.last = Some(x[0]);
+            st.records_used += 1;
+            return Ok(Some(row));
+        }
+        Ok(None)
+    }
 }
 
 /// Read a heading log: the rows accepted and the accounting of the rest.
@@ -859,55 +938,94 @@ pub fn parse_headings(name: &str, bytes: &[u8]) -> Result<(Vec<HeadingRow>, LogS
 }
 
 fn headings_rows<R: std::io::BufRead>(name: &str, src: Lines<R>) -> Result<(Vec<HeadingRow>, LogStats)> {
-    let head = ["time_s", "heading_deg"];
-    let o = open(name, src, &head)?;
-    let flag = match o.header[head.len()..].iter().map(String::as_str).collect::<Vec<_>>()[..] {
-        [] => false,
-        ["magnetic"] => true,
-        _ => return Err(bad(&o.name, None, format!("{}: header is `{}`, expected `time_s,heading_deg` or `time_s,heading_deg,magnetic`", o.name, o.header.join(",")))),
-    };
-    let mut st = LogStats::new(o.name.clone());
+    let mut rdr = HeadingReader::open(name, src)?;
     let mut out = Vec::new();
-    let mut last = None;
-    for row in o.rows {
-        let (line, r) = &row?;
-        st.records_read += 1;
-        // The flag column as a number 1/0, or true/false.
-        let r2: Result<csv::StringRecord, String>;
-        let magnetic: Option<bool>;
-        let row = match (flag, r) {
-            (true, Ok(rec)) if rec.len() == 3 => {
-                magnetic = match rec.get(2).unwrap_or("").to_ascii_lowercase().as_str() {
-                    "1" | "true" => Some(true),
-                    "0" | "false" => Some(false),
-                    _ => None,
-                };
-                let Some(_) = magnetic else {
-                    st.reject(At::Line(*line), "not a number", format!("`magnetic` = \"{}\" is not 1/0 or true/false", rec.get(2).unwrap_or("")));
+    while let Some(r) = rdr.next_row()? {
+        out.push(r);
+    }
+    Ok((out, rdr.st))
+}
+
+/// A heading log read one row at a time (the memory does not grow with the log): the rows
+/// [`read_headings`] returns, in order, with the same accounting in `st` when the end is
+/// reached.
+pub struct HeadingReader<R: std::io::BufRead = FileSource> {
+    o: Opened<R>,
+    /// Whether the `magnetic` column is there.
+    flag: bool,
+    last: Option<f64>,
+    /// The accounting of the rows read so far.
+    pub st: LogStats,
+}
+
+impl HeadingReader {
+    /// Open the heading log at `path` (header checked; errors as [`read_headings`]'s).
+    pub fn open_path(path: &Path) -> Result<HeadingReader> {
+        let (name, lines) = read(path)?;
+        HeadingReader::open(&name, lines)
+    }
+}
+
+impl<R: std::io::BufRead> HeadingReader<R> {
+    const HEAD: [&'static str; 2] = ["time_s", "heading_deg"];
+
+    fn open(name: &str, src: Lines<R>) -> Result<HeadingReader<R>> {
+        let head = Self::HEAD;
+        let o = open(name, src, &head)?;
+        let flag = match o.header[head.len()..].iter().map(String::as_str).collect::<Vec<_>>()[..] {
+            [] => false,
+            ["magnetic"] => true,
+            _ => return Err(bad(&o.name, None, format!("{}: header is `{}`, expected `time_s,heading_deg` or `time_s,heading_deg,magnetic`", o.name, o.header.join(",")))),
+        };
+        let st = LogStats::new(o.name.clone());
+        Ok(HeadingReader { o, flag, last: None, st })
+    }
+
+    /// The next row accepted (the rejected ones are counted in `st` on the way), `None` at the
+    /// end of the log.
+    pub fn next_row(&mut self) -> Result<Option<HeadingRow>> {
+        let flag = self.flag;
+        let st = &mut self.st;
+        while let Some(row) = self.o.rows.next() {
+            let (line, r) = &row?;
+            st.records_read += 1;
+            // The flag column as a number 1/0, or true/false.
+            let r2: Result<csv::StringRecord, String>;
+            let magnetic: Option<bool>;
+            let row = match (flag, r) {
+                (true, Ok(rec)) if rec.len() == 3 => {
+                    magnetic = match rec.get(2).unwrap_or("").to_ascii_lowercase().as_str() {
+                        "1" | "true" => Some(true),
+                        "0" | "false" => Some(false),
+                        _ => None,
+                    };
+                    let Some(_) = magnetic else {
+                        st.reject(At::Line(*line), "not a number", format!("`magnetic` = \"{}\" is not 1/0 or true/false", rec.get(2).unwrap_or("")));
+                        continue;
+                    };
+                    r2 = Ok(csv::StringRecord::from(vec![rec.get(0).unwrap_or(""), rec.get(1).unwrap_or("")]));
+                    &r2
+                }
+                (true, Ok(rec)) => {
+                    st.reject(At::Line(*line), "wrong column count", format!("{} columns, expected 3", rec.len()));
                     continue;
-                };
-                r2 = Ok(csv::StringRecord::from(vec![rec.get(0).unwrap_or(""), rec.get(1).unwrap_or("")]));
-                &r2
-            }
-            (true, Ok(rec)) => {
-                st.reject(At::Line(*line), "wrong column count", format!("{} columns, expected 3", rec.len()));
+                }
+                _ => {
+                    magnetic = Some(false);
+                    r
+                }
+            };
+            let Some(x) = numeric_row(st, *line, row, Self::HEAD.len(), &self.o.header, self.last) else { continue };
+            if !(x[1].abs() <= 360.0) {
+                st.reject(At::Line(*line), "value out of range", format!("heading {} ° outside −360 … 360 °", x[1]));
                 continue;
             }
-            _ => {
-                magnetic = Some(false);
-                r
-            }
-        };
-        let Some(x) = numeric_row(&mut st, *line, row, head.len(), &o.header, last) else { continue };
-        if !(x[1].abs() <= 360.0) {
-            st.reject(At::Line(*line), "value out of range", format!("heading {} ° outside −360 … 360 °", x[1]));
-            continue;
+            self.last = Some(x[0]);
+            st.records_used += 1;
+            return Ok(Some(HeadingRow { t: x[0], heading: x[1].to_radians(), magnetic: magnetic.unwrap_or(false), line: *line }));
         }
-        last = Some(x[0]);
-        st.records_used += 1;
-        out.push(HeadingRow { t: x[0], heading: x[1].to_radians(), magnetic: magnetic.unwrap_or(false), line: *line });
+        Ok(None)
     }
-    Ok((out, st))
 }
 
 #[cfg(test)]

@@ -13,7 +13,7 @@
 
 use crate::earth::local::LocalFrame;
 use crate::error::{Error, Result, ResultExt};
-use crate::formats::log_source::{run_logs, AidSource, FixResiduals, LogsConfig};
+use crate::formats::log_source::{run_logs_streamed, AidRecord, AidSource, FixResiduals, FixResidualsStream, LogsConfig};
 use crate::formats::logs::LogStats;
 use crate::formats::pd0::iso_from_epoch;
 use crate::formats::pd0::source::{compare, dead_reckon, place_track, reference_fixes, Pd0Options};
@@ -127,9 +127,17 @@ impl TrackSink {
         Ok(())
     }
 
+    /// The spill folder (None: in memory).
+    fn dir(&self) -> Option<&Path> {
+        match self {
+            TrackSink::Memory(_) => None,
+            TrackSink::Spill { dir, .. } => Some(dir.path()),
+        }
+    }
+
     /// The kept track, or the spill with its files finished (`smoothed`: the GeoJSON's second
-    /// line).
-    fn finish(self, smoothed: Option<&[TrackRow]>) -> Result<(Option<Vec<TrackRow>>, Option<Spill>)> {
+    /// line; `more`: other files written into the spill folder).
+    fn finish(self, smoothed: Option<&[TrackRow]>, more: &[&str]) -> Result<(Option<Vec<TrackRow>>, Option<Spill>)> {
         match self {
             TrackSink::Memory(v) => Ok((Some(v), None)),
             TrackSink::Spill { dir, csv, mut geo, .. } => {
@@ -141,7 +149,8 @@ impl TrackSink {
                     }
                 }
                 geo.finish()?;
-                Ok((None, Some(Spill { dir, files: vec!["track.csv".into(), "track.geojson".into()] })))
+                let files = ["track.csv", "track.geojson"].iter().chain(more).map(|f| f.to_string()).collect();
+                Ok((None, Some(Spill { dir, files })))
             }
         }
     }
@@ -230,6 +239,77 @@ fn aid_table(records: &[crate::formats::log_source::AidRecord], smoothed: Option
         .num_or_blank("smoothed_east_m", Style::Fixed(3), col(&|_, i| sm(i, 1)))
 }
 
+/// Where `process logs` puts its fix, range and heading records: kept (for the library's
+/// outcome, and for the smoothed residuals of `--smooth`), or written to `fixes.csv` in the
+/// spill folder as they come (the file made at the first record: no records, no file, as the
+/// table); the fix metrics of summary.json accumulated either way ([`FixResidualsStream`]).
+struct FixesSink {
+    kept: Option<Vec<AidRecord>>,
+    file: Option<(std::path::PathBuf, Option<csv::Writer<std::fs::File>>)>,
+    metrics: [FixResidualsStream; 3],
+    gps: usize,
+    error: Option<Error>,
+}
+
+impl FixesSink {
+    /// Records kept (`spill` None), or written into the folder `spill`.
+    fn new(spill: Option<&Path>) -> FixesSink {
+        FixesSink {
+            kept: spill.is_none().then(Vec::new),
+            file: spill.map(|d| (d.join("fixes.csv"), None)),
+            metrics: [AidSource::Usbl, AidSource::Gps, AidSource::Range].map(FixResidualsStream::new),
+            gps: 0,
+            error: None,
+        }
+    }
+
+    fn push(&mut self, a: &AidRecord) {
+        if self.error.is_some() {
+            return;
+        }
+        self.gps += (a.source == AidSource::Gps) as usize;
+        if let Err(e) = self.write(a) {
+            self.error = Some(e);
+        }
+    }
+
+    fn write(&mut self, a: &AidRecord) -> Result<()> {
+        for m in &mut self.metrics {
+            m.push(a)?;
+        }
+        if let Some(v) = &mut self.kept {
+            v.push(*a);
+        }
+        if let Some((path, w)) = &mut self.file {
+            let path: &Path = path;
+            // The row as the table prints it (aid_table of this one record).
+            let t = aid_table(std::slice::from_ref(a), None);
+            if w.is_none() {
+                let mut new = csv::Writer::from_path(path).map_err(|e| Error::write(path, e))?;
+                new.write_record(t.headers()).map_err(|e| Error::write(path, e))?;
+                *w = Some(new);
+            }
+            let row: Vec<String> = (0..t.columns.len()).map(|j| t.cell(0, j)).collect();
+            w.as_mut().expect("the writer").write_record(&row).map_err(|e| Error::write(path, e))?;
+        }
+        Ok(())
+    }
+
+    /// The metrics of a source; whether fixes.csv was written (flushed).
+    fn finish(self) -> Result<(Option<Vec<AidRecord>>, [FixResiduals; 3], bool, usize)> {
+        if let Some(e) = self.error {
+            return Err(e);
+        }
+        let mut written = false;
+        if let Some((path, Some(mut w))) = self.file {
+            w.flush().map_err(|e| Error::io("write", &path, e))?;
+            written = true;
+        }
+        let [a, b, c] = self.metrics;
+        Ok((self.kept, [a.finish()?, b.finish()?, c.finish()?], written, self.gps))
+    }
+}
+
 /// What the innovations say of the declared noise (crate::analysis::noise_check): a line on
 /// the printout for each flagged aid, `noise_check` in the summary, and the verdict's noise
 /// rule (crate::report::verdict::Verdict::noise) applied before the verdict goes into the
@@ -282,7 +362,10 @@ pub(crate) fn logs(config: &Path, smooth: bool, spill: bool) -> Result<ProcessRu
     let mut nis: BTreeMap<&'static str, (f64, usize)> = BTreeMap::new();
     let mut epochs: BTreeMap<&'static str, usize> = BTreeMap::new();
     let mut sink_error = None;
-    let mut run = run_logs(&setup, |rec, nav, status| {
+    // The fix records are kept when smoothing (their residuals against the smoothed track) or
+    // for the library's outcome, else written to the spill folder as they come.
+    let mut fixes = FixesSink::new(if smooth { None } else { sink.dir() });
+    let mut run = run_logs_streamed(&setup, |rec, nav, status| {
         if let Some(sol) = nav.solution() {
             let mut row = TrackRow::from_solution(&sol, rec, status, &frame);
             row.extras = vec![sol.sigma_tilt[0].to_degrees(), sol.sigma_tilt[1].to_degrees()];
@@ -303,7 +386,9 @@ pub(crate) fn logs(config: &Path, smooth: bool, spill: bool) -> Result<ProcessRu
                 sink_error = sink.row(row).err();
             }
         }
-    })?;
+    }, |a| fixes.push(a))?;
+    let (kept, fix_stream, fixes_written, gps_fixes) = fixes.finish()?;
+    run.aid_records = kept.unwrap_or_default();
     if let Some(e) = sink_error {
         return Err(e);
     }
@@ -328,7 +413,7 @@ pub(crate) fn logs(config: &Path, smooth: bool, spill: bool) -> Result<ProcessRu
         figure.1.push(("RTS smoothed", Thinned::of(rows.iter().map(|r| (r.east_m, r.north_m)), MAX_DRAWN_POINTS, |_| false)));
     }
     // The track's outputs: spilled (track.csv and track.geojson written), or in memory.
-    let (track, spill) = sink.finish(smoothed.as_ref().map(|(rows, _)| rows.as_slice()))?;
+    let (track, spill) = sink.finish(smoothed.as_ref().map(|(rows, _)| rows.as_slice()), if fixes_written { &["fixes.csv"] } else { &[] })?;
     let geo = match &track {
         Some(track) => {
             let mut geo_lines = vec![(geo_props, coords(track))];
@@ -339,7 +424,11 @@ pub(crate) fn logs(config: &Path, smooth: bool, spill: bool) -> Result<ProcessRu
         }
         None => None,
     };
-    let fix_metrics = |src: AidSource| FixResiduals::of_smoothed(&run.aid_records, src, smoothed_residuals.as_deref());
+    // With smoothing from the kept records (the smoothed residuals too), else as accumulated.
+    let fix_metrics = |src: AidSource| match &smoothed_residuals {
+        Some(sm) => FixResiduals::of_smoothed(&run.aid_records, src, Some(sm)),
+        None => fix_stream[[AidSource::Usbl, AidSource::Gps, AidSource::Range].iter().position(|s| *s == src).expect("a fix log")].clone(),
+    };
 
     let logs: Vec<&LogStats> =
         [Some(&run.imu), Some(&run.dvl), run.depth.as_ref(), run.usbl.as_ref(), run.gps.as_ref(), run.ranges.as_ref(), run.heading.as_ref()]
@@ -390,7 +479,7 @@ pub(crate) fn logs(config: &Path, smooth: bool, spill: bool) -> Result<ProcessRu
             "max_abs_measurement_lag_s": run.max_abs_lag,
             "time_offsets_applied_s": setup.time_offsets,
             "dvl_clock_offset_estimate": run.dvl_clock,
-            "gps_fixes": run.aid_records.iter().filter(|r| r.source == AidSource::Gps).count(),
+            "gps_fixes": gps_fixes,
             "fixes": {
                 "metrics_are": "against the fixes themselves (no truth): |forward filter − fix| just before each fix (for ranges |computed − measured range|)",
                 "smoothed_are": smoothed_residuals.as_ref().map(|_| "|smoothed track − fix| at each fix's epoch (for ranges |computed − measured range|): what the RTS pass leaves; small residuals are expected (the fixes are in the smoothed solution)"),
@@ -400,7 +489,7 @@ pub(crate) fn logs(config: &Path, smooth: bool, spill: bool) -> Result<ProcessRu
             },
             "start_time_s": t_a,
             "end_time_s": t_b,
-            "gaps": run.dvl_gaps.iter().map(|(a, b)| json!({"from_s": a, "to_s": b, "length_s": b - a})).collect::<Vec<_>>(),
+            "gaps": run.dvl_gaps.listed().map(|(a, b)| json!({"from_s": a, "to_s": b, "length_s": b - a})).collect::<Vec<_>>(),
             "initial_attitude": {
                 "source": setup.attitude.source(),
                 "heading_deg": first.heading_deg, "pitch_deg": first.pitch_deg, "roll_deg": first.roll_deg,
@@ -445,6 +534,15 @@ pub(crate) fn logs(config: &Path, smooth: bool, spill: bool) -> Result<ProcessRu
         }
     }
     let mut summary = summary;
+    // A log with more gaps than are listed (crate::formats::log_source::GapList): how many were
+    // left out of `gaps`, and their length.
+    let g = &run.dvl_gaps;
+    if g.omitted.0 > 0 {
+        summary["gaps_not_listed"] = json!({
+            "count": g.omitted.0, "length_s": g.omitted.1, "gaps_in_all": g.count, "length_in_all_s": g.total_s,
+            "listed": format!("the first {} and the last {} gaps", g.first.len(), g.last.len()),
+        });
+    }
     // A named `filter.states` layout: each estimated calibration with its σ (crate::nav::layout).
     if let (Some(cal), Some(o)) = (nav.calibration(), summary.as_object_mut()) {
         o.insert("calibration".into(), json!(cal));
