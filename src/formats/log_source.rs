@@ -1920,6 +1920,129 @@ impl MedianOfIntervals {
 mod tests {
     use super::*;
 
+    /// A fixed LCG in [0, 1).
+    fn lcg(seed: u64) -> impl FnMut() -> f64 {
+        let mut s = seed;
+        move || {
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
+
+    /// Oracle: crate::aiding::fix::cep's sort. Held in memory, or past a cap of 100 in a file
+    /// and selected by radix passes: the same element bit for bit, for distances with repeats,
+    /// a negative zero, negative and huge numbers, and for every rank 1 … n of a small set.
+    #[test]
+    fn order_statistics_select_the_sorted_element_in_memory_and_from_the_file() {
+        let mut u = lcg(11);
+        let mut xs: Vec<f64> = (0..20_000).map(|i| if i % 9 == 0 { 0.25 } else { 3.0 * u() * u() }).collect();
+        xs.extend([0.0, -0.0, -7.5, 1e300, f64::MIN_POSITIVE, 5e-324]);
+        for cap in [usize::MAX, 100] {
+            let mut o = OrderStatistics::new(cap);
+            xs.iter().for_each(|&x| o.push(x).unwrap());
+            assert_eq!((o.len(), o.file.is_some()), (xs.len(), cap == 100));
+            let (c50, c95) = crate::aiding::fix::cep(&mut xs.clone());
+            assert_eq!(o.rank_quantile(0.5).unwrap().to_bits(), c50.to_bits(), "cap {cap}");
+            assert_eq!(o.rank_quantile(0.95).unwrap().to_bits(), c95.to_bits(), "cap {cap}");
+            // Pushing after a selection appends (the file is read from its start each time).
+            o.push(-1e9).unwrap();
+            assert_eq!(o.rank_quantile(0.0).unwrap(), -1e9);
+        }
+        let small = [3.0, 1.0, 2.0, 2.0, -0.0, 0.0, 9.0];
+        let mut sorted = small.to_vec();
+        sorted.sort_by(f64::total_cmp);
+        let mut o = OrderStatistics::new(2);
+        small.iter().for_each(|&x| o.push(x).unwrap());
+        for k in 1..=small.len() {
+            let p = k as f64 / small.len() as f64;
+            assert_eq!(o.rank_quantile(p).unwrap().to_bits(), sorted[k - 1].to_bits(), "rank {k}");
+        }
+        assert!(OrderStatistics::new(4).rank_quantile(0.5).unwrap().is_nan());
+    }
+
+    /// Oracle: FixResiduals::of_smoothed over the kept records (without smoothing): the
+    /// accumulated metrics equal it field for field, bit for bit, with the distances past the
+    /// in-memory cap spilled.
+    #[test]
+    fn accumulated_fix_metrics_are_those_of_the_kept_records() {
+        let mut u = lcg(5);
+        let statuses = ["updated", "rejected", "forced", "updated"];
+        let records: Vec<AidRecord> = (0..3000)
+            .map(|i| {
+                let source = [AidSource::Usbl, AidSource::Gps, AidSource::Range, AidSource::Heading][i % 4];
+                let innovation = if i % 37 == 0 { [f64::NAN, 1.0] } else { [4.0 * u() - 2.0, 4.0 * u() - 2.0] };
+                AidRecord { source, line: i as u64, t: i as f64, status: statuses[i % 7 % 4], nis: u(), innovation, t_state: i as f64, event: None }
+            })
+            .collect();
+        for src in [AidSource::Usbl, AidSource::Gps, AidSource::Range] {
+            let mut s = FixResidualsStream::new(src);
+            s.d = OrderStatistics::new(50);
+            records.iter().for_each(|a| s.push(a).unwrap());
+            let got = s.finish().unwrap();
+            let want = FixResiduals::of_smoothed(&records, src, None);
+            assert_eq!(got, want, "{src:?}");
+            assert_eq!((got.rms_m.to_bits(), got.cep50_m.to_bits(), got.cep95_m.to_bits()), (want.rms_m.to_bits(), want.cep50_m.to_bits(), want.cep95_m.to_bits()));
+        }
+        // No record: the same NaN CEPs and zero RMS as the kept-records path.
+        let (a, b) = (FixResidualsStream::new(AidSource::Gps).finish().unwrap(), FixResiduals::of_smoothed(&[], AidSource::Gps, None));
+        assert_eq!((a.rms_m.to_bits(), a.cep50_m.is_nan(), a.fixes), (b.rms_m.to_bits(), b.cep50_m.is_nan(), b.fixes));
+    }
+
+    /// Oracle: the whole list. A log alternating rows and gaps 10⁵ times lists the first and
+    /// last GapList::KEEP gaps exactly, counts every gap, and the omitted ones' count and length
+    /// are the whole list's minus the listed.
+    #[test]
+    fn the_gap_list_keeps_its_ends_and_counts_the_rest() {
+        let all: Vec<(f64, f64)> = (0..100_000).map(|k| (10.0 * k as f64, 10.0 * k as f64 + 6.0 + (k % 3) as f64)).collect();
+        let mut g = GapList::default();
+        all.iter().for_each(|&(a, b)| g.push(a, b));
+        let k = GapList::KEEP;
+        let listed: Vec<(f64, f64)> = g.listed().copied().collect();
+        assert_eq!(listed.len(), 2 * k);
+        assert_eq!(&listed[..k], &all[..k]);
+        assert_eq!(&listed[k..], &all[all.len() - k..]);
+        assert_eq!((g.count, g.omitted.0), (all.len() as u64, (all.len() - 2 * k) as u64));
+        let len = |v: &[(f64, f64)]| v.iter().map(|(a, b)| b - a).sum::<f64>();
+        assert!((g.total_s - len(&all)).abs() < 1e-6 && (g.omitted.1 - len(&all[k..all.len() - k])).abs() < 1e-6);
+        // Fewer gaps than KEEP: all listed, none omitted.
+        let mut g = GapList::default();
+        all[..10].iter().for_each(|&(a, b)| g.push(a, b));
+        assert_eq!((g.listed().count(), g.omitted.0), (10, 0));
+    }
+
+    /// Oracle: a stable sort of the logs' events concatenated in log order (what the run did
+    /// before the logs were streamed). Four logs with many equal times merge in that order.
+    #[test]
+    fn the_aid_merge_is_the_stable_sort_of_the_logs() {
+        let mut u = lcg(2);
+        let mut logs: Vec<Vec<AidEvent>> = Vec::new();
+        let srcs = [AidSource::Usbl, AidSource::Gps, AidSource::Range, AidSource::Heading];
+        for (i, src) in srcs.iter().enumerate() {
+            let mut t = -0.0f64;
+            let v = (0..500)
+                .map(|k| {
+                    // Times on a 0.5 s grid (many ties across logs), increasing within a log.
+                    t += 0.5 * (1.0 + (4.0 * u()).floor());
+                    (t, Event::Tick(t), *src, (i * 1000 + k) as u64)
+                })
+                .collect();
+            logs.push(v);
+        }
+        let mut want: Vec<AidEvent> = logs.concat();
+        want.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let streams: Vec<AidIter<'_>> = logs.iter().map(|v| Box::new(v.clone().into_iter().map(Ok)) as AidIter<'_>).collect();
+        let mut m = AidMerge::new(streams).unwrap();
+        let mut got = Vec::new();
+        while m.peek_time().is_finite() {
+            let t = m.peek_time();
+            let e = m.next().unwrap().unwrap();
+            assert_eq!(e.0, t);
+            got.push((e.0, e.2, e.3));
+        }
+        assert!(m.next().unwrap().is_none());
+        assert_eq!(got, want.iter().map(|e| (e.0, e.2, e.3)).collect::<Vec<_>>());
+    }
+
     /// The oracle: sort, then the element at n/2.
     fn sorted_median(xs: &[f64]) -> f64 {
         let mut v = xs.to_vec();
