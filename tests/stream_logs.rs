@@ -8,7 +8,10 @@
 //! took 41 MB at 1e5 rows and 347 MB at 1e6); the same run with the IMU log given as a FIFO —
 //! which cannot be read twice, so its rows are kept in memory from one reading — against the
 //! regular file read six times: the same track and summary, byte for byte; and the PD0 table
-//! of a file made of many copies of a recorded one, whose rows must be the copies' rows.
+//! of a file made of many copies of a recorded one, whose rows must be the copies' rows; a fix
+//! log ten times longer (10⁶ fixes) within 6 MB of the shorter one's peak, every fix a row of
+//! fixes.csv; and a DVL log of 1239 gaps whose summary lists the first and last 500, compared
+//! with the gaps between the rows the test wrote.
 
 mod hostile_common;
 
@@ -134,6 +137,91 @@ fn peak_memory_of_process_logs_does_not_grow_with_the_dvl_log() {
     }
     assert!(rss[1] < 64 * 1024, "1e6 DVL rows: peak {} kB", rss[1]);
     assert!(rss[1] < rss[0] + 6 * 1024, "peak {} kB at 1e5 DVL rows, {} kB at 1e6", rss[0], rss[1]);
+}
+
+/// The logs of [`write_logs`] (10⁵ IMU rows, 1000 s) with a USBL log of `fixes` fixes at the
+/// start position (σ 1 m) evenly over 10 … 1000 s, and the configuration naming it.
+fn write_fix_heavy_logs(dir: &Path, fixes: usize) {
+    write_logs(dir, 100_000);
+    let mut f = std::io::BufWriter::new(std::fs::File::create(dir.join("usbl.csv")).unwrap());
+    writeln!(f, "# angle_unit = deg\n# length_unit = m\ntime_s,lat,lon,sigma_north,sigma_east").unwrap();
+    let dt = 990.0 / fixes as f64;
+    for k in 0..fixes {
+        writeln!(f, "{:.6},30.0000000000,120.0000000000,1,1", 10.0 + k as f64 * dt).unwrap();
+    }
+    f.flush().unwrap();
+    let cfg = std::fs::read_to_string(dir.join("config.toml")).unwrap();
+    std::fs::write(dir.join("config.toml"), cfg.replace("dvl = \"dvl.csv\"\n", "dvl = \"dvl.csv\"\nusbl = \"usbl.csv\"\n")).unwrap();
+}
+
+#[test]
+fn peak_memory_of_process_logs_does_not_grow_with_the_fix_log() {
+    // 10⁵ and 10⁶ USBL fixes (100 Hz and 1 kHz) over the same 10⁵ IMU rows: ten times as many
+    // fix rows read, filter updates and fix records. Before the fix log was streamed and its
+    // records spilled to fixes.csv the 10⁶ run peaked at 377 MB (the rows, their events, the
+    // records and the fixes table all in memory).
+    let dir = tempfile::tempdir().unwrap();
+    let mut rss = Vec::new();
+    for fixes in [100_000usize, 1_000_000] {
+        let d = dir.path().join(format!("fix{fixes}"));
+        write_fix_heavy_logs(&d, fixes);
+        let out = d.join("out");
+        let (kb, code) = peak_rss_kb(&["process", "logs", d.join("config.toml").to_str().unwrap(), "--out", out.to_str().unwrap()], &d.join("stdout"));
+        // 0, or 3 (a verdict on the filter's consistency): the run went to its end.
+        assert!(code == 0 || code == 3, "{fixes} fixes: exit {code}");
+        let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+        let usbl = &s["logs"]["usbl"];
+        assert_eq!(usbl["records_read"], fixes);
+        // Every fix the filter saw is a row of fixes.csv (written as it came), and the metrics
+        // count them all.
+        let lines = std::io::BufRead::lines(std::io::BufReader::new(std::fs::File::open(out.join("fixes.csv")).unwrap())).count();
+        let applied = s["fixes"]["usbl"]["fixes"].as_u64().unwrap() as usize;
+        assert_eq!(lines, applied + 1, "fixes.csv: {lines} lines for {applied} fixes");
+        assert!(applied + 100 > fixes, "{applied} of {fixes} fixes applied");
+        rss.push(kb);
+        std::fs::remove_dir_all(&d).unwrap();
+    }
+    assert!(rss[1] < 64 * 1024, "1e6 fixes: peak {} kB", rss[1]);
+    assert!(rss[1] < rss[0] + 6 * 1024, "peak {} kB at 1e5 fixes, {} kB at 1e6", rss[0], rss[1]);
+}
+
+/// A DVL log alternating valid and invalid stretches with a gap after each (two rows 0.1 s
+/// apart, then 0.7 s without a row: 5 nominal intervals are 0.5 s): summary.json lists the
+/// first and the last 500 gaps and counts the rest. Oracle: the gaps between the rows written
+/// here, counted here.
+#[test]
+fn a_dvl_log_of_many_gaps_lists_its_ends_and_counts_the_rest() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    write_logs(d, 100_000);
+    let mut dvl = std::io::BufWriter::new(std::fs::File::create(d.join("dvl.csv")).unwrap());
+    writeln!(dvl, "# frame = rfu\n# velocity_unit = m/s\ntime_s,vx,vy,vz,valid").unwrap();
+    let mut times = Vec::new();
+    for g in 0..1240 {
+        for j in 0..2 {
+            let t = 0.5 + 0.8 * g as f64 + 0.1 * j as f64;
+            writeln!(dvl, "{t:.1},0,0.0000,0,{}", g % 2).unwrap();
+            times.push(format!("{t:.1}").parse::<f64>().unwrap());
+        }
+    }
+    dvl.flush().unwrap();
+    let gaps: Vec<(f64, f64)> = times.windows(2).filter(|w| w[1] - w[0] > 0.5).map(|w| (w[0], w[1])).collect();
+    assert!(gaps.len() > 1200);
+    let cfg = std::fs::read_to_string(d.join("config.toml")).unwrap();
+    std::fs::write(d.join("config.toml"), cfg.replace("interval = \"1 s\"", "interval = \"0.1 s\"")).unwrap();
+    let out = d.join("out");
+    let o = std::process::Command::new(bin()).args(["process", d.join("config.toml").to_str().unwrap(), "--out", out.to_str().unwrap()]).output().unwrap();
+    let code = o.status.code().unwrap();
+    assert!(code == 0 || code == 3, "exit {code}: {}", String::from_utf8_lossy(&o.stderr));
+    let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let listed: Vec<(f64, f64)> = s["gaps"].as_array().unwrap().iter().map(|g| (g["from_s"].as_f64().unwrap(), g["to_s"].as_f64().unwrap())).collect();
+    assert_eq!(listed.len(), 1000);
+    assert_eq!(&listed[..500], &gaps[..500]);
+    assert_eq!(&listed[500..], &gaps[gaps.len() - 500..]);
+    let n = &s["gaps_not_listed"];
+    assert_eq!((n["count"].as_u64(), n["gaps_in_all"].as_u64()), (Some(gaps.len() as u64 - 1000), Some(gaps.len() as u64)), "{n}");
+    let omitted: f64 = gaps[500..gaps.len() - 500].iter().map(|(a, b)| b - a).sum();
+    assert!((n["length_s"].as_f64().unwrap() - omitted).abs() < 1e-6, "{n} vs {omitted}");
 }
 
 #[test]
