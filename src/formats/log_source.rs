@@ -87,7 +87,7 @@
 //! sensor's `bias` (a per-run draw of the simulation; the engine has no depth-bias state).
 
 use super::accounting::At;
-use super::logs::{read_fixes, read_headings, read_ranges, DepthReader, DepthRow, DvlReader, DvlRow, ImuReader, ImuRow, LogStats};
+use super::logs::{DepthReader, DepthRow, DvlReader, DvlRow, FixReader, FixRow, HeadingReader, HeadingRow, ImuRow, ImuReader, LogStats, RangeReader, RangeRow};
 use crate::aiding::range::Beacon;
 use crate::aiding::depth::{DepthModel, DepthSpec};
 use crate::aiding::dvl::DvlSpec;
@@ -562,8 +562,9 @@ pub struct LogsRun {
     pub t_start: f64,
     /// Largest |lag| of an applied measurement, s.
     pub max_abs_lag: f64,
-    /// Intervals between DVL rows longer than five nominal intervals (from, to), s.
-    pub dvl_gaps: Vec<(f64, f64)>,
+    /// Intervals between DVL rows longer than five nominal intervals: all counted, the first
+    /// and last [`GapList::KEEP`] listed.
+    pub dvl_gaps: GapList,
     /// IMU rows on the grid whose predecessors were missing (bridged).
     pub imu_rows_bridged: usize,
     /// The DVL–IMU clock offset estimated from the logs before the run (reported, not
@@ -579,13 +580,57 @@ pub struct LogsRun {
     pub heading: Option<LogStats>,
     /// The declination added to the magnetic headings (None: no magnetic row).
     pub heading_declination: Option<HeadingDeclination>,
-    /// Every fix and range applied, with the filter's outcome.
+    /// Every fix, range and heading applied, with the filter's outcome ([`run_logs`]; empty
+    /// from [`run_logs_streamed`], which hands each to its caller).
     pub aid_records: Vec<AidRecord>,
     /// DVL rows used beam by beam (module docs, "Beams"; among the rows used).
     pub dvl_per_beam: u64,
     /// The water-track rows (`track` = `water`, module docs, "Water track") among the DVL
     /// log's.
     pub dvl_water: WaterTrackCounts,
+}
+
+/// The gaps between DVL rows (from, to), s, in bounded memory: every gap counted and its
+/// length summed, the first [`GapList::KEEP`] and the last [`GapList::KEEP`] listed (a log
+/// that alternates rows and gaps would otherwise list as many gaps as rows).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct GapList {
+    /// The first gaps, in time order (at most [`GapList::KEEP`]).
+    pub first: Vec<(f64, f64)>,
+    /// The last gaps after those, in time order (at most [`GapList::KEEP`]).
+    pub last: std::collections::VecDeque<(f64, f64)>,
+    /// Every gap.
+    pub count: u64,
+    /// Their summed length, s.
+    pub total_s: f64,
+    /// The gaps neither among the first nor the last, and their summed length, s.
+    pub omitted: (u64, f64),
+}
+
+impl GapList {
+    /// Gaps listed at each end.
+    pub const KEEP: usize = 500;
+
+    /// Count the gap (from, to).
+    pub fn push(&mut self, from: f64, to: f64) {
+        self.count += 1;
+        self.total_s += to - from;
+        if self.first.len() < Self::KEEP {
+            self.first.push((from, to));
+            return;
+        }
+        if self.last.len() == Self::KEEP {
+            let (a, b) = self.last.pop_front().expect("KEEP > 0");
+            self.omitted.0 += 1;
+            self.omitted.1 += b - a;
+        }
+        self.last.push_back((from, to));
+    }
+
+    /// The gaps listed, in time order.
+    pub fn listed(&self) -> impl Iterator<Item = &(f64, f64)> {
+        self.first.iter().chain(self.last.iter())
+    }
 }
 
 /// What became of the DVL log's water-track rows (among the DVL log's accounting).
@@ -675,8 +720,24 @@ pub struct AidRecord {
 
 /// Read the logs of a resolved configuration and run them through the engine, calling
 /// `epoch` after each DVL row's update with the record and the navigator (for the track) and
-/// once at the start with no record.
-pub fn run_logs(setup: &LogsSetup, mut epoch: impl FnMut(Option<&UpdateRecord>, &Navigator, &str)) -> Result<LogsRun> {
+/// once at the start with no record. Every fix, range and heading record is kept in
+/// [`LogsRun::aid_records`] (one per row of those logs: [`run_logs_streamed`] does not keep
+/// them).
+pub fn run_logs(setup: &LogsSetup, epoch: impl FnMut(Option<&UpdateRecord>, &Navigator, &str)) -> Result<LogsRun> {
+    let mut records = Vec::new();
+    let mut run = run_logs_streamed(setup, epoch, |a| records.push(*a))?;
+    run.aid_records = records;
+    Ok(run)
+}
+
+/// [`run_logs`], handing each fix, range and heading record to `aid` as the filter produces
+/// it instead of keeping it ([`LogsRun::aid_records`] is empty): what the run holds does not
+/// grow with the logs (module docs, "Memory").
+pub fn run_logs_streamed(
+    setup: &LogsSetup,
+    mut epoch: impl FnMut(Option<&UpdateRecord>, &Navigator, &str),
+    mut aid: impl FnMut(&AidRecord),
+) -> Result<LogsRun> {
     // The IMU log is read row by row, several times (module docs, "Memory"): here its reader's
     // accounting, count, first and last times and median interval.
     let off = setup.time_offsets;
@@ -721,7 +782,7 @@ pub fn run_logs(setup: &LogsSetup, mut epoch: impl FnMut(Option<&UpdateRecord>, 
         super::clock::MAX_OFFSET,
     )?;
     drop(clock_rows);
-    let (aid_rows, mut aid_st) = aid_events(setup)?;
+    let (aid_logs, mut aid_st) = aid_events(setup)?;
     if let (Some(b), Some(line)) = (setup.nav.beams.as_ref(), dvl_first_line) {
         if dvl_beam_columns > b.directions.len() {
             return Err(log_error(
@@ -791,10 +852,11 @@ pub fn run_logs(setup: &LogsSetup, mut epoch: impl FnMut(Option<&UpdateRecord>, 
     }
     let imu_name = setup.imu.display().to_string();
     let mut max_abs_lag: f64 = 0.0;
-    let mut dvl_gaps = Vec::new();
+    let mut dvl_gaps = GapList::default();
     let mut last_dvl_t: Option<f64> = None;
     let nominal = cfg.dvl.interval;
-    let mut a = 0usize;
+    // The fixes, ranges and headings, one ahead per log, merged by time.
+    let mut aid_rows = aid_logs.merge()?;
     // The DVL and depth rows, one ahead, as the merge takes them.
     let mut dvl_iter = dvl.rows()?;
     let mut dvl_next = dvl_iter.next().transpose()?;
@@ -807,7 +869,6 @@ pub fn run_logs(setup: &LogsSetup, mut epoch: impl FnMut(Option<&UpdateRecord>, 
     let mut dvl_lines: std::collections::VecDeque<(u64, bool, bool)> = std::collections::VecDeque::new();
     // The same for the fixes and ranges.
     let mut aid_lines: std::collections::VecDeque<(AidSource, u64, Option<Event>)> = std::collections::VecDeque::new();
-    let mut aid_records = Vec::new();
     let t_imu_end = imu_last.t;
     // The IMU rows through the clock, one event ahead (the rows it does not use were counted).
     let mut imu_iter = imu.rows()?;
@@ -825,13 +886,12 @@ pub fn run_logs(setup: &LogsSetup, mut epoch: impl FnMut(Option<&UpdateRecord>, 
         let ti = imu_next.map(|e| e.0.t).unwrap_or(f64::INFINITY);
         let tk = depth_next.as_ref().map(|d| d.t).unwrap_or(f64::INFINITY);
         let tj = dvl_next.as_ref().map(|d| d.t).unwrap_or(f64::INFINITY);
-        let ta = aid_rows.get(a).map(|e| e.0).unwrap_or(f64::INFINITY);
+        let ta = aid_rows.peek_time();
         if ti.is_infinite() && tk.is_infinite() && tj.is_infinite() && ta.is_infinite() {
             break;
         }
         if ta < ti && ta < tk && ta < tj {
-            let (t, ev, src, line) = aid_rows[a];
-            a += 1;
+            let (t, ev, src, line) = aid_rows.next()?.expect("an aiding event is next");
             let st = aid_st.get_mut(src);
             if t > t_imu_end + 1e-9 {
                 st.unuse(At::Line(line), "after the end of the IMU log", format!("time {t} s after the last IMU row"));
@@ -904,7 +964,7 @@ pub fn run_logs(setup: &LogsSetup, mut epoch: impl FnMut(Option<&UpdateRecord>, 
             }
             if let Some(t0) = last_dvl_t {
                 if r.t - t0 > 5.0 * nominal {
-                    dvl_gaps.push((t0, r.t));
+                    dvl_gaps.push(t0, r.t);
                 }
             }
             last_dvl_t = Some(r.t);
@@ -935,7 +995,7 @@ pub fn run_logs(setup: &LogsSetup, mut epoch: impl FnMut(Option<&UpdateRecord>, 
             if r.aid == Aid::Fix || r.aid == Aid::Range || r.aid == Aid::Heading {
                 let (src, line, event) = aid_lines.pop_front().unwrap_or((AidSource::Usbl, 0, None));
                 aid_st.account(src, line, &r);
-                aid_records.push(AidRecord { source: src, line, t: r.t, status: r.status.name(), nis: r.nis, innovation: r.innovation, t_state: r.t_state, event });
+                aid(&AidRecord { source: src, line, t: r.t, status: r.status.name(), nis: r.nis, innovation: r.innovation, t_state: r.t_state, event });
             } else if r.aid == Aid::Dvl || r.aid == Aid::DvlBeams {
                 recs.push(r);
             }
@@ -993,7 +1053,7 @@ pub fn run_logs(setup: &LogsSetup, mut epoch: impl FnMut(Option<&UpdateRecord>, 
         ranges,
         heading,
         heading_declination,
-        aid_records,
+        aid_records: Vec::new(),
         dvl_per_beam,
         dvl_water,
     })
@@ -1033,36 +1093,131 @@ impl AidStats {
     }
 }
 
-/// The fix and range rows of a setup as engine events (time, event, log, line), in time order
-/// (USBL before GPS before ranges at equal times), with their logs' accounting.
-fn aid_events(setup: &LogsSetup) -> Result<(Vec<(f64, Event, AidSource, u64)>, AidStats)> {
-    let mut out = Vec::new();
+/// A fix, range or heading as the merge gives it to the run: (time, event, log, line).
+type AidEvent = (f64, Event, AidSource, u64);
+
+/// One aiding log's events in its row order (times increasing: the readers refuse a row that
+/// does not advance, and a constant latency keeps the order).
+type AidIter<'a> = Box<dyn Iterator<Item = Result<AidEvent>> + 'a>;
+
+/// The fix, range and heading logs of a setup (module docs, "Memory"), each read once by
+/// [`aid_events`] for its accounting (and whether a heading is magnetic), then again from its
+/// start by [`AidLogs::merge`] for the run.
+struct AidLogs<'a> {
+    usbl: Option<(Passes<'a, FixReader>, &'a AidLog)>,
+    gps: Option<(Passes<'a, FixReader>, &'a AidLog)>,
+    ranges: Option<(Passes<'a, RangeReader>, &'a AidLog)>,
+    /// The log, and the declination added to its magnetic rows, rad.
+    heading: Option<(Passes<'a, HeadingReader>, &'a HeadingLog, f64)>,
+}
+
+impl<'a> AidLogs<'a> {
+    /// The events of every log, merged by time: at equal times USBL before GPS before ranges
+    /// before headings (the order of a stable sort of the logs' rows concatenated in that
+    /// order, which the run used before the logs were streamed).
+    fn merge(&self) -> Result<AidMerge<'_>> {
+        let mut streams: Vec<AidIter<'_>> = Vec::new();
+        for (src, log) in [(AidSource::Usbl, &self.usbl), (AidSource::Gps, &self.gps)] {
+            let Some((p, log)) = log else { continue };
+            let (latency, lever) = (log.latency, Vector3::from(log.lever_arm));
+            streams.push(Box::new(p.rows()?.map(move |r| {
+                r.map(|r: FixRow| {
+                    let t = r.t - latency;
+                    let covariance = nalgebra::Matrix2::new(r.sigma_north * r.sigma_north, 0.0, 0.0, r.sigma_east * r.sigma_east);
+                    (t, Event::Fix(FixEvent { t, lat: r.lat, lon: r.lon, covariance, lever_arm: lever }), src, r.line)
+                })
+            })));
+        }
+        if let Some((p, log)) = &self.ranges {
+            let lever = Vector3::from(log.lever_arm);
+            streams.push(Box::new(p.rows()?.map(move |r| {
+                r.map(|r: RangeRow| {
+                    let beacon = Beacon { lat: r.beacon_lat, lon: r.beacon_lon, depth: r.beacon_depth };
+                    (r.t, Event::Range(RangeEvent { t: r.t, beacon, range: r.range, sigma: r.sigma, lever_arm: lever }), AidSource::Range, r.line)
+                })
+            })));
+        }
+        if let Some((p, log, d_rad)) = &self.heading {
+            let (sigma, d_rad) = (log.sigma, *d_rad);
+            streams.push(Box::new(p.rows()?.map(move |r| {
+                r.map(|r: HeadingRow| {
+                    let heading = if r.magnetic { r.heading + d_rad } else { r.heading };
+                    (r.t, Event::Heading(HeadingEvent { t: r.t, heading, sigma }), AidSource::Heading, r.line)
+                })
+            })));
+        }
+        AidMerge::new(streams)
+    }
+}
+
+/// A k-way merge of the aiding logs' events by time, one event ahead per log.
+struct AidMerge<'a> {
+    streams: Vec<(AidIter<'a>, Option<AidEvent>)>,
+}
+
+impl<'a> AidMerge<'a> {
+    fn new(streams: Vec<AidIter<'a>>) -> Result<AidMerge<'a>> {
+        let mut out = Vec::with_capacity(streams.len());
+        for mut it in streams {
+            let head = it.next().transpose()?;
+            out.push((it, head));
+        }
+        Ok(AidMerge { streams: out })
+    }
+
+    /// The log whose event is next: the earliest time (`f64::total_cmp`, as the sort), the
+    /// first log on a tie.
+    fn next_index(&self) -> Option<usize> {
+        let mut best: Option<(usize, f64)> = None;
+        for (i, (_, head)) in self.streams.iter().enumerate() {
+            if let Some((t, ..)) = head {
+                if best.map_or(true, |(_, tb)| t.total_cmp(&tb).is_lt()) {
+                    best = Some((i, *t));
+                }
+            }
+        }
+        best.map(|b| b.0)
+    }
+
+    /// The next event's time (∞ when every log is done).
+    fn peek_time(&self) -> f64 {
+        self.next_index().and_then(|i| self.streams[i].1.map(|e| e.0)).unwrap_or(f64::INFINITY)
+    }
+
+    /// The next event, its log read one event further.
+    fn next(&mut self) -> Result<Option<AidEvent>> {
+        let Some(i) = self.next_index() else { return Ok(None) };
+        let (it, head) = &mut self.streams[i];
+        let e = head.take();
+        *head = it.next().transpose()?;
+        Ok(e)
+    }
+}
+
+/// The fix, range and heading logs of a setup read once (their readers' errors and
+/// accounting, and the declination of the magnetic headings), ready to be read again by the
+/// run ([`AidLogs::merge`]).
+fn aid_events(setup: &LogsSetup) -> Result<(AidLogs<'_>, AidStats)> {
+    let mut logs = AidLogs { usbl: None, gps: None, ranges: None, heading: None };
     let mut stats = AidStats { usbl: None, gps: None, ranges: None, heading: None, declination: None };
     for (src, log) in [(AidSource::Usbl, &setup.usbl), (AidSource::Gps, &setup.gps)] {
         let Some(log) = log else { continue };
-        let (rows, st) = read_fixes(&log.path)?;
-        for r in rows {
-            let t = r.t - log.latency;
-            let covariance = nalgebra::Matrix2::new(r.sigma_north * r.sigma_north, 0.0, 0.0, r.sigma_east * r.sigma_east);
-            out.push((t, Event::Fix(FixEvent { t, lat: r.lat, lon: r.lon, covariance, lever_arm: Vector3::from(log.lever_arm) }), src, r.line));
+        let p = Passes::<FixReader>::open(&log.path, 0.0, |_| {})?;
+        let st = Some(p.st.clone());
+        match src {
+            AidSource::Usbl => (logs.usbl, stats.usbl) = (Some((p, log)), st),
+            _ => (logs.gps, stats.gps) = (Some((p, log)), st),
         }
-        *match src {
-            AidSource::Usbl => &mut stats.usbl,
-            _ => &mut stats.gps,
-        } = Some(st);
     }
     if let Some(log) = &setup.ranges {
-        let (rows, st) = read_ranges(&log.path)?;
-        for r in rows {
-            let beacon = Beacon { lat: r.beacon_lat, lon: r.beacon_lon, depth: r.beacon_depth };
-            let ev = RangeEvent { t: r.t, beacon, range: r.range, sigma: r.sigma, lever_arm: Vector3::from(log.lever_arm) };
-            out.push((r.t, Event::Range(ev), AidSource::Range, r.line));
-        }
-        stats.ranges = Some(st);
+        let p = Passes::<RangeReader>::open(&log.path, 0.0, |_| {})?;
+        stats.ranges = Some(p.st.clone());
+        logs.ranges = Some((p, log));
     }
     if let Some(log) = &setup.heading {
-        let (rows, st) = read_headings(&log.path)?;
-        let declination = match (rows.iter().any(|r| r.magnetic), log.declination, log.date) {
+        let mut magnetic = false;
+        let p = Passes::<HeadingReader>::open(&log.path, 0.0, |r| magnetic |= r.magnetic)?;
+        let declination = match (magnetic, log.declination, log.date) {
             (false, _, _) => None,
             (true, Some(d), _) => Some(HeadingDeclination { deg: d.to_degrees(), source: "aiding.heading_declination".into() }),
             (true, None, Some((y, day))) => {
@@ -1079,16 +1234,11 @@ fn aid_events(setup: &LogsSetup) -> Result<(Vec<(f64, Event, AidSource, u64)>, A
             ),
         };
         let d_rad = declination.as_ref().map(|d| d.deg.to_radians()).unwrap_or(0.0);
-        for r in rows {
-            let heading = if r.magnetic { r.heading + d_rad } else { r.heading };
-            out.push((r.t, Event::Heading(HeadingEvent { t: r.t, heading, sigma: log.sigma }), AidSource::Heading, r.line));
-        }
-        stats.heading = Some(st);
+        stats.heading = Some(p.st.clone());
         stats.declination = declination;
+        logs.heading = Some((p, log, d_rad));
     }
-    // Stable: at equal times the order above.
-    out.sort_by(|a, b| a.0.total_cmp(&b.0));
-    Ok((out, stats))
+    Ok((logs, stats))
 }
 
 /// Fix metrics of a real-data run, against the fixes themselves (there is no truth): for each
@@ -1147,6 +1297,159 @@ impl FixResiduals {
         r.rms_m = (d.iter().map(|e| e * e).sum::<f64>() / d.len().max(1) as f64).sqrt();
         (r.cep50_m, r.cep95_m) = crate::aiding::fix::cep(&mut d);
         r
+    }
+}
+
+/// [`FixResiduals`] of one log accumulated record by record, for a run whose records are not
+/// kept ([`run_logs_streamed`]): the counts and the sum of squares as they come, the distances
+/// for the CEPs in [`OrderStatistics`] (exact, in bounded memory). Without smoothing the
+/// result is [`FixResiduals::of_smoothed`]'s of the same records, bit for bit.
+#[derive(Debug)]
+pub struct FixResidualsStream {
+    source: AidSource,
+    r: FixResiduals,
+    sum_sq: f64,
+    d: OrderStatistics,
+}
+
+impl FixResidualsStream {
+    /// The metrics of `source`'s records (the others are ignored).
+    pub fn new(source: AidSource) -> FixResidualsStream {
+        FixResidualsStream { source, r: FixResiduals::default(), sum_sq: std::iter::empty::<f64>().sum(), d: OrderStatistics::new(OrderStatistics::IN_MEMORY) }
+    }
+
+    /// Count a record.
+    pub fn push(&mut self, a: &AidRecord) -> Result<()> {
+        if a.source != self.source {
+            return Ok(());
+        }
+        self.r.fixes += 1;
+        *self.r.by_status.entry(a.status).or_default() += 1;
+        if a.status == "updated" || a.status == "forced" {
+            self.r.used += 1;
+        }
+        let e = if self.source == AidSource::Range { a.innovation[0].abs() } else { a.innovation[0].hypot(a.innovation[1]) };
+        if e.is_finite() {
+            self.sum_sq += e * e;
+            self.d.push(e)?;
+        }
+        Ok(())
+    }
+
+    /// The metrics (no smoothed ones).
+    pub fn finish(mut self) -> Result<FixResiduals> {
+        let n = self.d.len();
+        self.r.rms_m = (self.sum_sq / n.max(1) as f64).sqrt();
+        (self.r.cep50_m, self.r.cep95_m) = (self.d.rank_quantile(0.5)?, self.d.rank_quantile(0.95)?);
+        Ok(self.r)
+    }
+}
+
+/// Order statistics of a stream of numbers, exact, in bounded memory: the numbers are held in
+/// memory up to a cap, past it all of them go to a temporary file (8 bytes each), and a
+/// quantile is found by radix selection over the file — four readings, each counting the
+/// next 16 bits of the numbers' total-order keys among those that share the bits found so far
+/// (2¹⁶ counters) — instead of a sort. The element is the one
+/// [`crate::aiding::fix::cep`] picks from the sorted numbers (rank ⌈p·n⌉, at least 1).
+#[derive(Debug)]
+pub struct OrderStatistics {
+    mem: Vec<f64>,
+    cap: usize,
+    file: Option<std::io::BufWriter<std::fs::File>>,
+    n: usize,
+}
+
+impl OrderStatistics {
+    /// Numbers held in memory before they go to a file (2 MiB of them).
+    pub const IN_MEMORY: usize = 1 << 18;
+
+    /// Empty, holding up to `cap` numbers in memory.
+    pub fn new(cap: usize) -> OrderStatistics {
+        OrderStatistics { mem: Vec::new(), cap, file: None, n: 0 }
+    }
+
+    /// How many numbers were pushed.
+    pub fn len(&self) -> usize {
+        self.n
+    }
+
+    /// Whether none was.
+    pub fn is_empty(&self) -> bool {
+        self.n == 0
+    }
+
+    /// Add `x`.
+    pub fn push(&mut self, x: f64) -> Result<()> {
+        use std::io::Write;
+        let io = |e| Error::io("write", std::env::temp_dir(), e);
+        self.n += 1;
+        if self.file.is_none() && self.mem.len() < self.cap {
+            self.mem.push(x);
+            return Ok(());
+        }
+        if self.file.is_none() {
+            let mut w = std::io::BufWriter::with_capacity(64 << 10, tempfile::tempfile().map_err(io)?);
+            for v in self.mem.drain(..) {
+                w.write_all(&v.to_le_bytes()).map_err(io)?;
+            }
+            self.mem = Vec::new();
+            self.file = Some(w);
+        }
+        self.file.as_mut().expect("the file").write_all(&x.to_le_bytes()).map_err(io)
+    }
+
+    /// The element of rank ⌈p·n⌉ (at least 1) in `f64::total_cmp` order; NaN when empty.
+    pub fn rank_quantile(&mut self, p: f64) -> Result<f64> {
+        let n = self.n;
+        if n == 0 {
+            return Ok(f64::NAN);
+        }
+        let k = ((p * n as f64).ceil() as usize).clamp(1, n) - 1;
+        let Some(w) = self.file.as_mut() else {
+            let mut v = self.mem.clone();
+            v.sort_by(f64::total_cmp);
+            return Ok(v[k]);
+        };
+        use std::io::{Read, Seek, Write};
+        let io = |e| Error::io("read", std::env::temp_dir(), e);
+        w.flush().map_err(io)?;
+        // The total-order key: unsigned order of the keys is f64::total_cmp's order.
+        let key = |x: f64| {
+            let b = x.to_bits();
+            if b >> 63 == 1 { !b } else { b | (1 << 63) }
+        };
+        let unkey = |u: u64| f64::from_bits(if u >> 63 == 1 { u & !(1 << 63) } else { !u });
+        let (mut prefix, mut rank) = (0u64, k as u64);
+        let mut counts = vec![0u64; 1 << 16];
+        let mut buf = vec![0u8; 64 << 10];
+        for pass in 0..4u32 {
+            let shift = 48 - 16 * pass;
+            counts.iter_mut().for_each(|c| *c = 0);
+            let f = w.get_mut();
+            f.seek(std::io::SeekFrom::Start(0)).map_err(io)?;
+            let mut left = n * 8;
+            while left > 0 {
+                let m = left.min(buf.len());
+                f.read_exact(&mut buf[..m]).map_err(io)?;
+                for c in buf[..m].chunks_exact(8) {
+                    let u = key(f64::from_le_bytes(c.try_into().expect("8 bytes")));
+                    // Only the numbers whose higher digits are those found so far.
+                    if pass == 0 || (u >> (shift + 16)) == prefix {
+                        counts[((u >> shift) & 0xFFFF) as usize] += 1;
+                    }
+                }
+                left -= m;
+            }
+            let mut digit = 0usize;
+            while rank >= counts[digit] {
+                rank -= counts[digit];
+                digit += 1;
+            }
+            prefix = (prefix << 16) | digit as u64;
+        }
+        let f = w.get_mut();
+        f.seek(std::io::SeekFrom::End(0)).map_err(io)?;
+        Ok(unkey(prefix))
     }
 }
 
@@ -1348,7 +1651,8 @@ impl<'a> ImuSource<'a> {
 /// 100 000 (28 h of a 1 Hz DVL); a longer log's estimate is that of its first rows.
 pub const CLOCK_ROWS: usize = 100_000;
 
-/// A log read row by row ([`DvlReader`], [`DepthReader`]) for [`Passes`].
+/// A log read row by row ([`DvlReader`], [`DepthReader`], [`FixReader`], [`RangeReader`],
+/// [`HeadingReader`]) for [`Passes`].
 trait RowLog: Sized {
     type Row: Clone;
     fn open_path(path: &Path) -> Result<Self>;
@@ -1390,7 +1694,55 @@ impl RowLog for DepthReader {
     }
 }
 
-/// An aiding log (DVL, depth) as the run reads it, as [`ImuSource`] the IMU log: a regular
+impl RowLog for FixReader {
+    type Row = FixRow;
+    fn open_path(path: &Path) -> Result<Self> {
+        FixReader::open_path(path)
+    }
+    fn next_row(&mut self) -> Result<Option<FixRow>> {
+        FixReader::next_row(self)
+    }
+    fn into_stats(self) -> LogStats {
+        self.st
+    }
+    fn shift(row: &mut FixRow, offset: f64) {
+        row.t += offset;
+    }
+}
+
+impl RowLog for RangeReader {
+    type Row = RangeRow;
+    fn open_path(path: &Path) -> Result<Self> {
+        RangeReader::open_path(path)
+    }
+    fn next_row(&mut self) -> Result<Option<RangeRow>> {
+        RangeReader::next_row(self)
+    }
+    fn into_stats(self) -> LogStats {
+        self.st
+    }
+    fn shift(row: &mut RangeRow, offset: f64) {
+        row.t += offset;
+    }
+}
+
+impl RowLog for HeadingReader {
+    type Row = HeadingRow;
+    fn open_path(path: &Path) -> Result<Self> {
+        HeadingReader::open_path(path)
+    }
+    fn next_row(&mut self) -> Result<Option<HeadingRow>> {
+        HeadingReader::next_row(self)
+    }
+    fn into_stats(self) -> LogStats {
+        self.st
+    }
+    fn shift(row: &mut HeadingRow, offset: f64) {
+        row.t += offset;
+    }
+}
+
+/// An aiding log (DVL, depth, fixes, ranges, headings) as the run reads it, as [`ImuSource`] the IMU log: a regular
 /// file is read again from its start for each pass, one row in memory; anything else (a FIFO)
 /// cannot be read twice, so its rows are kept from the first reading.
 struct Passes<'a, L: RowLog> {
@@ -1567,6 +1919,129 @@ impl MedianOfIntervals {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A fixed LCG in [0, 1).
+    fn lcg(seed: u64) -> impl FnMut() -> f64 {
+        let mut s = seed;
+        move || {
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
+
+    /// Oracle: crate::aiding::fix::cep's sort. Held in memory, or past a cap of 100 in a file
+    /// and selected by radix passes: the same element bit for bit, for distances with repeats,
+    /// a negative zero, negative and huge numbers, and for every rank 1 … n of a small set.
+    #[test]
+    fn order_statistics_select_the_sorted_element_in_memory_and_from_the_file() {
+        let mut u = lcg(11);
+        let mut xs: Vec<f64> = (0..20_000).map(|i| if i % 9 == 0 { 0.25 } else { 3.0 * u() * u() }).collect();
+        xs.extend([0.0, -0.0, -7.5, 1e300, f64::MIN_POSITIVE, 5e-324]);
+        for cap in [usize::MAX, 100] {
+            let mut o = OrderStatistics::new(cap);
+            xs.iter().for_each(|&x| o.push(x).unwrap());
+            assert_eq!((o.len(), o.file.is_some()), (xs.len(), cap == 100));
+            let (c50, c95) = crate::aiding::fix::cep(&mut xs.clone());
+            assert_eq!(o.rank_quantile(0.5).unwrap().to_bits(), c50.to_bits(), "cap {cap}");
+            assert_eq!(o.rank_quantile(0.95).unwrap().to_bits(), c95.to_bits(), "cap {cap}");
+            // Pushing after a selection appends (the file is read from its start each time).
+            o.push(-1e9).unwrap();
+            assert_eq!(o.rank_quantile(0.0).unwrap(), -1e9);
+        }
+        let small = [3.0, 1.0, 2.0, 2.0, -0.0, 0.0, 9.0];
+        let mut sorted = small.to_vec();
+        sorted.sort_by(f64::total_cmp);
+        let mut o = OrderStatistics::new(2);
+        small.iter().for_each(|&x| o.push(x).unwrap());
+        for k in 1..=small.len() {
+            let p = k as f64 / small.len() as f64;
+            assert_eq!(o.rank_quantile(p).unwrap().to_bits(), sorted[k - 1].to_bits(), "rank {k}");
+        }
+        assert!(OrderStatistics::new(4).rank_quantile(0.5).unwrap().is_nan());
+    }
+
+    /// Oracle: FixResiduals::of_smoothed over the kept records (without smoothing): the
+    /// accumulated metrics equal it field for field, bit for bit, with the distances past the
+    /// in-memory cap spilled.
+    #[test]
+    fn accumulated_fix_metrics_are_those_of_the_kept_records() {
+        let mut u = lcg(5);
+        let statuses = ["updated", "rejected", "forced", "updated"];
+        let records: Vec<AidRecord> = (0..3000)
+            .map(|i| {
+                let source = [AidSource::Usbl, AidSource::Gps, AidSource::Range, AidSource::Heading][i % 4];
+                let innovation = if i % 37 == 0 { [f64::NAN, 1.0] } else { [4.0 * u() - 2.0, 4.0 * u() - 2.0] };
+                AidRecord { source, line: i as u64, t: i as f64, status: statuses[i % 7 % 4], nis: u(), innovation, t_state: i as f64, event: None }
+            })
+            .collect();
+        for src in [AidSource::Usbl, AidSource::Gps, AidSource::Range] {
+            let mut s = FixResidualsStream::new(src);
+            s.d = OrderStatistics::new(50);
+            records.iter().for_each(|a| s.push(a).unwrap());
+            let got = s.finish().unwrap();
+            let want = FixResiduals::of_smoothed(&records, src, None);
+            assert_eq!(got, want, "{src:?}");
+            assert_eq!((got.rms_m.to_bits(), got.cep50_m.to_bits(), got.cep95_m.to_bits()), (want.rms_m.to_bits(), want.cep50_m.to_bits(), want.cep95_m.to_bits()));
+        }
+        // No record: the same NaN CEPs and zero RMS as the kept-records path.
+        let (a, b) = (FixResidualsStream::new(AidSource::Gps).finish().unwrap(), FixResiduals::of_smoothed(&[], AidSource::Gps, None));
+        assert_eq!((a.rms_m.to_bits(), a.cep50_m.is_nan(), a.fixes), (b.rms_m.to_bits(), b.cep50_m.is_nan(), b.fixes));
+    }
+
+    /// Oracle: the whole list. A log alternating rows and gaps 10⁵ times lists the first and
+    /// last GapList::KEEP gaps exactly, counts every gap, and the omitted ones' count and length
+    /// are the whole list's minus the listed.
+    #[test]
+    fn the_gap_list_keeps_its_ends_and_counts_the_rest() {
+        let all: Vec<(f64, f64)> = (0..100_000).map(|k| (10.0 * k as f64, 10.0 * k as f64 + 6.0 + (k % 3) as f64)).collect();
+        let mut g = GapList::default();
+        all.iter().for_each(|&(a, b)| g.push(a, b));
+        let k = GapList::KEEP;
+        let listed: Vec<(f64, f64)> = g.listed().copied().collect();
+        assert_eq!(listed.len(), 2 * k);
+        assert_eq!(&listed[..k], &all[..k]);
+        assert_eq!(&listed[k..], &all[all.len() - k..]);
+        assert_eq!((g.count, g.omitted.0), (all.len() as u64, (all.len() - 2 * k) as u64));
+        let len = |v: &[(f64, f64)]| v.iter().map(|(a, b)| b - a).sum::<f64>();
+        assert!((g.total_s - len(&all)).abs() < 1e-6 && (g.omitted.1 - len(&all[k..all.len() - k])).abs() < 1e-6);
+        // Fewer gaps than KEEP: all listed, none omitted.
+        let mut g = GapList::default();
+        all[..10].iter().for_each(|&(a, b)| g.push(a, b));
+        assert_eq!((g.listed().count(), g.omitted.0), (10, 0));
+    }
+
+    /// Oracle: a stable sort of the logs' events concatenated in log order (what the run did
+    /// before the logs were streamed). Four logs with many equal times merge in that order.
+    #[test]
+    fn the_aid_merge_is_the_stable_sort_of_the_logs() {
+        let mut u = lcg(2);
+        let mut logs: Vec<Vec<AidEvent>> = Vec::new();
+        let srcs = [AidSource::Usbl, AidSource::Gps, AidSource::Range, AidSource::Heading];
+        for (i, src) in srcs.iter().enumerate() {
+            let mut t = -0.0f64;
+            let v = (0..500)
+                .map(|k| {
+                    // Times on a 0.5 s grid (many ties across logs), increasing within a log.
+                    t += 0.5 * (1.0 + (4.0 * u()).floor());
+                    (t, Event::Tick(t), *src, (i * 1000 + k) as u64)
+                })
+                .collect();
+            logs.push(v);
+        }
+        let mut want: Vec<AidEvent> = logs.concat();
+        want.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let streams: Vec<AidIter<'_>> = logs.iter().map(|v| Box::new(v.clone().into_iter().map(Ok)) as AidIter<'_>).collect();
+        let mut m = AidMerge::new(streams).unwrap();
+        let mut got = Vec::new();
+        while m.peek_time().is_finite() {
+            let t = m.peek_time();
+            let e = m.next().unwrap().unwrap();
+            assert_eq!(e.0, t);
+            got.push((e.0, e.2, e.3));
+        }
+        assert!(m.next().unwrap().is_none());
+        assert_eq!(got, want.iter().map(|e| (e.0, e.2, e.3)).collect::<Vec<_>>());
+    }
 
     /// The oracle: sort, then the element at n/2.
     fn sorted_median(xs: &[f64]) -> f64 {
