@@ -139,6 +139,41 @@ fn peak_memory_of_process_logs_does_not_grow_with_the_dvl_log() {
     assert!(rss[1] < rss[0] + 6 * 1024, "peak {} kB at 1e5 DVL rows, {} kB at 1e6", rss[0], rss[1]);
 }
 
+#[test]
+fn peak_memory_of_process_logs_smooth_does_not_grow_with_the_dvl_log() {
+    // `--smooth` over 6·10⁴ and 1.8·10⁵ DVL epochs: the smoother's epoch store spills past its
+    // 64 MiB budget in both (4.4 kB an epoch), and the smoothed track (200 bytes an epoch,
+    // 36 MB at 1.8·10⁵; with its track rows kept before it was streamed the longer run peaked
+    // 24 MB above the shorter) goes past 8 MiB to its own temporary file, walked in time order
+    // into track_smoothed.csv and track.geojson.
+    let dir = tempfile::tempdir().unwrap();
+    let mut rss = Vec::new();
+    for dvl_rows in [60_000usize, 180_000] {
+        let d = dir.path().join(format!("smooth{dvl_rows}"));
+        write_dvl_heavy_logs(&d, 100_000, dvl_rows);
+        let out = d.join("out");
+        let (kb, code) = peak_rss_kb(&["process", "logs", d.join("config.toml").to_str().unwrap(), "--smooth", "--out", out.to_str().unwrap()], &d.join("stdout"));
+        assert!(code == 0 || code == 3, "{dvl_rows} DVL rows: exit {code}");
+        let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+        let epochs = s["smoothed"]["epochs"].as_u64().unwrap() as usize;
+        assert!(epochs + 10 > dvl_rows, "{epochs} smoothed epochs for {dvl_rows} DVL rows");
+        // Every smoothed epoch is a row of track_smoothed.csv, in time order.
+        let text = std::fs::read_to_string(out.join("track_smoothed.csv")).unwrap();
+        let t: Vec<f64> = text.lines().skip(1).map(|l| l.split(',').next().unwrap().parse().unwrap()).collect();
+        assert_eq!(t.len(), epochs, "track_smoothed.csv rows");
+        assert!(t.windows(2).all(|w| w[0] < w[1]), "track_smoothed.csv out of time order");
+        // …and a position of track.geojson's second line.
+        let g: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("track.geojson")).unwrap()).unwrap();
+        let lines = g["features"].as_array().unwrap();
+        assert_eq!(lines.len(), 2);
+        assert_eq!(lines[1]["geometry"]["coordinates"].as_array().unwrap().len(), epochs);
+        rss.push(kb);
+        std::fs::remove_dir_all(&d).unwrap();
+    }
+    assert!(rss[1] < 160 * 1024, "1.8e5 smoothed epochs: peak {} kB", rss[1]);
+    assert!(rss[1] < rss[0] + 6 * 1024, "--smooth: peak {} kB at 6e4 DVL rows, {} kB at 1.8e5", rss[0], rss[1]);
+}
+
 /// The logs of [`write_logs`] (10⁵ IMU rows, 1000 s) with a USBL log of `fixes` fixes at the
 /// start position (σ 1 m) evenly over 10 … 1000 s, and the configuration naming it.
 fn write_fix_heavy_logs(dir: &Path, fixes: usize) {

@@ -29,7 +29,7 @@ pub mod track;
 
 pub use config::{EarthChoice, FilterOptions, FilterSpec, GateOptions, Initial, NavConfig};
 pub use model::{Corrections, Jacobians};
-pub use smoothing::{SmoothedEpoch, SmoothingConfig, SmoothingStats};
+pub use smoothing::{SmoothedEpoch, SmoothedTrack, SmoothingConfig, SmoothingStats};
 pub use track::{TrackRow, TRACK_COLUMNS};
 pub use navigator::{
     Aid, AidCounts, BeamsEvent, DepthEvent, DvlEvent, Event, FixEvent, HeadingEvent, ImuEvent, Linearisation, NavError, Navigator, RangeEvent, SensorErrors, Solution, Start,

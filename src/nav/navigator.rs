@@ -90,7 +90,7 @@ use crate::math::discretize::Discretisation;
 use crate::ins::strapdown::Strapdown;
 use nalgebra::{DMatrix, Matrix2, Matrix3, SMatrix, SVector, Vector2, Vector3};
 use super::layout::{misalignment_h, BlockModel, CalibrationEstimate, StateLayout};
-use super::smoothing::{EpochStore, SmoothedEpoch, SmoothingConfig, SmoothingStats};
+use super::smoothing::{EpochStore, SmoothedEpoch, SmoothedTrack, SmoothingConfig, SmoothingStats};
 use std::collections::VecDeque;
 
 /// Times closer than this are the same instant, s.
@@ -1597,10 +1597,10 @@ impl<E: EarthModel + Copy, const N: usize> Core<E, N> {
         self.smoother = Some(st);
     }
 
-    fn smooth(&mut self) -> crate::error::Result<(Vec<SmoothedEpoch>, SmoothingStats)> {
+    fn smooth(&mut self, out_bytes: usize) -> crate::error::Result<(SmoothedTrack, SmoothingStats)> {
         let earth = self.earth;
         let st = self.smoother.as_mut().ok_or_else(|| crate::error::Error::invalid("smoothing", "smoothing was not enabled before the run"))?;
-        let out = st.smooth(|nav| (earth.meridian_radius(nav.lat) + nav.h, (earth.transverse_radius(nav.lat) + nav.h) * nav.lat.cos()))?;
+        let out = st.smooth(|nav| (earth.meridian_radius(nav.lat) + nav.h, (earth.transverse_radius(nav.lat) + nav.h) * nav.lat.cos()), out_bytes)?;
         let stats = SmoothingStats { epochs: out.len(), spilled: st.spilled(), peak_in_memory: st.peak_in_memory(), record_bytes: st.record_len() * 8 };
         Ok((out, stats))
     }
@@ -1857,8 +1857,16 @@ impl Navigator {
     /// what the store held. An error if smoothing was not enabled or the store's temporary
     /// file failed. The store is consumed: smoothing again gives only epochs since.
     pub fn smooth(&mut self) -> crate::error::Result<(Vec<SmoothedEpoch>, SmoothingStats)> {
+        let (mut track, st) = self.smooth_track(usize::MAX)?;
+        Ok((track.to_vec()?, st))
+    }
+
+    /// [`Navigator::smooth`] with the smoothed epochs held in memory up to `out_bytes`
+    /// ([`crate::nav::smoothing::DEFAULT_TRACK_BYTES`] for a bounded run), the rest in a
+    /// temporary file: [`SmoothedTrack::for_each`] walks them in time order.
+    pub fn smooth_track(&mut self, out_bytes: usize) -> crate::error::Result<(SmoothedTrack, SmoothingStats)> {
         let cfg = self.smoothing;
-        let r = with_core!(&mut self.inner, c => c.smooth(), _a => Err(crate::error::Error::invalid("smoothing", "the navigation has not started (alignment in progress)")));
+        let r = with_core!(&mut self.inner, c => c.smooth(out_bytes), _a => Err(crate::error::Error::invalid("smoothing", "the navigation has not started (alignment in progress)")));
         if let Some(cfg) = cfg {
             with_core!(&mut self.inner, c => c.enable_smoothing(cfg), _a => {});
         }

@@ -29,8 +29,14 @@
 //! anonymous temporary file (the `tempfile` crate: removed when the store is dropped, also
 //! on a crash) and the backward pass reads them back last first, one record at a time. Peak
 //! memory is then the in-memory budget plus one record, plus the smoothed output
-//! ([`SmoothedEpoch`], 18 f64 per epoch). For a 24 h mission with 1 Hz aiding (86 400
-//! epochs, 16 states) the records take 545 MB, on disk past the budget; the output 12.4 MB.
+//! ([`SmoothedEpoch`], 25 f64 per epoch). For a 24 h mission with 1 Hz aiding (86 400
+//! epochs, 16 states) the records take 545 MB, on disk past the budget; the output 17.3 MB.
+//! The output is a [`SmoothedTrack`]: [`super::Navigator::smooth`] gathers it into memory;
+//! [`super::Navigator::smooth_track`] keeps it in memory up to its own budget
+//! ([`DEFAULT_TRACK_BYTES`] for `process logs --smooth`) and the rest, the later epochs the
+//! backward pass produced first, in a second temporary file that
+//! [`SmoothedTrack::for_each`] reads back in time order — so a run's memory does not grow
+//! with its length (tests/stream_logs.rs, `--smooth` over 6·10⁴ and 1.8·10⁵ epochs).
 //! The default budget is 64 MiB ([`DEFAULT_MEMORY_BYTES`]; it was 256 MiB, with which one
 //! `simulate scenarios/long-transit.toml --runs 1 --smooth` peaked at 299 MB): the spilled
 //! records cost a sequential write and read of the file, small against the filter's own
@@ -303,15 +309,16 @@ impl<const N: usize> EpochStore<N> {
         Ok(Record::read(&self.buf))
     }
 
-    /// The backward pass over every stored epoch; the smoothed epochs in time order.
-    pub(crate) fn smooth(&mut self, pos_scale: impl Fn(&NavState) -> (f64, f64)) -> crate::error::Result<Vec<SmoothedEpoch>> {
+    /// The backward pass over every stored epoch; the smoothed epochs in time order, held in
+    /// memory up to `out_bytes`, beyond that in a temporary file ([`SmoothedTrack`]).
+    pub(crate) fn smooth(&mut self, pos_scale: impl Fn(&NavState) -> (f64, f64), out_bytes: usize) -> crate::error::Result<SmoothedTrack> {
         let io = |action, e| crate::error::Error::io(action, std::env::temp_dir(), e);
         if let Some(e) = self.failed.take() {
             return Err(io("write the smoother's temporary file in", e));
         }
         self.close().map_err(|e| io("write the smoother's temporary file in", e))?;
         let total = self.len();
-        let mut out = Vec::with_capacity(total);
+        let mut out = SmoothedTrack::new(out_bytes);
         let mut next: Option<(Record<N>, Smoothed<N>)> = None;
         for k in (0..total).rev() {
             let rec = if k >= self.spilled {
@@ -323,12 +330,162 @@ impl<const N: usize> EpochStore<N> {
                 None => Smoothed::last(&rec.rts),
                 Some((nr, ns)) => rts::step(&rec.rts, &nr.rts, ns)?.0,
             };
-            out.push(smoothed_epoch(&rec, &s, &pos_scale));
+            out.push_earlier(smoothed_epoch(&rec, &s, &pos_scale)).map_err(|e| io("write the smoother's temporary file in", e))?;
             next = Some((rec, s));
         }
-        out.reverse();
         Ok(out)
     }
+}
+
+/// The smoothed epochs of a run ([`super::Navigator::smooth_track`]), produced last first by
+/// the backward pass: held in memory up to a budget of bytes, the rest (the later epochs,
+/// produced first) in an anonymous temporary file of fixed-size records, 25 f64 an epoch
+/// ([`SmoothedEpoch::LEN`]), removed when the track is dropped. [`SmoothedTrack::for_each`]
+/// walks them in time order, the file read back in blocks: memory stays within the budget
+/// whatever the run's length (module docs, "Memory").
+#[derive(Debug)]
+pub struct SmoothedTrack {
+    /// The earliest epochs, last first (the order the backward pass produced them).
+    head: Vec<SmoothedEpoch>,
+    /// Epochs in the file, last first.
+    file: Option<std::fs::File>,
+    in_file: usize,
+    cap: usize,
+}
+
+impl SmoothedEpoch {
+    /// f64 values of one epoch in [`SmoothedTrack`]'s file.
+    const LEN: usize = 25;
+
+    fn write(&self, out: &mut Vec<u8>) {
+        let n = &self.nav;
+        let head = [self.t, n.lat, n.lon, n.h];
+        let tail = [self.sigma_north, self.sigma_east, self.sigma_velocity[0], self.sigma_velocity[1], self.sigma_heading];
+        for v in head.iter().chain(n.vel.as_slice()).chain(n.c_bn.as_slice()).chain(&tail).chain(self.p_pos.as_slice()) {
+            out.extend_from_slice(&v.to_le_bytes());
+        }
+    }
+
+    fn read(b: &[u8]) -> SmoothedEpoch {
+        let v: Vec<f64> = b.chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes"))).collect();
+        SmoothedEpoch {
+            t: v[0],
+            nav: NavState { lat: v[1], lon: v[2], h: v[3], vel: Vector3::new(v[4], v[5], v[6]), c_bn: Matrix3::from_column_slice(&v[7..16]) },
+            sigma_north: v[16],
+            sigma_east: v[17],
+            sigma_velocity: [v[18], v[19]],
+            sigma_heading: v[20],
+            p_pos: nalgebra::Matrix2::from_column_slice(&v[21..25]),
+        }
+    }
+}
+
+/// The default in-memory budget of a [`SmoothedTrack`], bytes (8 MiB: about 42 000 epochs,
+/// 11.6 h at 1 Hz).
+pub const DEFAULT_TRACK_BYTES: usize = 8 << 20;
+
+impl SmoothedTrack {
+    fn new(bytes: usize) -> SmoothedTrack {
+        let cap = (bytes / std::mem::size_of::<SmoothedEpoch>()).max(1);
+        SmoothedTrack { head: Vec::new(), file: None, in_file: 0, cap }
+    }
+
+    /// The epoch before every one pushed so far.
+    fn push_earlier(&mut self, e: SmoothedEpoch) -> std::io::Result<()> {
+        if self.head.len() >= self.cap {
+            if self.file.is_none() {
+                self.file = Some(tempfile::tempfile()?);
+            }
+            let f = self.file.as_mut().expect("created above");
+            let mut w = std::io::BufWriter::with_capacity(1 << 16, f);
+            let mut b = Vec::with_capacity(SmoothedEpoch::LEN * 8);
+            for e in self.head.drain(..) {
+                b.clear();
+                e.write(&mut b);
+                w.write_all(&b)?;
+            }
+            w.flush()?;
+            self.in_file += self.cap;
+        }
+        self.head.push(e);
+        Ok(())
+    }
+
+    /// Epochs in the track.
+    pub fn len(&self) -> usize {
+        self.head.len() + self.in_file
+    }
+
+    /// True when the track has no epoch.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Epochs that went through the temporary file.
+    pub fn spilled(&self) -> usize {
+        self.in_file
+    }
+
+    /// Call `f` on every epoch in time order (the file read back in blocks of 4096 epochs);
+    /// stops at `f`'s first error. An error reading the temporary file is an I/O error.
+    pub fn for_each<E: From<crate::error::Error>>(&mut self, mut f: impl FnMut(&SmoothedEpoch) -> Result<(), E>) -> Result<(), E> {
+        for e in self.head.iter().rev() {
+            f(e)?;
+        }
+        let Some(file) = self.file.as_mut() else { return Ok(()) };
+        let io = |e| crate::error::Error::io("read the smoother's temporary file in", std::env::temp_dir(), e);
+        let rb = SmoothedEpoch::LEN * 8;
+        let mut buf = Vec::new();
+        let mut hi = self.in_file;
+        while hi > 0 {
+            let lo = hi.saturating_sub(4096);
+            buf.resize((hi - lo) * rb, 0);
+            file.seek(SeekFrom::Start((lo * rb) as u64)).map_err(io)?;
+            file.read_exact(&mut buf).map_err(io)?;
+            for rec in buf.chunks_exact(rb).rev() {
+                f(&SmoothedEpoch::read(rec))?;
+            }
+            hi = lo;
+        }
+        Ok(())
+    }
+
+    /// Every epoch in time order, in memory.
+    pub fn to_vec(&mut self) -> crate::error::Result<Vec<SmoothedEpoch>> {
+        let mut v = Vec::with_capacity(self.len());
+        self.for_each(|e| {
+            v.push(*e);
+            Ok::<(), crate::error::Error>(())
+        })?;
+        Ok(v)
+    }
+}
+
+/// Each aiding record's residual against the smoothed track ([`aid_residual`], the same
+/// epoch matched), found in one walk over `track` in time order: `records` give
+/// (t_state, event) and need not be sorted. The result is in `records`' order.
+pub fn aid_residuals_walk(
+    earth: &dyn crate::earth::EarthModel,
+    track: &mut SmoothedTrack,
+    records: &[(f64, Option<crate::nav::Event>)],
+) -> crate::error::Result<Vec<Option<[f64; 2]>>> {
+    let mut order: Vec<usize> = (0..records.len()).collect();
+    order.sort_by(|&a, &b| records[a].0.total_cmp(&records[b].0));
+    let mut out = vec![None; records.len()];
+    let mut j = 0;
+    track.for_each(|e| {
+        // Record j's epoch is the first with t ≥ t_state − 1 µs (aid_residual's partition
+        // point): this one, once it is reached.
+        while j < order.len() && e.t >= records[order[j]].0 - 1e-6 {
+            let (t_state, ev) = &records[order[j]];
+            if let Some(ev) = ev {
+                out[order[j]] = aid_residual(earth, std::slice::from_ref(e), *t_state, ev);
+            }
+            j += 1;
+        }
+        Ok::<(), crate::error::Error>(())
+    })?;
+    Ok(out)
 }
 
 /// The nominal of `rec` corrected by the smoothed error (module docs), with its σ.
@@ -412,10 +569,31 @@ mod tests {
                     st.updated(&SVector::<f64, N>::from_fn(|i, _| 1e-7 * (i as f64 - 6.0)), nav, p * 0.5);
                 }
             }
-            let out = st.smooth(|_| (6.4e6, 6.4e6)).unwrap();
+            let out = st.smooth(|_| (6.4e6, 6.4e6), usize::MAX).unwrap().to_vec().unwrap();
             (out, st.spilled(), st.peak_in_memory())
         };
         let (a, spilled_a, _) = run(usize::MAX);
+        // The smoothed track through its own file: the same epochs, bit for bit, in order.
+        for out_bytes in [1, 7 * std::mem::size_of::<SmoothedEpoch>(), 50 * std::mem::size_of::<SmoothedEpoch>()] {
+            let mut st = EpochStore::<N>::new(SmoothingConfig { memory_bytes: 4 * EpochStore::<N>::record_bytes() });
+            for k in 0..50 {
+                let (t, nav, phi, p) = record(k);
+                st.begin(t, nav, phi, p);
+            }
+            let mut track = st.smooth(|_| (6.4e6, 6.4e6), out_bytes).unwrap();
+            assert_eq!(track.len(), 50);
+            let cap = (out_bytes / std::mem::size_of::<SmoothedEpoch>()).max(1);
+            assert_eq!(track.spilled(), (50 - 1) / cap * cap, "{out_bytes}");
+            let mut no_file = EpochStore::<N>::new(SmoothingConfig { memory_bytes: usize::MAX });
+            for k in 0..50 {
+                let (t, nav, phi, p) = record(k);
+                no_file.begin(t, nav, phi, p);
+            }
+            let expected = no_file.smooth(|_| (6.4e6, 6.4e6), usize::MAX).unwrap().to_vec().unwrap();
+            assert_eq!(track.to_vec().unwrap(), expected, "{out_bytes}");
+            // Walked twice: the file is read again from its end.
+            assert_eq!(track.to_vec().unwrap(), expected, "{out_bytes}");
+        }
         let rb = EpochStore::<N>::record_bytes();
         let (b, spilled_b, peak_b) = run(4 * rb);
         assert_eq!(spilled_a, 0);
@@ -423,5 +601,42 @@ mod tests {
         assert_eq!(a, b);
         assert_eq!(a.len(), 50);
         assert!(a.windows(2).all(|w| w[0].t < w[1].t));
+    }
+
+    /// The one-walk residuals over a spilled track equal aid_residual on the whole slice,
+    /// record by record, for records out of time order, between epochs, past the last one and
+    /// of events without a residual.
+    #[test]
+    fn residuals_in_one_walk_equal_the_lookup_per_record() {
+        use crate::earth::SphericalEarth;
+        use crate::nav::{Event, HeadingEvent, RangeEvent};
+        let mut st = EpochStore::<N>::new(SmoothingConfig { memory_bytes: usize::MAX });
+        for k in 0..50 {
+            let (t, nav, phi, p) = record(k);
+            st.begin(t, nav, phi, p);
+        }
+        let mut track = st.smooth(|_| (6.4e6, 6.4e6), 3 * std::mem::size_of::<SmoothedEpoch>()).unwrap();
+        assert!(track.spilled() > 0);
+        let all = track.to_vec().unwrap();
+        let beacon = crate::aiding::range::Beacon { lat: 0.1, lon: 0.2, depth: 100.0 };
+        let range = |t| Some(Event::Range(RangeEvent { t, beacon, range: 90.0, sigma: 1.0, lever_arm: Vector3::zeros() }));
+        let heading = |t| Some(Event::Heading(HeadingEvent { t, heading: 0.3, sigma: 0.01 }));
+        let records = vec![
+            (30.0, range(30.0)),
+            (2.0, heading(2.0)),
+            (2.0 + 5e-7, range(2.0)),
+            (2.5, range(2.5)),
+            (49.0, heading(49.0)),
+            (60.0, range(60.0)),
+            (10.0, Some(Event::Tick(10.0))),
+            (11.0, None),
+            (0.0, heading(0.0)),
+            (30.0, heading(30.0)),
+        ];
+        let earth = SphericalEarth::SEED;
+        let walked = aid_residuals_walk(&earth, &mut track, &records).unwrap();
+        let each: Vec<_> = records.iter().map(|(t, ev)| ev.and_then(|ev| aid_residual(&earth, &all, *t, &ev))).collect();
+        assert_eq!(format!("{walked:?}"), format!("{each:?}"));
+        assert_eq!(walked.iter().filter(|r| r.is_some()).count(), 6, "{walked:?}");
     }
 }

@@ -135,19 +135,29 @@ impl TrackSink {
         }
     }
 
-    /// The kept track, or the spill with its files finished (`smoothed`: the GeoJSON's second
-    /// line; `more`: other files written into the spill folder).
-    fn finish(self, smoothed: Option<&[TrackRow]>, more: &[&str]) -> Result<(Option<Vec<TrackRow>>, Option<Spill>)> {
+    /// Spilled: begin track.geojson's next line (the smoothed track's); kept: nothing.
+    fn next_geo_line(&mut self) -> Result<()> {
+        match self {
+            TrackSink::Memory(_) => Ok(()),
+            TrackSink::Spill { geo, .. } => geo.next_line(),
+        }
+    }
+
+    /// Spilled: a position of track.geojson's present line; kept: nothing.
+    fn geo_position(&mut self, lon_deg: f64, lat_deg: f64) -> Result<()> {
+        match self {
+            TrackSink::Memory(_) => Ok(()),
+            TrackSink::Spill { geo, .. } => geo.position(lon_deg, lat_deg),
+        }
+    }
+
+    /// The kept track, or the spill with its files finished (`more`: other files written
+    /// into the spill folder).
+    fn finish(self, more: &[&str]) -> Result<(Option<Vec<TrackRow>>, Option<Spill>)> {
         match self {
             TrackSink::Memory(v) => Ok((Some(v), None)),
-            TrackSink::Spill { dir, csv, mut geo, .. } => {
+            TrackSink::Spill { dir, csv, geo, .. } => {
                 csv.finish()?;
-                if let Some(rows) = smoothed {
-                    geo.next_line()?;
-                    for r in rows {
-                        geo.position(r.lon_deg, r.lat_deg)?;
-                    }
-                }
                 geo.finish()?;
                 let files = ["track.csv", "track.geojson"].iter().chain(more).map(|f| f.to_string()).collect();
                 Ok((None, Some(Spill { dir, files })))
@@ -393,31 +403,58 @@ pub(crate) fn logs(config: &Path, smooth: bool, spill: bool) -> Result<ProcessRu
         return Err(e);
     }
     // With smoothing: the smoothed track, and each fix's, range's and heading's residual
-    // against it (crate::nav::smoothing::aid_residual), beside the forward innovation.
+    // against it (crate::nav::smoothing::aid_residual), beside the forward innovation. Spilled:
+    // the smoothed epochs stay in the smoother's temporary file past a budget
+    // (crate::nav::SmoothedTrack) and are walked in time order into track_smoothed.csv and
+    // the GeoJSON's second line; kept (the library's outcome) as a table.
+    let title = format!("{} — SINS/DVL", config.file_name().map(|s| s.to_string_lossy()).unwrap_or_default());
+    let mut figure = (title, vec![("SINS/DVL closed loop", fig.finish())]);
+    let mut more_files: Vec<&str> = if fixes_written { vec!["fixes.csv"] } else { vec![] };
     let (smoothed, smoothed_residuals) = if smooth {
-        let (sm, st) = run.navigator.smooth()?;
+        let budget = if sink.dir().is_some() { crate::nav::smoothing::DEFAULT_TRACK_BYTES } else { usize::MAX };
+        let (mut sm, st) = run.navigator.smooth_track(budget)?;
         let earth = run.navigator.config().earth.model();
-        let residuals: Vec<Option<[f64; 2]>> =
-            run.aid_records.iter().map(|a| a.event.and_then(|ev| crate::nav::smoothing::aid_residual(earth.as_ref(), &sm, a.t_state, &ev))).collect();
-        let rows: Vec<TrackRow> = sm.iter().map(|e| e.track_row(&frame)).collect();
-        (Some((rows, st)), Some(residuals))
+        let at: Vec<(f64, Option<crate::nav::Event>)> = run.aid_records.iter().map(|a| (a.t_state, a.event)).collect();
+        let residuals = crate::nav::smoothing::aid_residuals_walk(earth.as_ref(), &mut sm, &at)?;
+        let mut thin = Thinned::new(MAX_DRAWN_POINTS);
+        let mut kept = Vec::new();
+        let mut csv = match sink.dir() {
+            Some(dir) => Some(TrackWriter::create(&dir.join("track_smoothed.csv"), &[], false)?),
+            None => None,
+        };
+        sink.next_geo_line()?;
+        sm.for_each(|e| {
+            let r = e.track_row(&frame);
+            thin.push((r.east_m, r.north_m));
+            match &mut csv {
+                Some(w) => {
+                    w.write(&r)?;
+                    sink.geo_position(r.lon_deg, r.lat_deg)
+                }
+                None => {
+                    kept.push(r);
+                    Ok(())
+                }
+            }
+        })?;
+        figure.1.push(("RTS smoothed", thin.finish()));
+        if let Some(w) = csv {
+            w.finish()?;
+            more_files.push("track_smoothed.csv");
+        }
+        (Some((kept, sm.len(), st)), Some(residuals))
     } else {
         (None, None)
     };
     let nav = &run.navigator;
     let sol = nav.solution().expect("aligned");
     let counts = nav.counts();
-    let title = format!("{} — SINS/DVL", config.file_name().map(|s| s.to_string_lossy()).unwrap_or_default());
-    let mut figure = (title, vec![("SINS/DVL closed loop", fig.finish())]);
-    if let Some((rows, _)) = &smoothed {
-        figure.1.push(("RTS smoothed", Thinned::of(rows.iter().map(|r| (r.east_m, r.north_m)), MAX_DRAWN_POINTS, |_| false)));
-    }
     // The track's outputs: spilled (track.csv and track.geojson written), or in memory.
-    let (track, spill) = sink.finish(smoothed.as_ref().map(|(rows, _)| rows.as_slice()), if fixes_written { &["fixes.csv"] } else { &[] })?;
+    let (track, spill) = sink.finish(&more_files)?;
     let geo = match &track {
         Some(track) => {
             let mut geo_lines = vec![(geo_props, coords(track))];
-            if let Some((rows, _)) = &smoothed {
+            if let Some((rows, _, _)) = &smoothed {
                 geo_lines.push((smooth_props, coords(rows)));
             }
             Some(geojson(&geo_lines))
@@ -572,11 +609,13 @@ pub(crate) fn logs(config: &Path, smooth: bool, spill: bool) -> Result<ProcessRu
     if !run.aid_records.is_empty() {
         tables.push(aid_table(&run.aid_records, smoothed_residuals.as_deref()));
     }
-    if let Some((rows, st)) = smoothed {
-        summary["smoothed"] = json!({"file": "track_smoothed.csv", "epochs": rows.len(), "store": st});
-        let mut t = track_table(&rows, &[]);
-        t.name = "track_smoothed".into();
-        tables.push(t);
+    if let Some((rows, epochs, st)) = smoothed {
+        summary["smoothed"] = json!({"file": "track_smoothed.csv", "epochs": epochs, "store": st});
+        if spill.is_none() {
+            let mut t = track_table(&rows, &[]);
+            t.name = "track_smoothed".into();
+            tables.push(t);
+        }
     }
     let outcome = Outcome { summary, tables, files: geo.map(|g| ("track.geojson".into(), g)).into_iter().collect() };
     let gate_probability = nav.config().filter.gate.probability;
