@@ -141,16 +141,19 @@ fn peak_memory_of_process_logs_does_not_grow_with_the_dvl_log() {
 
 #[test]
 fn peak_memory_of_process_logs_smooth_does_not_grow_with_the_dvl_log() {
-    // `--smooth` over 6·10⁴ and 1.8·10⁵ DVL epochs: the smoother's epoch store spills past its
-    // 64 MiB budget in both (4.4 kB an epoch), and the smoothed track (200 bytes an epoch,
-    // 36 MB at 1.8·10⁵; with its track rows kept before it was streamed the longer run peaked
-    // 24 MB above the shorter) goes past 8 MiB to its own temporary file, walked in time order
-    // into track_smoothed.csv and track.geojson.
+    // `--smooth` over 6·10⁴ and 1.8·10⁵ DVL epochs with 2·10⁴ and 6·10⁴ USBL fixes: the
+    // smoother's epoch store spills past its 64 MiB budget in both (4.4 kB an epoch); the
+    // smoothed track (200 bytes an epoch) goes past 8 MiB to its own temporary file, walked in
+    // time order into track_smoothed.csv and track.geojson; the fix records (≈ 230 bytes each)
+    // wait in a temporary file for their smoothed residuals. Before the track and the records
+    // were streamed a run with 1.2·10⁵ more epochs and 2·10⁴ more fixes peaked 31 MB higher
+    // (docs/postprocessing.md, "Memory of the smoother").
     let dir = tempfile::tempdir().unwrap();
     let mut rss = Vec::new();
     for dvl_rows in [60_000usize, 180_000] {
         let d = dir.path().join(format!("smooth{dvl_rows}"));
         write_dvl_heavy_logs(&d, 100_000, dvl_rows);
+        add_usbl_log(&d, dvl_rows / 3);
         let out = d.join("out");
         let (kb, code) = peak_rss_kb(&["process", "logs", d.join("config.toml").to_str().unwrap(), "--smooth", "--out", out.to_str().unwrap()], &d.join("stdout"));
         assert!(code == 0 || code == 3, "{dvl_rows} DVL rows: exit {code}");
@@ -161,12 +164,29 @@ fn peak_memory_of_process_logs_smooth_does_not_grow_with_the_dvl_log() {
         let text = std::fs::read_to_string(out.join("track_smoothed.csv")).unwrap();
         let t: Vec<f64> = text.lines().skip(1).map(|l| l.split(',').next().unwrap().parse().unwrap()).collect();
         assert_eq!(t.len(), epochs, "track_smoothed.csv rows");
-        assert!(t.windows(2).all(|w| w[0] < w[1]), "track_smoothed.csv out of time order");
+        assert!(t.windows(2).all(|w| w[0] <= w[1]), "track_smoothed.csv out of time order (to the ms it prints)");
         // …and a position of track.geojson's second line.
         let g: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("track.geojson")).unwrap()).unwrap();
         let lines = g["features"].as_array().unwrap();
         assert_eq!(lines.len(), 2);
         assert_eq!(lines[1]["geometry"]["coordinates"].as_array().unwrap().len(), epochs);
+        // Every fix is a row of fixes.csv with its smoothed residual, and the smoothed metrics
+        // count them.
+        let fixes = std::fs::read_to_string(out.join("fixes.csv")).unwrap();
+        assert_eq!(fixes.lines().count(), dvl_rows / 3 + 1, "fixes.csv rows");
+        assert!(fixes.lines().skip(1).all(|l| !l.ends_with(",,")), "a fix without its smoothed residual");
+        // The summary's smoothed RMS is the file's residuals' (printed to the mm).
+        let d2: Vec<f64> = fixes
+            .lines()
+            .skip(1)
+            .map(|l| {
+                let c: Vec<f64> = l.split(',').skip(8).map(|x| x.parse().unwrap()).collect();
+                c[0] * c[0] + c[1] * c[1]
+            })
+            .collect();
+        let rms = (d2.iter().sum::<f64>() / d2.len() as f64).sqrt();
+        let summary_rms = s["fixes"]["usbl"]["smoothed_rms_m"].as_f64().unwrap();
+        assert!((rms - summary_rms).abs() < 2e-3, "smoothed RMS {summary_rms} m in summary.json, {rms} m from fixes.csv");
         rss.push(kb);
         std::fs::remove_dir_all(&d).unwrap();
     }
@@ -178,6 +198,12 @@ fn peak_memory_of_process_logs_smooth_does_not_grow_with_the_dvl_log() {
 /// start position (σ 1 m) evenly over 10 … 1000 s, and the configuration naming it.
 fn write_fix_heavy_logs(dir: &Path, fixes: usize) {
     write_logs(dir, 100_000);
+    add_usbl_log(dir, fixes);
+}
+
+/// A USBL log of `fixes` fixes at the start position (σ 1 m) evenly over 10 … 1000 s beside
+/// the logs in `dir`, and their configuration naming it.
+fn add_usbl_log(dir: &Path, fixes: usize) {
     let mut f = std::io::BufWriter::new(std::fs::File::create(dir.join("usbl.csv")).unwrap());
     writeln!(f, "# angle_unit = deg\n# length_unit = m\ntime_s,lat,lon,sigma_north,sigma_east").unwrap();
     let dt = 990.0 / fixes as f64;

@@ -718,6 +718,140 @@ pub struct AidRecord {
     pub event: Option<crate::nav::Event>,
 }
 
+/// Fix, range and heading records kept outside memory while a run goes on
+/// (`process logs --smooth`: their smoothed residuals are known only after the run): each
+/// record as [`AidRecordFile::LEN`] f64 bit patterns (152 bytes) appended to an anonymous
+/// temporary file, removed when dropped; [`AidRecordFile::reader`] gives them back in the
+/// order written, bit for bit (the status names interned in memory: a handful).
+#[derive(Debug)]
+pub struct AidRecordFile {
+    w: std::io::BufWriter<std::fs::File>,
+    n: usize,
+    statuses: Vec<&'static str>,
+    /// Whether the records' `t_state` never decreased.
+    in_state_order: bool,
+    last_t_state: f64,
+}
+
+impl AidRecordFile {
+    /// f64 slots a record.
+    pub const LEN: usize = 19;
+
+    /// An empty file.
+    pub fn new() -> std::io::Result<AidRecordFile> {
+        Ok(AidRecordFile { w: std::io::BufWriter::with_capacity(1 << 16, tempfile::tempfile()?), n: 0, statuses: Vec::new(), in_state_order: true, last_t_state: f64::NEG_INFINITY })
+    }
+
+    /// Append a record.
+    pub fn push(&mut self, a: &AidRecord) -> std::io::Result<()> {
+        use std::io::Write;
+        let status = match self.statuses.iter().position(|s| *s == a.status) {
+            Some(k) => k,
+            None => {
+                self.statuses.push(a.status);
+                self.statuses.len() - 1
+            }
+        };
+        let bits = |u: u64| f64::from_bits(u);
+        let mut v = [0.0f64; Self::LEN];
+        v[0] = bits(a.source as u64);
+        v[1] = bits(a.line);
+        v[2] = a.t;
+        v[3] = bits(status as u64);
+        v[4] = a.nis;
+        v[5] = a.innovation[0];
+        v[6] = a.innovation[1];
+        v[7] = a.t_state;
+        match a.event {
+            Some(Event::Fix(f)) => {
+                v[8] = bits(1);
+                v[9..19].copy_from_slice(&[f.t, f.lat, f.lon, f.covariance[(0, 0)], f.covariance[(1, 0)], f.covariance[(0, 1)], f.covariance[(1, 1)], f.lever_arm.x, f.lever_arm.y, f.lever_arm.z]);
+            }
+            Some(Event::Range(r)) => {
+                v[8] = bits(2);
+                v[9..18].copy_from_slice(&[r.t, r.beacon.lat, r.beacon.lon, r.beacon.depth, r.range, r.sigma, r.lever_arm.x, r.lever_arm.y, r.lever_arm.z]);
+            }
+            Some(Event::Heading(h)) => {
+                v[8] = bits(3);
+                v[9..12].copy_from_slice(&[h.t, h.heading, h.sigma]);
+            }
+            // A fix log's record holds no other event (run_logs).
+            Some(_) | None => v[8] = bits(0),
+        }
+        for x in v {
+            self.w.write_all(&x.to_bits().to_le_bytes())?;
+        }
+        self.in_state_order &= a.t_state >= self.last_t_state;
+        self.last_t_state = a.t_state;
+        self.n += 1;
+        Ok(())
+    }
+
+    /// Records written.
+    pub fn len(&self) -> usize {
+        self.n
+    }
+
+    /// True when no record was written.
+    pub fn is_empty(&self) -> bool {
+        self.n == 0
+    }
+
+    /// Whether the records came in order of `t_state` (each not before the previous).
+    pub fn in_state_order(&self) -> bool {
+        self.in_state_order
+    }
+
+    /// The records from the first, in the order written.
+    pub fn reader(self) -> std::io::Result<AidRecordReader> {
+        use std::io::Seek;
+        let mut f = self.w.into_inner().map_err(|e| e.into_error())?;
+        f.rewind()?;
+        Ok(AidRecordReader { r: std::io::BufReader::with_capacity(1 << 16, f), left: self.n, statuses: self.statuses })
+    }
+}
+
+/// The records of an [`AidRecordFile`], read back in order.
+#[derive(Debug)]
+pub struct AidRecordReader {
+    r: std::io::BufReader<std::fs::File>,
+    left: usize,
+    statuses: Vec<&'static str>,
+}
+
+impl AidRecordReader {
+    /// The next record, None after the last.
+    pub fn next_record(&mut self) -> std::io::Result<Option<AidRecord>> {
+        use std::io::Read;
+        if self.left == 0 {
+            return Ok(None);
+        }
+        let mut b = [0u8; AidRecordFile::LEN * 8];
+        self.r.read_exact(&mut b)?;
+        self.left -= 1;
+        let v: Vec<f64> = b.chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes"))).collect();
+        let u = |x: f64| x.to_bits();
+        let source = [AidSource::Usbl, AidSource::Gps, AidSource::Range, AidSource::Heading][u(v[0]) as usize];
+        let v3 = |a: usize| Vector3::new(v[a], v[a + 1], v[a + 2]);
+        let event = match u(v[8]) {
+            1 => Some(Event::Fix(FixEvent { t: v[9], lat: v[10], lon: v[11], covariance: nalgebra::Matrix2::new(v[12], v[14], v[13], v[15]), lever_arm: v3(16) })),
+            2 => Some(Event::Range(RangeEvent { t: v[9], beacon: Beacon { lat: v[10], lon: v[11], depth: v[12] }, range: v[13], sigma: v[14], lever_arm: v3(15) })),
+            3 => Some(Event::Heading(HeadingEvent { t: v[9], heading: v[10], sigma: v[11] })),
+            _ => None,
+        };
+        Ok(Some(AidRecord {
+            source,
+            line: u(v[1]),
+            t: v[2],
+            status: self.statuses[u(v[3]) as usize],
+            nis: v[4],
+            innovation: [v[5], v[6]],
+            t_state: v[7],
+            event,
+        }))
+    }
+}
+
 /// Read the logs of a resolved configuration and run them through the engine, calling
 /// `epoch` after each DVL row's update with the record and the navigator (for the track) and
 /// once at the start with no record. Every fix, range and heading record is kept in
@@ -2012,6 +2146,40 @@ mod tests {
 
     /// Oracle: a stable sort of the logs' events concatenated in log order (what the run did
     /// before the logs were streamed). Four logs with many equal times merge in that order.
+    /// Records of every kind through the temporary file come back bit for bit, in order (NaN,
+    /// −0, the largest line number, a record without an event), and the t_state order is
+    /// tracked.
+    #[test]
+    fn aid_records_round_trip_through_their_file() {
+        let fix = FixEvent { t: 1.5, lat: 0.52, lon: -2.1, covariance: nalgebra::Matrix2::new(1.0, 0.25, 0.5, 4.0), lever_arm: Vector3::new(0.1, -0.2, 0.3) };
+        let range = RangeEvent { t: 2.5, beacon: Beacon { lat: 0.5, lon: 0.2, depth: 150.0 }, range: 99.0, sigma: 1.5, lever_arm: Vector3::new(-1.0, 2.0, -3.0) };
+        let heading = HeadingEvent { t: 3.5, heading: -0.7, sigma: 0.01 };
+        let rec = |source, line, status, t_state: f64, event| AidRecord { source, line, t: t_state + 0.125, status, nis: f64::NAN, innovation: [-0.0, 1e-300], t_state, event };
+        let records = [
+            rec(AidSource::Usbl, 4, "updated", 1.0, Some(Event::Fix(fix))),
+            rec(AidSource::Range, u64::MAX, "rejected", 2.0, Some(Event::Range(range))),
+            rec(AidSource::Heading, 7, "updated", 2.0, Some(Event::Heading(heading))),
+            rec(AidSource::Gps, 9, "late", 3.0, None),
+        ];
+        let mut f = AidRecordFile::new().unwrap();
+        for r in &records {
+            f.push(r).unwrap();
+        }
+        assert_eq!(f.len(), 4);
+        assert!(f.in_state_order());
+        let mut back = f.reader().unwrap();
+        for r in &records {
+            let b = back.next_record().unwrap().expect("a record");
+            assert_eq!(format!("{b:?}"), format!("{r:?}"));
+            assert_eq!((b.innovation[0].to_bits(), b.nis.is_nan(), b.event), (r.innovation[0].to_bits(), true, r.event));
+        }
+        assert!(back.next_record().unwrap().is_none());
+        let mut f = AidRecordFile::new().unwrap();
+        f.push(&records[1]).unwrap();
+        f.push(&records[0]).unwrap();
+        assert!(!f.in_state_order());
+    }
+
     #[test]
     fn the_aid_merge_is_the_stable_sort_of_the_logs() {
         let mut u = lcg(2);

@@ -13,7 +13,7 @@
 
 use crate::earth::local::LocalFrame;
 use crate::error::{Error, Result, ResultExt};
-use crate::formats::log_source::{run_logs_streamed, AidRecord, AidSource, FixResiduals, FixResidualsStream, LogsConfig};
+use crate::formats::log_source::{run_logs_streamed, AidRecord, AidRecordFile, AidSource, FixResiduals, FixResidualsStream, LogsConfig};
 use crate::formats::logs::LogStats;
 use crate::formats::pd0::iso_from_epoch;
 use crate::formats::pd0::source::{compare, dead_reckon, place_track, reference_fixes, Pd0Options};
@@ -256,21 +256,29 @@ fn aid_table(records: &[crate::formats::log_source::AidRecord], smoothed: Option
 struct FixesSink {
     kept: Option<Vec<AidRecord>>,
     file: Option<(std::path::PathBuf, Option<csv::Writer<std::fs::File>>)>,
+    /// Spilled with smoothing: the records wait in a temporary file for the smoothed track.
+    held: Option<AidRecordFile>,
     metrics: [FixResidualsStream; 3],
     gps: usize,
     error: Option<Error>,
 }
 
 impl FixesSink {
-    /// Records kept (`spill` None), or written into the folder `spill`.
-    fn new(spill: Option<&Path>) -> FixesSink {
-        FixesSink {
+    /// Records kept (`spill` None), or written into the folder `spill` — with `smooth` only
+    /// after the smoothed track is known: until then in an [`AidRecordFile`].
+    fn new(spill: Option<&Path>, smooth: bool) -> Result<FixesSink> {
+        let held = match (spill, smooth) {
+            (Some(_), true) => Some(AidRecordFile::new().map_err(|e| Error::io("create a temporary file in", std::env::temp_dir(), e))?),
+            _ => None,
+        };
+        Ok(FixesSink {
             kept: spill.is_none().then(Vec::new),
-            file: spill.map(|d| (d.join("fixes.csv"), None)),
+            file: spill.filter(|_| !smooth).map(|d| (d.join("fixes.csv"), None)),
+            held,
             metrics: [AidSource::Usbl, AidSource::Gps, AidSource::Range].map(FixResidualsStream::new),
             gps: 0,
             error: None,
-        }
+        })
     }
 
     fn push(&mut self, a: &AidRecord) {
@@ -290,6 +298,9 @@ impl FixesSink {
         if let Some(v) = &mut self.kept {
             v.push(*a);
         }
+        if let Some(h) = &mut self.held {
+            h.push(a).map_err(|e| Error::io("write a temporary file in", std::env::temp_dir(), e))?;
+        }
         if let Some((path, w)) = &mut self.file {
             let path: &Path = path;
             // The row as the table prints it (aid_table of this one record).
@@ -305,8 +316,9 @@ impl FixesSink {
         Ok(())
     }
 
-    /// The metrics of a source; whether fixes.csv was written (flushed).
-    fn finish(self) -> Result<(Option<Vec<AidRecord>>, [FixResiduals; 3], bool, usize)> {
+    /// The kept records, the metrics of a source, whether fixes.csv was written (flushed),
+    /// the GPS records and the held records.
+    fn finish(self) -> Result<(Option<Vec<AidRecord>>, [FixResiduals; 3], bool, usize, Option<AidRecordFile>)> {
         if let Some(e) = self.error {
             return Err(e);
         }
@@ -316,7 +328,86 @@ impl FixesSink {
             written = true;
         }
         let [a, b, c] = self.metrics;
-        Ok((self.kept, [a.finish()?, b.finish()?, c.finish()?], written, self.gps))
+        Ok((self.kept, [a.finish()?, b.finish()?, c.finish()?], written, self.gps, self.held))
+    }
+}
+
+/// The records of a spilled `--smooth` run ([`FixesSink`]'s held file, in `t_state` order)
+/// met with the smoothed track in its walk: each record's residual at its epoch
+/// (crate::nav::smoothing::aid_residual, the epoch [`crate::nav::smoothing::aid_residuals_walk`]
+/// matches), its fixes.csv row written, the smoothed metrics accumulated
+/// ([`FixResiduals::of_smoothed`]'s, bit for bit).
+struct HeldFixes {
+    reader: crate::formats::log_source::AidRecordReader,
+    next: Option<AidRecord>,
+    path: std::path::PathBuf,
+    w: Option<csv::Writer<std::fs::File>>,
+    /// Per fix source (usbl, gps, ranges): Σ e², the distances.
+    smoothed: [(f64, crate::formats::log_source::OrderStatistics); 3],
+}
+
+impl HeldFixes {
+    fn new(file: AidRecordFile, path: std::path::PathBuf) -> Result<HeldFixes> {
+        let tmp = |e| Error::io("read a temporary file in", std::env::temp_dir(), e);
+        let mut reader = file.reader().map_err(tmp)?;
+        let next = reader.next_record().map_err(tmp)?;
+        let stats = || (std::iter::empty::<f64>().sum(), crate::formats::log_source::OrderStatistics::new(crate::formats::log_source::OrderStatistics::IN_MEMORY));
+        Ok(HeldFixes { reader, next, path, w: None, smoothed: [stats(), stats(), stats()] })
+    }
+
+    /// The records whose epoch is `e` (or, past the track's end, None: their residual).
+    fn at_epoch(&mut self, earth: &dyn crate::earth::EarthModel, e: Option<&crate::nav::SmoothedEpoch>) -> Result<()> {
+        while let Some(a) = self.next {
+            let residual = match e {
+                Some(e) if e.t >= a.t_state - 1e-6 => a.event.and_then(|ev| crate::nav::smoothing::aid_residual(earth, std::slice::from_ref(e), a.t_state, &ev)),
+                Some(_) => return Ok(()),
+                None => None,
+            };
+            self.record(&a, residual)?;
+            self.next = self.reader.next_record().map_err(|e| Error::io("read a temporary file in", std::env::temp_dir(), e))?;
+        }
+        Ok(())
+    }
+
+    fn record(&mut self, a: &AidRecord, residual: Option<[f64; 2]>) -> Result<()> {
+        let t = aid_table(std::slice::from_ref(a), Some(&[residual]));
+        let path: &Path = &self.path;
+        if self.w.is_none() {
+            let mut new = csv::Writer::from_path(path).map_err(|e| Error::write(path, e))?;
+            new.write_record(t.headers()).map_err(|e| Error::write(path, e))?;
+            self.w = Some(new);
+        }
+        let row: Vec<String> = (0..t.columns.len()).map(|j| t.cell(0, j)).collect();
+        self.w.as_mut().expect("the writer").write_record(&row).map_err(|e| Error::write(path, e))?;
+        if let Some(k) = [AidSource::Usbl, AidSource::Gps, AidSource::Range].iter().position(|s| *s == a.source) {
+            let norm = |e: [f64; 2]| if a.source == AidSource::Range { e[0].abs() } else { e[0].hypot(e[1]) };
+            if let Some(d) = residual.map(norm).filter(|d| d.is_finite()) {
+                self.smoothed[k].0 += d * d;
+                self.smoothed[k].1.push(d)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// The records after the track's last epoch; the forward metrics `forward` with the
+    /// smoothed ones added, and whether fixes.csv was written.
+    fn finish(mut self, earth: &dyn crate::earth::EarthModel, forward: &[FixResiduals; 3]) -> Result<([FixResiduals; 3], bool)> {
+        self.at_epoch(earth, None)?;
+        let written = match self.w {
+            Some(mut w) => {
+                w.flush().map_err(|e| Error::io("write", &self.path, e))?;
+                true
+            }
+            None => false,
+        };
+        let mut out = forward.clone();
+        for (r, (sum_sq, mut d)) in out.iter_mut().zip(self.smoothed) {
+            if !d.is_empty() {
+                r.smoothed_rms_m = Some((sum_sq / d.len() as f64).sqrt());
+                (r.smoothed_cep50_m, r.smoothed_cep95_m) = (Some(d.rank_quantile(0.5)?), Some(d.rank_quantile(0.95)?));
+            }
+        }
+        Ok((out, written))
     }
 }
 
@@ -337,8 +428,9 @@ fn noise_and_verdict(noise: Vec<crate::analysis::noise_check::NoiseSuggestion>, 
 /// `process logs CONFIG.toml`.
 /// With `smooth`, the RTS-smoothed track too (`track_smoothed`, summary `smoothed`).
 ///
-/// Memory. With `spill` (the command) nothing grows with the log's length but what the
-/// engine keeps (the fix records; with `smooth` the smoother's store and its track): each
+/// Memory. With `spill` (the command) nothing grows with the log's length (with `smooth` the
+/// smoother's store, its track and the fix records go to temporary files past their budgets,
+/// docs/postprocessing.md "Memory of the smoother"): each
 /// track row is written to track.csv (flushed at least each second) and its position to
 /// track.geojson (crate::report::track_csv::GeoJsonStream) as the navigator produces it, in a
 /// [`Spill`] folder; the summary's track statistics are accumulated row by row
@@ -372,9 +464,10 @@ pub(crate) fn logs(config: &Path, smooth: bool, spill: bool) -> Result<ProcessRu
     let mut nis: BTreeMap<&'static str, (f64, usize)> = BTreeMap::new();
     let mut epochs: BTreeMap<&'static str, usize> = BTreeMap::new();
     let mut sink_error = None;
-    // The fix records are kept when smoothing (their residuals against the smoothed track) or
-    // for the library's outcome, else written to the spill folder as they come.
-    let mut fixes = FixesSink::new(if smooth { None } else { sink.dir() });
+    // The fix records are kept for the library's outcome, else written to the spill folder as
+    // they come — with smoothing held in a temporary file until the smoothed track gives their
+    // residuals.
+    let mut fixes = FixesSink::new(sink.dir(), smooth)?;
     let mut run = run_logs_streamed(&setup, |rec, nav, status| {
         if let Some(sol) = nav.solution() {
             let mut row = TrackRow::from_solution(&sol, rec, status, &frame);
@@ -397,7 +490,7 @@ pub(crate) fn logs(config: &Path, smooth: bool, spill: bool) -> Result<ProcessRu
             }
         }
     }, |a| fixes.push(a))?;
-    let (kept, fix_stream, fixes_written, gps_fixes) = fixes.finish()?;
+    let (kept, fix_stream, fixes_written, gps_fixes, held) = fixes.finish()?;
     run.aid_records = kept.unwrap_or_default();
     if let Some(e) = sink_error {
         return Err(e);
@@ -410,10 +503,25 @@ pub(crate) fn logs(config: &Path, smooth: bool, spill: bool) -> Result<ProcessRu
     let title = format!("{} — SINS/DVL", config.file_name().map(|s| s.to_string_lossy()).unwrap_or_default());
     let mut figure = (title, vec![("SINS/DVL closed loop", fig.finish())]);
     let mut more_files: Vec<&str> = if fixes_written { vec!["fixes.csv"] } else { vec![] };
+    let mut held_metrics = None;
     let (smoothed, smoothed_residuals) = if smooth {
         let budget = if sink.dir().is_some() { crate::nav::smoothing::DEFAULT_TRACK_BYTES } else { usize::MAX };
         let (mut sm, st) = run.navigator.smooth_track(budget)?;
         let earth = run.navigator.config().earth.model();
+        // The held records meet the track in its walk; out of t_state order (not seen: the
+        // engine applies them in time order) they are read back and matched as kept ones.
+        let tmp = |e| Error::io("read a temporary file in", std::env::temp_dir(), e);
+        let mut held = match (held, sink.dir()) {
+            (Some(h), Some(dir)) if h.in_state_order() => Some(HeldFixes::new(h, dir.join("fixes.csv"))?),
+            (Some(h), _) => {
+                let mut r = h.reader().map_err(tmp)?;
+                while let Some(a) = r.next_record().map_err(tmp)? {
+                    run.aid_records.push(a);
+                }
+                None
+            }
+            (None, _) => None,
+        };
         let at: Vec<(f64, Option<crate::nav::Event>)> = run.aid_records.iter().map(|a| (a.t_state, a.event)).collect();
         let residuals = crate::nav::smoothing::aid_residuals_walk(earth.as_ref(), &mut sm, &at)?;
         let mut thin = Thinned::new(MAX_DRAWN_POINTS);
@@ -424,6 +532,9 @@ pub(crate) fn logs(config: &Path, smooth: bool, spill: bool) -> Result<ProcessRu
         };
         sink.next_geo_line()?;
         sm.for_each(|e| {
+            if let Some(h) = &mut held {
+                h.at_epoch(earth.as_ref(), Some(e))?;
+            }
             let r = e.track_row(&frame);
             thin.push((r.east_m, r.north_m));
             match &mut csv {
@@ -438,6 +549,13 @@ pub(crate) fn logs(config: &Path, smooth: bool, spill: bool) -> Result<ProcessRu
             }
         })?;
         figure.1.push(("RTS smoothed", thin.finish()));
+        if let Some(h) = held {
+            let (metrics, written) = h.finish(earth.as_ref(), &fix_stream)?;
+            held_metrics = Some(metrics);
+            if written {
+                more_files.push("fixes.csv");
+            }
+        }
         if let Some(w) = csv {
             w.finish()?;
             more_files.push("track_smoothed.csv");
@@ -462,9 +580,13 @@ pub(crate) fn logs(config: &Path, smooth: bool, spill: bool) -> Result<ProcessRu
         None => None,
     };
     // With smoothing from the kept records (the smoothed residuals too), else as accumulated.
-    let fix_metrics = |src: AidSource| match &smoothed_residuals {
-        Some(sm) => FixResiduals::of_smoothed(&run.aid_records, src, Some(sm)),
-        None => fix_stream[[AidSource::Usbl, AidSource::Gps, AidSource::Range].iter().position(|s| *s == src).expect("a fix log")].clone(),
+    let fix_metrics = |src: AidSource| {
+        let k = [AidSource::Usbl, AidSource::Gps, AidSource::Range].iter().position(|s| *s == src).expect("a fix log");
+        match (&held_metrics, &smoothed_residuals) {
+            (Some(m), _) => m[k].clone(),
+            (None, Some(sm)) => FixResiduals::of_smoothed(&run.aid_records, src, Some(sm)),
+            (None, None) => fix_stream[k].clone(),
+        }
     };
 
     let logs: Vec<&LogStats> =
