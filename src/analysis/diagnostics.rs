@@ -28,6 +28,35 @@ pub struct PdDiagnostics {
 }
 
 impl PdDiagnostics {
+    /// A list of diagnostics (a run's, epoch by epoch) as shard-record words: the length, then
+    /// each one's three numbers, Cholesky flag and negative-diagonal count.
+    pub fn encode_list(list: &[PdDiagnostics], w: &mut crate::math::words::WordWriter) {
+        w.usize(list.len());
+        for d in list {
+            w.f64s(&[d.max_asymmetry, d.max_relative_asymmetry, d.min_corr_eigenvalue]);
+            w.u64(u64::from(d.cholesky_ok));
+            w.usize(d.negative_diagonals);
+        }
+    }
+
+    /// [`PdDiagnostics::encode_list`] read back: at most `max_len` entries, of a matrix of
+    /// `states` states.
+    pub fn decode_list(r: &mut crate::math::words::WordReader, max_len: usize, states: usize) -> Result<Vec<PdDiagnostics>, crate::math::words::WordError> {
+        let len = r.len("run-0 diagnostics", max_len)?;
+        (0..len)
+            .map(|_| {
+                let v = r.f64s(3, "diagnostics")?;
+                Ok(PdDiagnostics {
+                    max_asymmetry: v[0],
+                    max_relative_asymmetry: v[1],
+                    min_corr_eigenvalue: v[2],
+                    cholesky_ok: r.len("Cholesky flag", 1)? == 1,
+                    negative_diagonals: r.len("negative diagonals", states)?,
+                })
+            })
+            .collect()
+    }
+
     /// Diagnostics of `p`, held in precision T (the factorisation test runs in T; the
     /// eigenvalues are computed in f64 of the exactly widened entries).
     pub fn of<T: Real, const N: usize>(p: &SMatrix<T, N, N>) -> PdDiagnostics {

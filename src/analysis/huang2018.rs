@@ -220,12 +220,7 @@ impl ChunkOut {
                 w.u64(1);
                 w.usize(pd.len());
                 for e in pd {
-                    w.usize(e.len());
-                    for d in e {
-                        w.f64s(&[d.max_asymmetry, d.max_relative_asymmetry, d.min_corr_eigenvalue]);
-                        w.u64(u64::from(d.cholesky_ok));
-                        w.usize(d.negative_diagonals);
-                    }
+                    PdDiagnostics::encode_list(e, &mut w);
                 }
             }
         }
@@ -251,21 +246,7 @@ impl ChunkOut {
                 let ne = r.len("run-0 diagnostics entries", MAX_ENTRIES)?;
                 let mut all = Vec::with_capacity(ne);
                 for _ in 0..ne {
-                    let len = r.len("run-0 diagnostics", STEPS)?;
-                    all.push(
-                        (0..len)
-                            .map(|_| {
-                                let v = r.f64s(3, "diagnostics")?;
-                                Ok(PdDiagnostics {
-                                    max_asymmetry: v[0],
-                                    max_relative_asymmetry: v[1],
-                                    min_corr_eigenvalue: v[2],
-                                    cholesky_ok: r.len("Cholesky flag", 1)? == 1,
-                                    negative_diagonals: r.len("negative diagonals", 4)?,
-                                })
-                            })
-                            .collect::<Result<Vec<_>, WordError>>()?,
-                    );
+                    all.push(PdDiagnostics::decode_list(&mut r, STEPS, 4)?);
                 }
                 Some(all)
             }

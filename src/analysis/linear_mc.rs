@@ -598,12 +598,7 @@ impl ChunkOut {
             None => w.u64(0),
             Some(pd) => {
                 w.u64(1);
-                w.usize(pd.len());
-                for d in pd {
-                    w.f64s(&[d.max_asymmetry, d.max_relative_asymmetry, d.min_corr_eigenvalue]);
-                    w.u64(u64::from(d.cholesky_ok));
-                    w.usize(d.negative_diagonals);
-                }
+                PdDiagnostics::encode_list(pd, &mut w);
             }
         }
         w.words
@@ -641,23 +636,7 @@ impl ChunkOut {
         };
         let pd_run0 = match r.len("run-0 diagnostics flag", 1)? {
             0 => None,
-            _ => {
-                let len = r.len("run-0 diagnostics", epochs)?;
-                Some(
-                    (0..len)
-                        .map(|_| {
-                            let v = r.f64s(3, "diagnostics")?;
-                            Ok(PdDiagnostics {
-                                max_asymmetry: v[0],
-                                max_relative_asymmetry: v[1],
-                                min_corr_eigenvalue: v[2],
-                                cholesky_ok: r.len("Cholesky flag", 1)? == 1,
-                                negative_diagonals: r.len("negative diagonals", N)?,
-                            })
-                        })
-                        .collect::<Result<_, WordError>>()?,
-                )
-            }
+            _ => Some(PdDiagnostics::decode_list(&mut r, epochs, N)?),
         };
         r.finish()?;
         Ok(ChunkOut { acc, finals, nis, mon, pd_run0, failed, gate, acc_smoothed })
