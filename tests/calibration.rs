@@ -467,6 +467,43 @@ fn diagnostic_scale_estimate_by_error_group() {
     }
 }
 
+/// The heading σ after the 10-minute outage of scenarios/calibration.toml (32 runs, the
+/// scenario's own filter: OC Jacobians, the calibration layout). The first pings after the
+/// outage correct the velocity by metres a second; with FEJ's or OC's φ_U-column terms
+/// applied at such a jump the filter took heading information the pings do not hold: σ_ψ fell
+/// from 1.9° to 0.13° while the heading error stayed at 1.8° RMS (heading NEES 345 over the
+/// first 5 minutes, 127 over the next). Past `nav::MAX_CONSTRAINED_JUMP` the step now takes
+/// the plain Φ. Oracle: the truth of each run; the heading NEES (1 dof, (δψ)²/σ²_ψ) averaged
+/// over the 10 minutes after the outage and the runs must stay below 4 (measured 2.0–2.1; a
+/// plain EKF gives 1.7–1.8 there), and σ_ψ must not fall below half the RMS heading error.
+#[test]
+fn heading_sigma_after_the_outage_is_not_collapsed_by_the_constrained_jacobians() {
+    let sc = scenario();
+    let tr = truth(&sc);
+    let opt = RunOptions { keep_rows: true, ..RunOptions::default() };
+    let rs: Vec<RunResult> = (0..32u64).into_par_iter().map(|i| run_once(&sc, &tr, FilterKind::Joseph, 2026, i, &opt).expect("run")).collect();
+    let wrap = |a: f64| (a + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI) - std::f64::consts::PI;
+    let (mut nees, mut e2, mut var, mut n) = (0.0, 0.0, 0.0, 0usize);
+    for x in &rs {
+        for (k, row) in x.rows.iter().enumerate() {
+            let t = x.epochs[k].t;
+            if !(3600.0..4200.0).contains(&t) {
+                continue;
+            }
+            let dpsi = wrap(row.est_euler.0 - row.true_euler.0);
+            nees += dpsi * dpsi / row.var_heading;
+            e2 += dpsi * dpsi;
+            var += row.var_heading;
+            n += 1;
+        }
+    }
+    assert!(n > 32 * 500, "{n} epochs after the outage");
+    let (nees, rms, sigma) = (nees / n as f64, (e2 / n as f64).sqrt().to_degrees(), (var / n as f64).sqrt().to_degrees());
+    println!("10 min after the outage: heading NEES {nees:.2} (1 expected), RMS δψ {rms:.3}°, RMS σ_ψ {sigma:.3}°");
+    assert!(nees < 4.0, "heading NEES {nees:.1} after the outage: the heading σ collapsed (RMS error {rms:.2}°, σ {sigma:.3}°)");
+    assert!(sigma > 0.5 * rms, "σ_ψ {sigma:.3}° against an RMS heading error of {rms:.3}°");
+}
+
 /// Diagnostic (prints, asserts nothing): the 2 h check's NEES against time, in 300 s bins —
 /// the mean over runs and epochs, the smallest and largest epoch mean, the share of epochs
 /// below / above the 99 % interval; the heading NEES (1 dof, (δψ)²/σ²_ψ), the RMS heading

@@ -32,6 +32,6 @@ pub use model::{Corrections, Jacobians};
 pub use smoothing::{SmoothedEpoch, SmoothedTrack, SmoothingConfig, SmoothingStats};
 pub use track::{TrackRow, TRACK_COLUMNS};
 pub use navigator::{
-    Aid, AidCounts, BeamsEvent, DepthEvent, DvlEvent, Event, FixEvent, HeadingEvent, ImuEvent, Linearisation, NavError, Navigator, RangeEvent, SensorErrors, Solution, Start,
+    Aid, AidCounts, BeamsEvent, DepthEvent, DvlEvent, Event, FixEvent, HeadingEvent, ImuEvent, Linearisation, MAX_CONSTRAINED_JUMP, NavError, Navigator, RangeEvent, SensorErrors, Solution, Start,
     UpdateRecord, UpdateStatus,
 };

@@ -95,6 +95,12 @@ use std::collections::VecDeque;
 
 /// Times closer than this are the same instant, s.
 const TIME_TOL: f64 = 1e-9;
+
+/// The largest horizontal velocity correction, m/s, fed back since the last propagation for
+/// which that propagation applies the FEJ or OC modification of Φ (a DVL update corrects mm/s;
+/// the first pings after an outage metres a second): beyond it the plain Φ is used
+/// (docs/simulation.md, "FEJ and OC after an outage").
+pub const MAX_CONSTRAINED_JUMP: f64 = 0.1;
 /// Aiding events waiting for the IMU to reach their time.
 const QUEUE_CAP: usize = 256;
 /// Update records kept until the caller takes them (older ones are dropped and counted).
@@ -1069,13 +1075,19 @@ impl<E: EarthModel + Copy, const N: usize> Core<E, N> {
             None => (self.lin_nav, self.lin_f, false),
         };
         let (mut phi, q) = self.discretise(&lin_nav, &lin_f, step);
-        if self.jacobians == Jacobians::Fej && !oracle {
+        // A correction far beyond one update's (the first pings after an outage move the
+        // velocity by metres a second) leaves FEJ's and OC's first-order argument: their φ_U
+        // column terms would then be of the size of the jump and give the filter heading
+        // information the measurements do not hold (crate::nav::model::fej_transition). Such
+        // a step takes the plain Φ.
+        let small_jump = self.jump_vel.norm() <= MAX_CONSTRAINED_JUMP;
+        if self.jacobians == Jacobians::Fej && !oracle && small_jump {
             fej_transition(&mut phi, &self.earth, &lin_nav, &self.jump_vel, self.jump_lat, self.jump_lon);
         }
         self.jump_vel = Vector2::zeros();
         (self.jump_lat, self.jump_lon) = (0.0, 0.0);
         let nav_pred = self.sd.nav_state();
-        if self.jacobians == Jacobians::Oc && !oracle {
+        if self.jacobians == Jacobians::Oc && !oracle && small_jump {
             oc_transition(&mut phi, &self.earth, &self.nav_lin, &nav_pred, self.origin.0, self.origin.1);
         }
         self.filter.predict(&phi, &q);
