@@ -340,7 +340,7 @@ impl<const N: usize> EpochStore<N> {
 /// The smoothed epochs of a run ([`super::Navigator::smooth_track`]), produced last first by
 /// the backward pass: held in memory up to a budget of bytes, the rest (the later epochs,
 /// produced first) in an anonymous temporary file of fixed-size records, 25 f64 an epoch
-/// ([`SmoothedEpoch::LEN`]), removed when the track is dropped. [`SmoothedTrack::for_each`]
+/// (`SmoothedEpoch::LEN`), removed when the track is dropped. [`SmoothedTrack::for_each`]
 /// walks them in time order, the file read back in blocks: memory stays within the budget
 /// whatever the run's length (module docs, "Memory").
 #[derive(Debug)]
