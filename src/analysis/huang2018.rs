@@ -29,7 +29,6 @@ use nalgebra::{Matrix2, SMatrix, SVector};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
-use rayon::prelude::*;
 
 /// Steps of one run.
 pub const STEPS: usize = 1000;
@@ -322,54 +321,39 @@ pub fn run<T: Real>(entries: &[Entry<T>], runs: usize, seed: u64, monitor: &Moni
 /// A shard's results are those of its own runs (the command writes its chunks instead).
 pub fn run_planned<T: Real>(entries: &[Entry<T>], runs: usize, seed: u64, monitor: &Monitor, plan: &mut ChunkPlan) -> crate::error::Result<Vec<FilterResult>> {
     let n_chunks = chunks(runs);
-    let range = match plan {
-        ChunkPlan::Shard { index, count, .. } => crate::math::words::shard_chunks(*index, *count, n_chunks),
-        _ => 0..n_chunks,
-    };
+    let range = plan.range(n_chunks);
     let runs_here = (range.start * CHUNK).min(runs)..(range.end * CHUNK).min(runs);
     let mut total = vec![vec![[0.0f64; 4]; STEPS]; entries.len()];
     let mut mon = vec![Vec::with_capacity(runs_here.len()); entries.len()];
     let mut failed = vec![0usize; entries.len()];
     let mut pd_run0: Vec<Vec<PdDiagnostics>> = vec![Vec::new(); entries.len()];
-    let window = 4 * rayon::current_num_threads().max(1);
-    let mut start = range.start;
-    while start < range.end {
-        let end = (start + window).min(range.end);
-        let outs: Vec<ChunkOut> = match plan {
-            ChunkPlan::Merged { source } => (start..end)
-                .map(|c| {
-                    let bad = |m: String| crate::error::Error::invalid("shard", format!("chunk {c} of the Huang et al. Monte Carlo: {m}"));
-                    let out = ChunkOut::decode(&source(c)?).map_err(|e| bad(e.to_string()))?;
-                    let want = ((c + 1) * CHUNK).min(runs) - c * CHUNK;
-                    if out.runs != want || out.sums.len() != entries.len() || out.sums.iter().any(|s| s.len() != STEPS) || out.mon.iter().any(|m| m.len() != want) {
-                        return Err(bad(format!("it holds {} runs of {} filters, the study has {want} runs of {} filters of {STEPS} steps", out.runs, out.sums.len(), entries.len())));
-                    }
-                    Ok(out)
-                })
-                .collect::<crate::error::Result<_>>()?,
-            _ => (start..end).into_par_iter().map(|c| chunk(entries, c * CHUNK..((c + 1) * CHUNK).min(runs), seed, monitor)).collect(),
-        };
-        for (c, out) in (start..end).zip(outs) {
-            if let ChunkPlan::Shard { sink, .. } = plan {
-                sink(c, out.encode())?;
-            }
-            for i in 0..entries.len() {
-                for (t, a) in total[i].iter_mut().zip(&out.sums[i]) {
-                    for j in 0..4 {
-                        t[j] += a[j];
-                    }
+    let decode = |c: usize, words: &[u64]| {
+        let bad = |m: String| crate::error::Error::invalid("shard", format!("chunk {c} of the Huang et al. Monte Carlo: {m}"));
+        let out = ChunkOut::decode(words).map_err(|e| bad(e.to_string()))?;
+        let want = ((c + 1) * CHUNK).min(runs) - c * CHUNK;
+        if out.runs != want || out.sums.len() != entries.len() || out.sums.iter().any(|s| s.len() != STEPS) || out.mon.iter().any(|m| m.len() != want) {
+            return Err(bad(format!("it holds {} runs of {} filters, the study has {want} runs of {} filters of {STEPS} steps", out.runs, out.sums.len(), entries.len())));
+        }
+        Ok(out)
+    };
+    let compute = |c: usize| Ok(chunk(entries, c * CHUNK..((c + 1) * CHUNK).min(runs), seed, monitor));
+    plan.fold(n_chunks, decode, compute, ChunkOut::encode, |out| {
+        for i in 0..entries.len() {
+            for (t, a) in total[i].iter_mut().zip(&out.sums[i]) {
+                for j in 0..4 {
+                    t[j] += a[j];
                 }
-                mon[i].extend_from_slice(&out.mon[i]);
-                failed[i] += out.failed[i];
             }
-            if let Some(pd) = out.pd {
-                for (d, p) in pd_run0.iter_mut().zip(pd) {
-                    *d = p;
-                }
+            mon[i].extend_from_slice(&out.mon[i]);
+            failed[i] += out.failed[i];
+        }
+        if let Some(pd) = out.pd {
+            for (d, p) in pd_run0.iter_mut().zip(pd) {
+                *d = p;
             }
         }
-        start = end;
-    }
+        Ok(())
+    })?;
     let n = runs_here.len().max(1) as f64;
     Ok(entries
             .iter()

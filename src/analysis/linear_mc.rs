@@ -1306,12 +1306,9 @@ fn run_inner<T: Real>(
             out.nis = Vec::new();
         }
         progress(n);
-        out
+        Ok(out)
     };
-    let range = match plan {
-        ChunkPlan::Shard { index, count, .. } => crate::math::words::shard_chunks(*index, *count, n_chunks),
-        _ => 0..n_chunks,
-    };
+    let range = plan.range(n_chunks);
     let runs_here = (range.start * CHUNK).min(case.runs)..(range.end * CHUNK).min(case.runs);
 
     // Streaming, fixed-order reduction: chunk 0, 1, 2, … whatever thread computed them, a
@@ -1324,54 +1321,39 @@ fn run_inner<T: Real>(
     let mut failed = if shared_gain { prep.failed } else { 0 };
     let mut gate_counts = GateCounts::default();
     let mut total_s = vec![[0.0f64; 3]; if prep.smoother.is_some() { k_epochs } else { 0 }];
-    let window = 4 * rayon::current_num_threads().max(1);
-    let mut start = range.start;
-    while start < range.end {
-        let end = (start + window).min(range.end);
-        let outs: Vec<ChunkOut> = match plan {
-            ChunkPlan::Merged { source } => (start..end)
-                .map(|c| {
-                    let words = source(c)?;
-                    let out = ChunkOut::decode(&words, k_epochs)
-                        .map_err(|e| crate::error::Error::invalid("shard", format!("chunk {c} of the Monte Carlo: {e}")))?;
-                    let want = ((c + 1) * CHUNK).min(case.runs) - c * CHUNK;
-                    if out.finals.len() != want || out.acc.len() != k_epochs || (monitor.is_some() && out.mon.len() != want) {
-                        return Err(crate::error::Error::invalid(
-                            "shard",
-                            format!("chunk {c} of the Monte Carlo holds {} runs and {} epochs, the study has {want} and {k_epochs}", out.finals.len(), out.acc.len()),
-                        ));
-                    }
-                    progress(want as u64);
-                    Ok(out)
-                })
-                .collect::<crate::error::Result<_>>()?,
-            _ => (start..end).into_par_iter().map(compute).collect(),
-        };
-        for (c, out) in (start..end).zip(outs) {
-            if let ChunkPlan::Shard { sink, .. } = plan {
-                sink(c, out.encode())?;
-            }
-            for (t, a) in total_s.iter_mut().zip(&out.acc_smoothed) {
-                for j in 0..3 {
-                    t[j] += a[j];
-                }
-            }
-            for (t, a) in total.iter_mut().zip(&out.acc) {
-                for j in 0..6 {
-                    t[j] += a[j];
-                }
-            }
-            final_errors_m.extend_from_slice(&out.finals);
-            nis_runs.extend(out.nis);
-            monitor_runs.extend(out.mon);
-            failed += out.failed;
-            gate_counts.add(&out.gate);
-            if let Some(p) = out.pd_run0 {
-                pd = p;
+    let decode = |c: usize, words: &[u64]| {
+        let out = ChunkOut::decode(words, k_epochs).map_err(|e| crate::error::Error::invalid("shard", format!("chunk {c} of the Monte Carlo: {e}")))?;
+        let want = ((c + 1) * CHUNK).min(case.runs) - c * CHUNK;
+        if out.finals.len() != want || out.acc.len() != k_epochs || (monitor.is_some() && out.mon.len() != want) {
+            return Err(crate::error::Error::invalid(
+                "shard",
+                format!("chunk {c} of the Monte Carlo holds {} runs and {} epochs, the study has {want} and {k_epochs}", out.finals.len(), out.acc.len()),
+            ));
+        }
+        progress(want as u64);
+        Ok(out)
+    };
+    plan.fold(n_chunks, decode, compute, ChunkOut::encode, |out| {
+        for (t, a) in total_s.iter_mut().zip(&out.acc_smoothed) {
+            for j in 0..3 {
+                t[j] += a[j];
             }
         }
-        start = end;
-    }
+        for (t, a) in total.iter_mut().zip(&out.acc) {
+            for j in 0..6 {
+                t[j] += a[j];
+            }
+        }
+        final_errors_m.extend_from_slice(&out.finals);
+        nis_runs.extend(out.nis);
+        monitor_runs.extend(out.mon);
+        failed += out.failed;
+        gate_counts.add(&out.gate);
+        if let Some(p) = out.pd_run0 {
+            pd = p;
+        }
+        Ok(())
+    })?;
     let monte_carlo_seconds = clock.elapsed().as_secs_f64() - covariance_seconds;
     let n = runs_here.len().max(1) as f64;
     let rows = (0..k_epochs)

@@ -134,6 +134,59 @@ pub enum ChunkPlan<'a> {
     },
 }
 
+impl ChunkPlan<'_> {
+    /// The chunks this plan computes or reads, out of `chunks`: a shard's
+    /// ([`shard_chunks`]), else all.
+    pub fn range(&self, chunks: usize) -> std::ops::Range<usize> {
+        match self {
+            ChunkPlan::Shard { index, count, .. } => shard_chunks(*index, *count, chunks),
+            _ => 0..chunks,
+        }
+    }
+
+    /// Every chunk of the plan out of `chunks`, in chunk order, to `fold` — the streaming fold
+    /// of the Monte Carlo engines (`crate::analysis::linear_mc`, `crate::analysis::huang2018`,
+    /// `crate::sim::closed_loop`). Merged: each chunk's words from `source`, read by
+    /// `decode(c, words)` (which checks them against the study). Otherwise the chunks are
+    /// computed by `compute(c)` in parallel, a window of 4 × the thread count at a time (so
+    /// memory holds at most one window of outputs), and folded in chunk order, the first
+    /// error in that order ending the walk; a shard's chunks also go to its sink as `encode`
+    /// writes them, before they are folded.
+    pub fn fold<T: Send>(
+        &mut self,
+        chunks: usize,
+        mut decode: impl FnMut(usize, &[u64]) -> crate::error::Result<T>,
+        compute: impl Fn(usize) -> crate::error::Result<T> + Sync + Send,
+        encode: impl Fn(&T) -> Vec<u64>,
+        mut fold: impl FnMut(T) -> crate::error::Result<()>,
+    ) -> crate::error::Result<()> {
+        use rayon::prelude::*;
+        let range = self.range(chunks);
+        if let ChunkPlan::Merged { source } = self {
+            for c in range {
+                let words = source(c)?;
+                fold(decode(c, &words)?)?;
+            }
+            return Ok(());
+        }
+        let window = 4 * rayon::current_num_threads().max(1);
+        let mut start = range.start;
+        while start < range.end {
+            let end = (start + window).min(range.end);
+            let outs: Vec<crate::error::Result<T>> = (start..end).into_par_iter().map(&compute).collect();
+            for (c, out) in (start..end).zip(outs) {
+                let out = out?;
+                if let ChunkPlan::Shard { sink, .. } = self {
+                    sink(c, encode(&out))?;
+                }
+                fold(out)?;
+            }
+            start = end;
+        }
+        Ok(())
+    }
+}
+
 /// The chunks `[start, end)` of shard `index` (1-based) of `count`, out of `chunks` chunks:
 /// contiguous ranges, `⌊(i−1)·C/N⌋ … ⌊i·C/N⌋`, that together cover 0..C once in order. A shard
 /// is empty when N exceeds C.

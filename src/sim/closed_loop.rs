@@ -48,7 +48,6 @@ use nalgebra::{Matrix2, Vector2, Vector3};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
-use rayon::prelude::*;
 
 /// Runs per chunk of the deterministic reduction.
 const CHUNK: usize = 4;
@@ -1756,10 +1755,6 @@ pub fn monte_carlo_streamed(
         }
         Ok(Part { stats, counts, first, monitor, aids, sm_stats, calibration })
     };
-    let range = match plan {
-        ChunkPlan::Shard { index, count, .. } => crate::math::words::shard_chunks(*index, *count, n_chunks),
-        _ => 0..n_chunks,
-    };
     let mut stats = vec![EpochStats::default(); sc.output_epochs()];
     let mut counts = Counts::default();
     let mut run0 = None;
@@ -1767,64 +1762,48 @@ pub fn monte_carlo_streamed(
     let mut all_aids = Vec::new();
     let mut smoothed = smooth.map(|_| vec![EpochStats::default(); sc.output_epochs()]);
     let mut calibration: Vec<CalibrationStats> = Vec::new();
-    let window = 4 * rayon::current_num_threads().max(1);
-    let mut start = range.start;
-    while start < range.end {
-        let end = (start + window).min(range.end);
-        let parts: Vec<Result<Part>> = match plan {
-            ChunkPlan::Merged { source } => (start..end)
-                .map(|c| {
-                    let words = source(c)?;
-                    let p = Part::decode(&words, sc.epochs)
-                        .map_err(|e| crate::error::Error::invalid("shard", format!("chunk {c} of the Monte Carlo: {e}")))?;
-                    let want = ((c + 1) * CHUNK).min(runs) - c * CHUNK;
-                    let want_aids = if with_aids { want } else { 0 };
-                    if p.monitor.runs != want as u64 || p.monitor.updates.len() != sc.epochs || p.aids.len() != want_aids || p.stats.len() != sc.output_epochs() {
-                        return Err(crate::error::Error::invalid(
-                            "shard",
-                            format!(
-                                "chunk {c} of the Monte Carlo holds {} runs ({} with fixes), {} epochs and {} DVL epochs, the study has {want} ({want_aids}), {} and {}",
-                                p.monitor.runs,
-                                p.aids.len(),
-                                p.stats.len(),
-                                p.monitor.updates.len(),
-                                sc.output_epochs(),
-                                sc.epochs
-                            ),
-                        ));
-                    }
-                    progress(want as u64);
-                    Ok(p)
-                })
-                .collect(),
-            _ => (start..end).into_par_iter().map(compute).collect(),
-        };
-        for (c, p) in (start..end).zip(parts) {
-            let p = p?;
-            if let ChunkPlan::Shard { sink, .. } = plan {
-                sink(c, p.encode())?;
-            }
-            if let Some(sm) = &mut smoothed {
-                for (x, y) in sm.iter_mut().zip(&p.sm_stats) {
-                    x.merge(y);
-                }
-            }
-            monitor.merge(&p.monitor);
-            all_aids.extend(p.aids);
-            calibration.resize(calibration.len().max(p.calibration.len()), CalibrationStats::default());
-            for (a, b) in calibration.iter_mut().zip(&p.calibration) {
-                a.merge(b);
-            }
-            for (a, b) in stats.iter_mut().zip(&p.stats) {
-                a.merge(b);
-            }
-            counts.add(&p.counts);
-            if p.first.is_some() {
-                run0 = p.first;
+    let decode = |c: usize, words: &[u64]| {
+        let p = Part::decode(words, sc.epochs).map_err(|e| crate::error::Error::invalid("shard", format!("chunk {c} of the Monte Carlo: {e}")))?;
+        let want = ((c + 1) * CHUNK).min(runs) - c * CHUNK;
+        let want_aids = if with_aids { want } else { 0 };
+        if p.monitor.runs != want as u64 || p.monitor.updates.len() != sc.epochs || p.aids.len() != want_aids || p.stats.len() != sc.output_epochs() {
+            return Err(crate::error::Error::invalid(
+                "shard",
+                format!(
+                    "chunk {c} of the Monte Carlo holds {} runs ({} with fixes), {} epochs and {} DVL epochs, the study has {want} ({want_aids}), {} and {}",
+                    p.monitor.runs,
+                    p.aids.len(),
+                    p.stats.len(),
+                    p.monitor.updates.len(),
+                    sc.output_epochs(),
+                    sc.epochs
+                ),
+            ));
+        }
+        progress(want as u64);
+        Ok(p)
+    };
+    plan.fold(n_chunks, decode, compute, Part::encode, |p| {
+        if let Some(sm) = &mut smoothed {
+            for (x, y) in sm.iter_mut().zip(&p.sm_stats) {
+                x.merge(y);
             }
         }
-        start = end;
-    }
+        monitor.merge(&p.monitor);
+        all_aids.extend(p.aids);
+        calibration.resize(calibration.len().max(p.calibration.len()), CalibrationStats::default());
+        for (a, b) in calibration.iter_mut().zip(&p.calibration) {
+            a.merge(b);
+        }
+        for (a, b) in stats.iter_mut().zip(&p.stats) {
+            a.merge(b);
+        }
+        counts.add(&p.counts);
+        if p.first.is_some() {
+            run0 = p.first;
+        }
+        Ok(())
+    })?;
     let run0 = match (plan, run0) {
         (ChunkPlan::Shard { .. }, _) => return Ok(None),
         (_, Some(r)) => r,
