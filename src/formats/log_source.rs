@@ -1796,85 +1796,28 @@ trait RowLog: Sized {
     fn shift(row: &mut Self::Row, offset: f64);
 }
 
-impl RowLog for DvlReader {
-    type Row = DvlRow;
-    fn open_path(path: &Path) -> Result<Self> {
-        DvlReader::open_path(path)
-    }
-    fn next_row(&mut self) -> Result<Option<DvlRow>> {
-        DvlReader::next_row(self)
-    }
-    fn into_stats(self) -> LogStats {
-        self.st
-    }
-    fn shift(row: &mut DvlRow, offset: f64) {
-        row.t += offset;
-    }
+/// [`RowLog`] for a reader with `open_path`, `next_row`, its `st` and rows with a time `t`.
+macro_rules! row_log {
+    ($($reader:ty => $row:ty),+ $(,)?) => {$(
+        impl RowLog for $reader {
+            type Row = $row;
+            fn open_path(path: &Path) -> Result<Self> {
+                <$reader>::open_path(path)
+            }
+            fn next_row(&mut self) -> Result<Option<$row>> {
+                <$reader>::next_row(self)
+            }
+            fn into_stats(self) -> LogStats {
+                self.st
+            }
+            fn shift(row: &mut $row, offset: f64) {
+                row.t += offset;
+            }
+        }
+    )+};
 }
 
-impl RowLog for DepthReader {
-    type Row = DepthRow;
-    fn open_path(path: &Path) -> Result<Self> {
-        DepthReader::open_path(path)
-    }
-    fn next_row(&mut self) -> Result<Option<DepthRow>> {
-        DepthReader::next_row(self)
-    }
-    fn into_stats(self) -> LogStats {
-        self.st
-    }
-    fn shift(row: &mut DepthRow, offset: f64) {
-        row.t += offset;
-    }
-}
-
-impl RowLog for FixReader {
-    type Row = FixRow;
-    fn open_path(path: &Path) -> Result<Self> {
-        FixReader::open_path(path)
-    }
-    fn next_row(&mut self) -> Result<Option<FixRow>> {
-        FixReader::next_row(self)
-    }
-    fn into_stats(self) -> LogStats {
-        self.st
-    }
-    fn shift(row: &mut FixRow, offset: f64) {
-        row.t += offset;
-    }
-}
-
-impl RowLog for RangeReader {
-    type Row = RangeRow;
-    fn open_path(path: &Path) -> Result<Self> {
-        RangeReader::open_path(path)
-    }
-    fn next_row(&mut self) -> Result<Option<RangeRow>> {
-        RangeReader::next_row(self)
-    }
-    fn into_stats(self) -> LogStats {
-        self.st
-    }
-    fn shift(row: &mut RangeRow, offset: f64) {
-        row.t += offset;
-    }
-}
-
-impl RowLog for HeadingReader {
-    type Row = HeadingRow;
-    fn open_path(path: &Path) -> Result<Self> {
-        HeadingReader::open_path(path)
-    }
-    fn next_row(&mut self) -> Result<Option<HeadingRow>> {
-        HeadingReader::next_row(self)
-    }
-    fn into_stats(self) -> LogStats {
-        self.st
-    }
-    fn shift(row: &mut HeadingRow, offset: f64) {
-        row.t += offset;
-    }
-}
+row_log!(DvlReader => DvlRow, DepthReader => DepthRow, FixReader => FixRow, RangeReader => RangeRow, HeadingReader => HeadingRow);
 
 /// An aiding log (DVL, depth, fixes, ranges, headings) as the run reads it, as [`ImuSource`] the IMU log: a regular
 /// file is read again from its start for each pass, one row in memory; anything else (a FIFO)
