@@ -191,3 +191,230 @@ fn a_csv_dvl_log_with_every_ping_invalid_fails() {
     assert_eq!(v, "failed");
     assert!(reasons[0].contains("DVL rows"), "{reasons:?}");
 }
+
+/// A run's summary.json.
+fn summary(dir: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap()
+}
+
+/// `--scan-limit` (issue 9: "a reader that finds no valid record in the first N MB
+/// (configurable) stops with exit 2"). The inputs: 2 MiB of junk before (and between) copies
+/// of a real recording. Oracles: the junk's length against the limit decides the exit code
+/// (2 when the junk is longer, with the limit and the junk's byte range named), and the
+/// recording's own decode (its ensemble count, CSV row count, velocity report count) is what
+/// a run past the junk finds; the summary records the limit that took effect.
+#[test]
+fn the_scan_limit_is_configurable() {
+    const JUNK: usize = 2 << 20;
+    let d = tmp("scan-limit");
+    let real = std::fs::read("../shared/data/pd0/RDI_withBT.000").unwrap();
+    let late = d.join("late.000");
+    std::fs::write(&late, [junk(JUNK, 11, false), real.clone()].concat()).unwrap();
+    let between = d.join("between.000");
+    std::fs::write(
+        &between,
+        [real.clone(), junk(JUNK, 12, false), real.clone()].concat(),
+    )
+    .unwrap();
+    let rows = |f: &Path, extra: &[&str]| -> (i32, usize, String) {
+        let csv = d.join("rows.csv");
+        let args: Vec<&str> = ["pd0", f.to_str().unwrap()]
+            .into_iter()
+            .chain(extra.iter().copied())
+            .collect();
+        let o = run_measured(&args, Some(&csv), SECS);
+        assert!(!o.stderr.contains("panicked"), "{}", o.stderr);
+        let n = std::fs::read_to_string(&csv)
+            .unwrap()
+            .lines()
+            .count()
+            .saturating_sub(1);
+        (o.code, n, o.stderr)
+    };
+    let (code, n_real, _) = rows(Path::new("../shared/data/pd0/RDI_withBT.000"), &[]);
+    assert_eq!(code, 0);
+    assert!(n_real > 10);
+    // Junk first: the default 16 MiB reads through 2 MiB of it; 1 MiB does not.
+    assert_eq!(rows(&late, &[]).0, 0);
+    assert_eq!(rows(&late, &[]).1, n_real);
+    let (code, n, err) = rows(&late, &["--scan-limit", "1 MiB"]);
+    assert_eq!((code, n), (2, 0), "{err}");
+    assert!(
+        err.contains("no checksum-valid PD0 ensemble in the first 1048576 bytes (the scan limit")
+            && err.contains("not a PD0 stream"),
+        "{err}"
+    );
+    assert_eq!(rows(&late, &["--scan-limit=3MB"]).1, n_real);
+    assert_eq!(rows(&late, &["--scan-limit", "none"]).1, n_real);
+    // Junk between two copies: the rows before it are written, then exit 2 naming where the
+    // junk-only stretch began — the end of the first copy's last valid ensemble (the copy
+    // ends in a truncated one: within one ensemble, 64 KiB, before the junk) — and where
+    // reading stopped, more than the limit later and before the junk's end.
+    let (code, n, err) = rows(&between, &["--scan-limit", "1 MiB"]);
+    assert_eq!((code, n), (2, n_real), "{err}");
+    let num = |after: &str| -> usize {
+        err.split(after)
+            .nth(1)
+            .unwrap()
+            .split(|c: char| !c.is_ascii_digit())
+            .next()
+            .unwrap()
+            .parse()
+            .unwrap()
+    };
+    let (from, to) = (
+        num("(the scan limit) from byte "),
+        num("(after the last valid one) to byte "),
+    );
+    assert!(from <= real.len() && from + 65_537 > real.len(), "{err}");
+    assert!(to > from + (1 << 20) && to <= real.len() + JUNK, "{err}");
+    assert_eq!(rows(&between, &[]).1, 2 * n_real);
+
+    // process pd0: the same limit, and the summary says which one took effect.
+    let used = |dir: &Path| summary(dir)["records_used"].clone();
+    let out = d.join("p-real");
+    let o = run(
+        &[
+            "process",
+            "pd0",
+            "../shared/data/pd0/RDI_withBT.000",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        SECS,
+    );
+    assert!(o.code == 0 || o.code == 3, "{}", o.stderr);
+    let real_used = used(&out);
+    let o = run(
+        &[
+            "process",
+            "pd0",
+            late.to_str().unwrap(),
+            "--scan-limit",
+            "1 MiB",
+            "--out",
+            d.join("p-1").to_str().unwrap(),
+        ],
+        SECS,
+    );
+    expect(&o, 2, &["in the first 1048576 bytes (the scan limit"]);
+    let out = d.join("p-none");
+    let o = run(
+        &[
+            "process",
+            "pd0",
+            late.to_str().unwrap(),
+            "--scan-limit",
+            "none",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        SECS,
+    );
+    assert!(o.code == 0 || o.code == 3, "{}", o.stderr);
+    assert_eq!(used(&out), real_used);
+    assert!(summary(&out)["filter"]["scan_limit_bytes"].is_null());
+    let out = d.join("p-default");
+    run(
+        &[
+            "process",
+            "pd0",
+            late.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        SECS,
+    );
+    assert_eq!(summary(&out)["filter"]["scan_limit_bytes"], 16 << 20);
+
+    // process waterlinked --file: junk lines first, then the example recording.
+    let wl = std::fs::read("examples/waterlinked/dvl.jsonl").unwrap();
+    let wl_late = d.join("late.jsonl");
+    std::fs::write(
+        &wl_late,
+        [junk(JUNK, 13, true), b"\n".to_vec(), wl].concat(),
+    )
+    .unwrap();
+    let reports = |dir: &Path| summary(dir)["filter"]["scan_limit_bytes"].clone();
+    let o = run(
+        &[
+            "process",
+            "waterlinked",
+            "--file",
+            wl_late.to_str().unwrap(),
+            "--scan-limit",
+            "1 MiB",
+            "--out",
+            d.join("w-1").to_str().unwrap(),
+        ],
+        SECS,
+    );
+    expect(
+        &o,
+        2,
+        &[
+            "no Water Linked report from byte 0 to byte",
+            "(more than the scan limit)",
+        ],
+    );
+    let out = d.join("w-4");
+    let o = run(
+        &[
+            "process",
+            "waterlinked",
+            "--file",
+            wl_late.to_str().unwrap(),
+            "--scan-limit",
+            "4 MiB",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        SECS,
+    );
+    assert!(o.code == 0 || o.code == 3, "{}", o.stderr);
+    assert_eq!(reports(&out), 4 << 20);
+    let out_real = d.join("w-real");
+    run(
+        &[
+            "process",
+            "waterlinked",
+            "--file",
+            "examples/waterlinked/dvl.jsonl",
+            "--out",
+            out_real.to_str().unwrap(),
+        ],
+        SECS,
+    );
+    let vel = |dir: &Path| summary(dir)["velocity_reports"].clone();
+    assert_eq!(vel(&out), vel(&out_real));
+    assert!(vel(&out).as_u64().unwrap() > 10, "{}", summary(&out));
+
+    // Refused values, on every command that takes the option: exit 2 naming it.
+    for bad in ["0 B", "-1 MiB", "16", "16 m", "2 TiB", "1 KiB"] {
+        for args in [
+            vec!["pd0", late.to_str().unwrap(), "--scan-limit", bad],
+            vec![
+                "process",
+                "pd0",
+                late.to_str().unwrap(),
+                "--scan-limit",
+                bad,
+                "--out",
+                d.join("bad").to_str().unwrap(),
+            ],
+            vec![
+                "process",
+                "waterlinked",
+                "--file",
+                wl_late.to_str().unwrap(),
+                "--scan-limit",
+                bad,
+                "--out",
+                d.join("bad").to_str().unwrap(),
+            ],
+        ] {
+            let o = run(&args, SECS);
+            expect(&o, 2, &["--scan-limit"]);
+        }
+    }
+}

@@ -135,12 +135,15 @@ class Pd0(dict):
     xarray is installed, else None."""
 
 
-def read_pd0(path, dataset=True):
+def read_pd0(path, dataset=True, scan_limit=None):
     """Decode a Teledyne RDI PD0 file (``*.PD0``, ``*.000``, ``*.ENR`` …); returns a
     :class:`Pd0`. With ``dataset`` and xarray installed, ``result["dataset"]`` holds the
     bottom track and leaders with the names and attributes dolfyn gives them (``vel_bt``,
-    ``dist_bt``, ``corr_bt``, ``amp_bt``, ``prcnt_gd_bt``, ``heading`` …)."""
-    ens, gga, vtg, config, accounting = _auvnav.read_pd0(path)
+    ``dist_bt``, ``corr_bt``, ``amp_bt``, ``prcnt_gd_bt``, ``heading`` …). ``scan_limit``
+    is ``auvnav pd0 --scan-limit``: the bytes without a checksum-valid ensemble after which
+    the file is refused (``ValueError``), a data size with its unit (``"64 MiB"``) or
+    ``"none"``; default 16 MiB."""
+    ens, gga, vtg, config, accounting = _auvnav.read_pd0(path, scan_limit)
     out = Pd0(
         ensembles=table(ens),
         gga=table(gga),
@@ -213,11 +216,11 @@ def process(config):
 
 def process_pd0(path, **options):
     """``auvnav process pd0 FILE``: DVL dead reckoning from a PD0 file against its GPS
-    (options ``dr={…}``, ``max_speed``, ``max_gap``). Tables: ``track``, ``gps_error``."""
+    (options ``dr={…}``, ``max_speed``, ``max_gap``, ``scan_limit``). Tables: ``track``, ``gps_error``."""
     return _outcome(_auvnav.process_pd0(path, **options))
 
 
 def process_waterlinked(path, **options):
     """``auvnav process waterlinked --file FILE``: DVL dead reckoning from a Water Linked
-    recording (options ``dr={…}``, ``max_attitude_age``). Tables: ``track``."""
+    recording (options ``dr={…}``, ``max_attitude_age``, ``max_gap``, ``scan_limit``). Tables: ``track``."""
     return _outcome(_auvnav.process_waterlinked(path, **options))

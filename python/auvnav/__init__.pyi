@@ -66,7 +66,7 @@ class Pd0(Dict[str, Any]):
     """ensembles, gga, vtg (tables), config, accounting (dicts), columns (raw column dicts),
     dataset (xarray.Dataset or None)."""
 
-def read_pd0(path: Union[str, "PathLike[str]"], dataset: bool = ...) -> Pd0:
+def read_pd0(path: Union[str, "PathLike[str]"], dataset: bool = ..., scan_limit: Optional[str] = ...) -> Pd0:
     """Decode a Teledyne RDI PD0 file."""
 
 class Outcome(Dict[str, Any]):
@@ -91,7 +91,7 @@ def process(config: Union[str, "PathLike[str]"]) -> Outcome:
     """auvnav process logs CONFIG.toml (tables: track)."""
 
 def process_pd0(path: Union[str, "PathLike[str]"], **options: Any) -> Outcome:
-    """auvnav process pd0 FILE (dr, max_speed, max_gap; tables: track, gps_error)."""
+    """auvnav process pd0 FILE (dr, max_speed, max_gap, scan_limit; tables: track, gps_error)."""
 
 def process_waterlinked(path: Union[str, "PathLike[str]"], **options: Any) -> Outcome:
-    """auvnav process waterlinked --file FILE (dr, max_attitude_age; tables: track)."""
+    """auvnav process waterlinked --file FILE (dr, max_attitude_age, max_gap, scan_limit; tables: track)."""

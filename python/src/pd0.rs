@@ -12,7 +12,7 @@
 use crate::errors::{to_py, value_error};
 use crate::tables::{Col, Columns};
 use auvnav::formats::pd0::{Ensemble, Pd0};
-use auvnav::report::api::read_pd0_file;
+use auvnav::report::api::{read_pd0_file, read_pd0_file_with};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use std::path::PathBuf;
@@ -111,10 +111,17 @@ fn config_dict<'py>(py: Python<'py>, p: &Pd0) -> PyResult<Option<Bound<'py, PyDi
 
 /// Decode a PD0 file: `(ensembles, gga, vtg, config, accounting)`, the first three as column
 /// dicts. An unreadable file is an `OSError`; a file without a single checksum-valid ensemble
-/// is a `ValueError` saying why (the messages of `auvnav pd0`).
+/// is a `ValueError` saying why (the messages of `auvnav pd0`). `scan_limit` is `auvnav pd0
+/// --scan-limit` (a data size with its unit, or `"none"`; default 16 MiB).
 #[pyfunction]
-pub fn read_pd0<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, PyAny>> {
-    let p = py.allow_threads(|| read_pd0_file(&path)).map_err(to_py)?;
+#[pyo3(signature = (path, scan_limit = None))]
+pub fn read_pd0<'py>(py: Python<'py>, path: PathBuf, scan_limit: Option<String>) -> PyResult<Bound<'py, PyAny>> {
+    let p = py
+        .allow_threads(|| match &scan_limit {
+            Some(l) => read_pd0_file_with(&path, l),
+            None => read_pd0_file(&path),
+        })
+        .map_err(to_py)?;
     let accounting = pythonize::pythonize(py, &p.stats).map_err(|e| value_error(e.to_string()))?;
     let (gga, vtg) = gps_columns(&p);
     let out = (

@@ -135,3 +135,23 @@ def test_missing_and_empty_files(tmp_path):
     with pytest.raises(ValueError) as e:
         auvnav.read_pd0(junk)
     assert err.strip() == "auvnav: error: " + str(e.value)
+
+
+@needs_pd0
+def test_scan_limit_is_the_commands(tmp_path):
+    # Oracle: `auvnav pd0 --scan-limit` on the same file (its exit code and message), and the
+    # recording's own decode: 2 MiB of zeros, then a real recording.
+    path = pd0_files()[0]
+    f = tmp_path / "late.PD0"
+    f.write_bytes(bytes(2 << 20) + path.read_bytes())
+    _, err, code = cargo("pd0", "--scan-limit", "1 MiB", str(f), check=False)
+    assert code == 2
+    with pytest.raises(ValueError) as e:
+        auvnav.read_pd0(f, scan_limit="1 MiB")
+    assert err.strip() == "auvnav: error: " + str(e.value)
+    assert "1048576 bytes" in str(e.value)
+    whole = auvnav.read_pd0(path, dataset=False)
+    late = auvnav.read_pd0(f, dataset=False)
+    assert len(late["columns"]["ensembles"]["ensemble"]) == len(whole["columns"]["ensembles"]["ensemble"])
+    with pytest.raises(ValueError, match="--scan-limit"):
+        auvnav.read_pd0(f, scan_limit="1 m")

@@ -10,13 +10,19 @@ use std::path::PathBuf;
 pub(crate) struct Pd0Args {
     /// A Teledyne RDI PD0 file (DVL/ADCP binary ensembles, e.g. *.PD0, *.000, *.ENR).
     pub file: PathBuf,
+    /// Give up on the file as not (or no longer) PD0 after this many bytes without a
+    /// checksum-valid ensemble, at the start or after the last valid one: a data size with
+    /// its unit (64 KiB … 1 TiB), or `none` to read to the end whatever it holds.
+    #[arg(long, default_value = crate::formats::bounded::DEFAULT_SCAN_LIMIT_TEXT, allow_hyphen_values = true)]
+    pub scan_limit: String,
 }
 
 pub(crate) fn run(a: &Pd0Args) -> Result<()> {
+    let scan_limit = crate::formats::bounded::parse_scan_limit(&a.scan_limit, "scan-limit")?;
     // Rows are written as the ensembles are decoded (bounded memory whatever the file's size).
     let bar = crate::commands::options::bytes_bar(format!("pd0 {}", a.file.display()));
     let stdout = std::io::stdout();
-    let table = write_table(&a.file, stdout.lock());
+    let table = write_table(&a.file, stdout.lock(), scan_limit);
     bar.finish();
     let stats = match table {
         Ok(s) => s,

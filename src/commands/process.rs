@@ -117,6 +117,11 @@ pub(crate) struct Pd0ProcessArgs {
     /// gap is listed with its cause.
     #[arg(long, default_value = "30 s", allow_hyphen_values = true)]
     pub max_gap: String,
+    /// Give up on the file as not (or no longer) PD0 after this many bytes without a
+    /// checksum-valid ensemble, at the start or after the last valid one: a data size with
+    /// its unit (64 KiB … 1 TiB), or `none` to read to the end whatever it holds.
+    #[arg(long, default_value = crate::formats::bounded::DEFAULT_SCAN_LIMIT_TEXT, allow_hyphen_values = true)]
+    pub scan_limit: String,
     /// Output folder (default ./auvnav-out/process-<file stem>) and --force.
     #[command(flatten)]
     pub out: OutArgs,
@@ -172,6 +177,11 @@ pub(crate) struct WaterlinkedArgs {
     /// its cause.
     #[arg(long, default_value = "30 s", allow_hyphen_values = true)]
     pub max_gap: String,
+    /// Give up on the stream as not (or no longer) a Water Linked DVL's after this many bytes
+    /// without a decodable report, at the start or after the last one: a data size with its
+    /// unit (64 KiB … 1 TiB), or `none` to read on whatever it holds.
+    #[arg(long, default_value = crate::formats::bounded::DEFAULT_SCAN_LIMIT_TEXT, allow_hyphen_values = true)]
+    pub scan_limit: String,
     #[command(flatten)]
     pub dr: DrArgs,
     /// Output folder (default ./auvnav-out/process-<file stem> or live-<host_port>) and
@@ -363,7 +373,7 @@ pub(crate) fn finish(run: &crate::report::process::ProcessRun, dir: &std::path::
 
 /// `process pd0 FILE`: decode, dead-reckon, place on the first GPS fix, compare, write.
 pub(crate) fn run_pd0(a: &Pd0ProcessArgs) -> Result<()> {
-    let opts = Pd0ProcessOptions { dr: a.dr.options(), max_speed: a.max_speed.clone(), max_gap: a.max_gap.clone() };
+    let opts = Pd0ProcessOptions { dr: a.dr.options(), max_speed: a.max_speed.clone(), max_gap: a.max_gap.clone(), scan_limit: a.scan_limit.clone() };
     a.out.check()?;
     let bar = crate::commands::options::bytes_bar(format!("process pd0 {}", a.file.display()));
     let run = crate::report::process::pd0(&a.file, &opts);

@@ -112,7 +112,7 @@ pub(crate) fn json_line(r: &TrackRow) -> String {
 
 /// `process waterlinked`.
 pub(crate) fn run(a: &WaterlinkedArgs) -> Result<()> {
-    let opts = WaterlinkedOptions { dr: a.dr.options(), max_attitude_age: a.max_attitude_age.clone(), max_gap: a.max_gap.clone() };
+    let opts = WaterlinkedOptions { dr: a.dr.options(), max_attitude_age: a.max_attitude_age.clone(), max_gap: a.max_gap.clone(), scan_limit: a.scan_limit.clone() };
     let Some(h) = &a.tcp else {
         let Some(f) = &a.file else { bail!("give one of --tcp HOST:PORT or --file FILE") };
         a.out.check()?;

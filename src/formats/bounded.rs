@@ -19,6 +19,34 @@ use crate::error::{Error, Result};
 use std::io::{BufRead, ErrorKind};
 use std::path::Path;
 
+/// Smallest scan limit accepted ([`parse_scan_limit`]): 64 KiB, one largest PD0 ensemble (the
+/// PD0 reader checks its limit at every 64 KiB boundary of the stream).
+pub const MIN_SCAN_LIMIT: u64 = 64 << 10;
+
+/// Largest scan limit accepted ([`parse_scan_limit`]): 1 TiB (`none` reads without a limit).
+pub const MAX_SCAN_LIMIT: u64 = 1 << 40;
+
+/// The default scan limit of the binary and JSON readers, as an option writes it (16 MiB:
+/// [`crate::formats::pd0::DEFAULT_SCAN_LIMIT`], [`crate::formats::waterlinked::source::DEFAULT_SCAN_LIMIT`]).
+pub const DEFAULT_SCAN_LIMIT_TEXT: &str = "16 MiB";
+
+/// Parse a scan limit (`--scan-limit`, the library options' `scan_limit`): how many bytes a
+/// reader takes without finding one valid record — at the start, or after the last valid one —
+/// before it gives up on the input as not (or no longer) of its format. A data size with its
+/// unit (`"16 MiB"`, `"100 MB"`, `"1 GiB"`) from [`MIN_SCAN_LIMIT`] to [`MAX_SCAN_LIMIT`], or
+/// `none` (read to the end whatever the input holds: a file known to hold long damaged
+/// stretches; on an endless device it never ends). The error names `option`.
+pub fn parse_scan_limit(text: &str, option: &str) -> Result<Option<u64>> {
+    if text.trim().eq_ignore_ascii_case("none") {
+        return Ok(None);
+    }
+    let v = crate::math::units::parse_option_quantity(text, crate::math::units::Dim::DataSize, option)?;
+    if !(MIN_SCAN_LIMIT as f64..=MAX_SCAN_LIMIT as f64).contains(&v) {
+        return Err(Error::invalid(option, format!("--{option}: \"{text}\" is outside 64 KiB … 1 TiB (or `none` for no limit)")));
+    }
+    Ok(Some(v.round() as u64))
+}
+
 /// Longest line of a text log accepted (1 MiB; a CSV row is < 1 kB).
 pub const MAX_LINE: usize = 1 << 20;
 
@@ -124,6 +152,20 @@ pub fn read_text_bytes(path: &Path, max_line: usize, max_total: u64) -> Result<V
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn scan_limits_parse_with_their_unit_or_none() {
+        assert_eq!(parse_scan_limit(DEFAULT_SCAN_LIMIT_TEXT, "scan-limit").unwrap(), Some(crate::formats::pd0::DEFAULT_SCAN_LIMIT));
+        assert_eq!(crate::formats::pd0::DEFAULT_SCAN_LIMIT, crate::formats::waterlinked::source::DEFAULT_SCAN_LIMIT);
+        assert_eq!(parse_scan_limit("100 MB", "scan-limit").unwrap(), Some(100_000_000));
+        assert_eq!(parse_scan_limit("64 KiB", "scan-limit").unwrap(), Some(MIN_SCAN_LIMIT));
+        assert_eq!(parse_scan_limit("1 TiB", "scan-limit").unwrap(), Some(MAX_SCAN_LIMIT));
+        assert_eq!(parse_scan_limit(" None ", "scan-limit").unwrap(), None);
+        for bad in ["0 B", "-1 MiB", "63 KiB", "1.1 TiB", "16", "16 m", "abc", "nan MiB"] {
+            let e = parse_scan_limit(bad, "scan-limit").unwrap_err().to_string();
+            assert!(e.contains("--scan-limit"), "{bad}: {e}");
+        }
+    }
 
     #[test]
     fn an_over_long_line_is_dropped_as_it_is_read() {

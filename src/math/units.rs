@@ -37,6 +37,8 @@ pub enum Dim {
     Pressure,
     /// Mass density (kg/m³).
     Density,
+    /// An amount of data (bytes): SI prefixes (kB = 10³ B) and binary ones (KiB = 2¹⁰ B).
+    DataSize,
 }
 
 /// Standard gravity used to convert g, mg and µg (CGPM 1901).
@@ -110,6 +112,15 @@ const UNITS: &[(&str, Dim, f64)] = &[
     ("kg/m³", Dim::Density, 1.0),
     ("g/cm^3", Dim::Density, 1e3),
     ("g/cm³", Dim::Density, 1e3),
+    ("B", Dim::DataSize, 1.0),
+    ("kB", Dim::DataSize, 1e3),
+    ("MB", Dim::DataSize, 1e6),
+    ("GB", Dim::DataSize, 1e9),
+    ("TB", Dim::DataSize, 1e12),
+    ("KiB", Dim::DataSize, 1024.0),
+    ("MiB", Dim::DataSize, 1_048_576.0),
+    ("GiB", Dim::DataSize, 1_073_741_824.0),
+    ("TiB", Dim::DataSize, 1_099_511_627_776.0),
 ];
 
 impl Dim {
@@ -137,6 +148,7 @@ impl Dim {
             Dim::Frequency => "frequency",
             Dim::Pressure => "pressure",
             Dim::Density => "density",
+            Dim::DataSize => "data size",
         }
     }
 }
@@ -212,7 +224,8 @@ dims!(
     VelocityRandomWalk,
     Frequency,
     Pressure,
-    Density
+    Density,
+    DataSize
 );
 
 /// A quantity read from a file, stored in SI. Deserializes from a string with a unit; a bare
@@ -307,5 +320,17 @@ mod tests {
         assert!(parse_quantity("abc", Dim::Length).is_err());
         assert!(parse_quantity("nan m", Dim::Length).is_err());
         assert!(parse_quantity("inf m", Dim::Length).is_err());
+    }
+
+    #[test]
+    fn data_sizes_have_decimal_and_binary_prefixes() {
+        // Oracle: the prefixes' definitions (SI 10³ⁿ, IEC 60027-2 2¹⁰ⁿ).
+        for (text, bytes) in [("1 B", 1.0), ("16 MiB", (16u64 << 20) as f64), ("3 kB", 3e3), ("2 KiB", 2048.0), ("1.5 GB", 1.5e9), ("1 TiB", (1u64 << 40) as f64), ("100MB", 1e8)] {
+            assert_eq!(parse_quantity(text, Dim::DataSize).unwrap(), bytes, "{text}");
+        }
+        let e = parse_quantity("16 MiB", Dim::Length).unwrap_err();
+        assert!(e.contains("data size") && e.contains("length"), "{e}");
+        let e = parse_quantity("16 mib", Dim::DataSize).unwrap_err();
+        assert!(e.contains("unknown unit") && e.contains("MiB"), "{e}");
     }
 }

@@ -38,7 +38,7 @@ use std::path::{Path, PathBuf};
 pub use crate::analysis::cases::{Case, NoiseCase, Precision};
 pub use crate::nav::dr_options::DrOptions;
 pub use crate::report::compare::CompareCase;
-pub use crate::report::process::{read_pd0_file, LOGS_EXTRAS};
+pub use crate::report::process::{read_pd0_file, read_pd0_file_with, LOGS_EXTRAS};
 
 /// What a job produced: its `summary.json`, its tables, and its other text files.
 #[derive(Debug, Clone)]
@@ -440,11 +440,20 @@ pub struct Pd0ProcessOptions {
     pub max_speed: String,
     /// A time step longer than this is reported as a gap (a time with its unit).
     pub max_gap: String,
+    /// Bytes read without a checksum-valid ensemble (at the start or after the last valid one)
+    /// after which the file is refused as not (or no longer) PD0: a data size with its unit,
+    /// 64 KiB … 1 TiB, or `none` (default `16 MiB`; [`crate::formats::bounded::parse_scan_limit`]).
+    pub scan_limit: String,
 }
 
 impl Default for Pd0ProcessOptions {
     fn default() -> Self {
-        Pd0ProcessOptions { dr: DrOptions::default(), max_speed: "10 m/s".into(), max_gap: "30 s".into() }
+        Pd0ProcessOptions {
+            dr: DrOptions::default(),
+            max_speed: "10 m/s".into(),
+            max_gap: "30 s".into(),
+            scan_limit: crate::formats::bounded::DEFAULT_SCAN_LIMIT_TEXT.into(),
+        }
     }
 }
 
@@ -466,11 +475,20 @@ pub struct WaterlinkedOptions {
     /// An interval longer than this without a measured velocity (no report, no bottom lock,
     /// a lost connection) is a gap: dead reckoning stops across it (a time with its unit).
     pub max_gap: String,
+    /// Bytes read without a decodable report (at the start or after the last one) after which
+    /// the stream is given up as not a Water Linked DVL's: a data size with its unit,
+    /// 64 KiB … 1 TiB, or `none` (default `16 MiB`; [`crate::formats::bounded::parse_scan_limit`]).
+    pub scan_limit: String,
 }
 
 impl Default for WaterlinkedOptions {
     fn default() -> Self {
-        WaterlinkedOptions { dr: DrOptions::default(), max_attitude_age: "2 s".into(), max_gap: "30 s".into() }
+        WaterlinkedOptions {
+            dr: DrOptions::default(),
+            max_attitude_age: "2 s".into(),
+            max_gap: "30 s".into(),
+            scan_limit: crate::formats::bounded::DEFAULT_SCAN_LIMIT_TEXT.into(),
+        }
     }
 }
 

@@ -191,18 +191,19 @@ pub enum TableError {
 /// is decoded (a 1 MiB buffer of rows between writes), the header before the first row. The
 /// memory does not grow with the file. Returns the decode's accounting; a file without a
 /// checksum-valid ensemble is the error [`crate::formats::pd0::read_path`] gives (nothing is
-/// written). A stream that turns to junk after valid ensembles stops at the scan limit with
-/// its error, after the rows before it were written.
-pub fn write_table<W: std::io::Write>(path: &Path, mut out: W) -> Result<DecodeStats, TableError> {
+/// written). A stream that turns to junk after valid ensembles stops at `scan_limit` bytes
+/// without a valid one ([`crate::formats::pd0::Reader`]; `None`: never) with its error, after
+/// the rows before it were written.
+pub fn write_table<W: std::io::Write>(path: &Path, mut out: W, scan_limit: Option<u64>) -> Result<DecodeStats, TableError> {
     use crate::error::ResultExt;
-    use crate::formats::pd0::{Reader, DEFAULT_SCAN_LIMIT};
+    use crate::formats::pd0::Reader;
     const FLUSH: usize = 1 << 20;
     let name = path.display().to_string();
     let f = std::fs::File::open(path).map_err(|e| TableError::Read(crate::error::Error::io("read PD0 file", path, e)))?;
     if f.metadata().is_ok_and(|m| m.is_dir()) {
         return Err(TableError::Read(crate::error::Error::io("read PD0 file", path, std::io::Error::from_raw_os_error(libc::EISDIR))));
     }
-    let mut reader = Reader::new(crate::formats::progress::counting(f), Some(DEFAULT_SCAN_LIMIT));
+    let mut reader = Reader::new(crate::formats::progress::counting(f), scan_limit);
     let mut buf: Vec<u8> = Vec::with_capacity(FLUSH + 4096);
     let mut first = true;
     loop {
@@ -303,7 +304,7 @@ mod tests {
             }
             let want = w.into_inner().unwrap();
             let mut got = Vec::new();
-            let stats = write_table(f, &mut got).unwrap();
+            let stats = write_table(f, &mut got, Some(crate::formats::pd0::DEFAULT_SCAN_LIMIT)).unwrap();
             assert_eq!(stats, p.stats, "{}", f.display());
             assert!(got == want, "{}: the rows differ", f.display());
             rows += p.ensembles.len();
@@ -318,7 +319,7 @@ mod tests {
         let f = d.join("junk.000");
         std::fs::write(&f, vec![0x55u8; 5000]).unwrap();
         let mut got = Vec::new();
-        match write_table(&f, &mut got) {
+        match write_table(&f, &mut got, Some(crate::formats::pd0::DEFAULT_SCAN_LIMIT)) {
             Err(TableError::Read(e)) => assert!(e.to_string().contains("junk.000") && e.to_string().contains("no checksum-valid PD0 ensemble in 5000 bytes"), "{e}"),
             other => panic!("{other:?}"),
         }

@@ -855,6 +855,12 @@ pub fn read_pd0_file(path: &Path) -> Result<Pd0> {
     pd0fmt::read_path(path, Some(pd0fmt::DEFAULT_SCAN_LIMIT))
 }
 
+/// [`read_pd0_file`] with a scan limit of its own ([`crate::formats::bounded::parse_scan_limit`]:
+/// a data size with its unit, or `none`); the error names `scan_limit`.
+pub fn read_pd0_file_with(path: &Path, scan_limit: &str) -> Result<Pd0> {
+    pd0fmt::read_path(path, crate::formats::bounded::parse_scan_limit(scan_limit, "scan-limit")?)
+}
+
 /// The declination of a PD0 run (degrees) and where it came from: `--declination` when given,
 /// else the World Magnetic Model's (crate::earth::magnetic) at the file's first GPS fix (else
 /// `--start-lat`/`--start-lon`) on the date of its first ensemble; 0 with the reason when there
@@ -880,7 +886,8 @@ pub(crate) fn pd0(file: &Path, a: &Pd0ProcessOptions) -> Result<ProcessRun> {
     let cfg = a.dr.config()?;
     let max_speed = parse_option_quantity(&a.max_speed, Dim::Velocity, "max-speed")?;
     let max_gap = parse_option_quantity(&a.max_gap, Dim::Time, "max-gap")?;
-    let p = read_pd0_file(file)?;
+    let scan_limit = crate::formats::bounded::parse_scan_limit(&a.scan_limit, "scan-limit")?;
+    let p = pd0fmt::read_path(file, scan_limit)?;
     let (declination_deg, declination_source) = pd0_declination(&p, a);
     let opt = Pd0Options { declination: declination_deg.to_radians(), max_speed, max_gap };
     let dir_name = format!("process-{}", stem(file, "pd0"));
@@ -933,6 +940,7 @@ pub(crate) fn pd0(file: &Path, a: &Pd0ProcessOptions) -> Result<ProcessRun> {
     let mut filter = a.dr.summary(&cfg);
     filter.insert("max_speed_mps".into(), json!(opt.max_speed));
     filter.insert("max_gap_s".into(), json!(opt.max_gap));
+    filter.insert("scan_limit_bytes".into(), json!(scan_limit));
     let acc = &run.accounting;
     let mut verdict = judge(&run_facts("ensembles", acc.records_read, acc.records_used, None, &stats), &Thresholds::default());
     if let Some(r) = gaps_reason(&run.dr_gaps, opt.max_gap) {
@@ -1068,7 +1076,9 @@ pub(crate) fn waterlinked(reader: &mut dyn BufRead, input: WlInput, a: &Waterlin
     let frame = LocalFrame::new(lat0, lon0);
     let source = input.source;
     let live = input.live;
+    let scan_limit = crate::formats::bounded::parse_scan_limit(&a.scan_limit, "scan-limit")?;
     let mut wl = WlSource::new(&source, a.dr.declination.unwrap_or(0.0).to_radians(), max_att);
+    wl.scan_limit = scan_limit;
     let mut dr = WlSource::driver(cfg, frame).max_gap(max_gap);
     let mut track: Vec<TrackRow> = Vec::new();
     let on_row = input.on_row;
@@ -1120,6 +1130,7 @@ pub(crate) fn waterlinked(reader: &mut dyn BufRead, input: WlInput, a: &Waterlin
     let mut filter = a.dr.summary(&cfg);
     filter.insert("max_attitude_age_s".into(), json!(max_att));
     filter.insert("max_gap_s".into(), json!(max_gap));
+    filter.insert("scan_limit_bytes".into(), json!(scan_limit));
     let extras = crate::formats::waterlinked::source::EXTRAS;
     // Aiding records: the lines that were not attitude (position_local) reports; used: the
     // velocity reports the filter took.

@@ -571,10 +571,10 @@ impl<R: std::io::Read> Reader<R> {
                 what: "PD0 stream".into(),
                 line: None,
                 message: if self.stats.ensembles == 0 {
-                    format!("no checksum-valid PD0 ensemble in the first {lim} bytes (byte 0 to {at}): not a PD0 stream")
+                    format!("no checksum-valid PD0 ensemble in the first {lim} bytes (the scan limit; byte 0 to {at}): not a PD0 stream")
                 } else {
                     format!(
-                        "no checksum-valid PD0 ensemble in the {lim} bytes from byte {} (after the last valid one) to byte {at}: reading stopped",
+                        "no checksum-valid PD0 ensemble in the {lim} bytes (the scan limit) from byte {} (after the last valid one) to byte {at}: reading stopped",
                         self.last_good_end
                     )
                 },

@@ -264,7 +264,7 @@ impl End {
             End::Duration => "--duration elapsed".into(),
             End::Idle => "--idle-timeout without data".into(),
             End::Interrupted => "interrupted (SIGINT/SIGTERM)".into(),
-            End::NoReports { from, to } => format!("no Water Linked report from byte {from} to byte {to}"),
+            End::NoReports { from, to } => format!("no Water Linked report from byte {from} to byte {to} (more than the scan limit)"),
         }
     }
 
