@@ -38,11 +38,60 @@
 //! with it). The tests check H against finite differences of ψ(exp(−\[φ×\]) C_b^n).
 //!
 //! Near θ = ±90° the yaw is undefined (f_E² + f_N² → 0) and no update is formed.
+//!
+//! # A simulated heading sensor
+//! A scenario's `[heading_sensor]` table ([`HeadingSensorSpec`]) adds a compass or AHRS to the
+//! simulation (crate::sim::sensors::HeadingSim): every `interval` (a whole number of DVL
+//! intervals) it reports ψ_m = wrap(ψ + b + σ n), n ~ N(0, 1), with ψ the vehicle's true heading
+//! and b a constant `bias` the filter is not told (default 0: an uncompensated deviation, for
+//! robustness studies); the filter is given σ.
 
+use crate::error::Result;
 use crate::ins::error_model::idx;
 use crate::ins::NavState;
+use crate::math::units::{Angle, Qty, Time};
 use nalgebra::{Matrix3, SMatrix};
+use serde::Deserialize;
 use std::f64::consts::PI;
+
+/// The `[heading_sensor]` scenario table (module docs, "A simulated heading sensor").
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HeadingSensorSpec {
+    /// Time between headings (a whole number of `dvl.interval`s).
+    pub interval: Qty<Time>,
+    /// 1σ heading noise, also the σ the filter is given.
+    pub sigma: Qty<Angle>,
+    /// A constant heading error the filter is not told (default 0).
+    pub bias: Option<Qty<Angle>>,
+}
+
+/// The validated `[heading_sensor]` table, SI.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct HeadingSensorModel {
+    /// Time between headings, s.
+    pub interval: f64,
+    /// 1σ noise, rad.
+    pub sigma: f64,
+    /// Constant error not modelled by the filter, rad.
+    pub bias: f64,
+}
+
+impl HeadingSensorSpec {
+    /// Validate, naming the key.
+    pub fn model(&self) -> Result<HeadingSensorModel> {
+        use crate::aiding::fix::check_si;
+        let bias = self.bias.map(|q| q.si).unwrap_or(0.0);
+        if !(bias.abs() <= PI) {
+            crate::error::invalid!("heading_sensor.bias", "`heading_sensor.bias` must be an angle between -180° and 180°, got {bias} rad");
+        }
+        Ok(HeadingSensorModel {
+            interval: check_si("heading_sensor.interval", self.interval.si, false)?,
+            sigma: check_si("heading_sensor.sigma", self.sigma.si, false)?,
+            bias,
+        })
+    }
+}
 
 /// No heading update when the forward axis is within this angle (rad) of the vertical: the yaw
 /// is undefined there (|θ| > 89.4°).

@@ -231,6 +231,10 @@ pub const RANGES: &[Range] = &[
     r!("beacons.beacon.east", Length, -1e6, 1e6, "m"),
     r!("beacons.beacon.north", Length, -1e6, 1e6, "m"),
     r!("beacons.beacon.depth", Length, -100.0, 12_000.0, "m"),
+    // [heading_sensor] (scenario)
+    r!("heading_sensor.interval", Time, 0.0, open, DAY, "s"),
+    r!("heading_sensor.sigma", Angle, 0.0, open, 180.0 * DEG, "deg"),
+    r!("heading_sensor.bias", Angle, -180.0 * DEG, 180.0 * DEG, "deg"),
     // [aiding] (process configuration)
     r!("aiding.usbl_lever_arm", Length, -100.0, 100.0, "m"),
     r!("aiding.usbl_latency", Time, 0.0, 60.0, "s"),

@@ -330,6 +330,14 @@ impl SimulateRun {
                     );
                 }
             }
+            if let Some(h) = &m.heading {
+                let used = h.emitted - h.not_used;
+                let _ = writeln!(
+                    text,
+                    "headings: {} = {used} used + {} not used; heading error before them RMS {:.3}°, max {:.3}°; mean NIS {:.2}",
+                    h.emitted, h.not_used, h.rms_error_before_deg, h.max_error_before_deg, h.mean_nis_used
+                );
+            }
             let _ = writeln!(text, "horizontal error CEP50 {:.2} m, CEP95 {:.2} m (every epoch of every run)", m.cep50_m, m.cep95_m);
         }
         text
@@ -404,13 +412,18 @@ pub(crate) fn summarise(sc: &Scenario, mc: &McResult, distance: f64, kind: Filte
     }
     // Fixes and ranges (only for scenarios with them, so the others' summaries are unchanged).
     if let (Some(m), Some(obj)) = (&mc.aids, v.as_object_mut()) {
-        obj.insert("fixes".into(), json!({
+        let mut fixes = json!({
             "metrics_are": "over all runs; error_before: the forward filter's error (computed − true) just before each measurement; CEP over every DVL epoch against the truth; run0_*: run 0 one by one",
             "metrics": m,
             "usbl": sc.usbl,
             "gps": sc.gps,
             "beacons": sc.beacons,
-        }));
+        });
+        // The heading sensor only when there is one (the other summaries unchanged).
+        if let (Some(h), Some(f)) = (&sc.heading_sensor, fixes.as_object_mut()) {
+            f.insert("heading_sensor".into(), json!({"interval_s": h.interval, "sigma_deg": h.sigma.to_degrees(), "bias_deg": h.bias.to_degrees()}));
+        }
+        obj.insert("fixes".into(), fixes);
     }
     // Per-beam counts (only for scenarios whose pings lacked beams, so the others' summaries
     // are unchanged).

@@ -16,6 +16,11 @@
 //! the fix's own simulated error (computed − measured + measured − true = computed − true, of
 //! the antenna's position at the time the fix is applied).
 //!
+//! Headings (crate::aiding::heading, "A simulated heading sensor"): a scenario's
+//! `[heading_sensor]` adds a compass or AHRS heading at DVL epochs after the epoch's ping, handled
+//! as the fixes and ranges are (recorded one by one, [`HeadingOut`]; tallied over runs in
+//! [`AidMetrics::heading`]).
+//!
 //! Beams (crate::aiding::beams): a ping with too few beams locked ([`Ping::Beams`], in water
 //! track [`Ping::WaterBeams`] to [`Navigator::dvl_water_beams`]) goes to the
 //! navigator beam by beam when [`crate::aiding::beams::BeamsModel::classify`] says so
@@ -26,15 +31,16 @@
 //!
 //! Monte Carlo: run r draws its sensor errors from ChaCha8 seeded with `seed`, streams 4r … 4r+3
 //! (initial errors, IMU, DVL, depth), and the fix and range sources from streams 2⁴⁰ + 4r … +2
-//! (USBL, GPS, beacons), so that adding them leaves every other sensor's numbers as they were;
+//! (USBL, GPS, beacons; + 3 the heading sensor), so that adding them leaves every other
+//! sensor's numbers as they were;
 //! runs are grouped in fixed chunks whose per-epoch sums are
 //! merged in chunk order, so results are bit-identical for any number of threads. The chunks
 //! are computed and folded a window at a time, and can be sharded over processes and merged
 //! bit for bit ([`monte_carlo_planned`], `crate::report::shard`).
 
-use crate::sim::sensors::{mounted, BeaconSim, DepthSim, DvlSim, GpsSim, Ping, SimFix, UsblSim};
+use crate::sim::sensors::{mounted, BeaconSim, DepthSim, DvlSim, GpsSim, HeadingSim, Ping, SimFix, UsblSim};
 use crate::aiding::fix::FixTiming;
-use crate::nav::{Aid, BeamsEvent, Corrections, DepthEvent, DvlEvent, Event, FixEvent, ImuEvent, Linearisation, NavConfig, Navigator, RangeEvent, Start, UpdateRecord, UpdateStatus};
+use crate::nav::{Aid, BeamsEvent, Corrections, DepthEvent, DvlEvent, Event, FixEvent, HeadingEvent, ImuEvent, Linearisation, NavConfig, Navigator, RangeEvent, Start, UpdateRecord, UpdateStatus};
 use std::collections::{BTreeMap, VecDeque};
 use crate::filters::{FilterKind, RejectReason};
 use crate::sim::imu::ImuSim;
@@ -115,11 +121,33 @@ pub struct RangeOut {
     pub error_smoothed_m: f64,
 }
 
-/// A fix or range emitted, waiting for the navigator's record of it.
+/// One heading of one run (`[heading_sensor]`).
+#[derive(Debug, Clone, Copy, serde::Serialize)]
+pub struct HeadingOut {
+    /// Time, s.
+    pub t: f64,
+    /// What the filter did with it.
+    pub status: &'static str,
+    /// Its NIS (1 d.o.f.).
+    pub nis: f64,
+    /// The true heading, deg.
+    pub true_heading_deg: f64,
+    /// The measurement's own error (measured − true, bias included), deg.
+    pub heading_error_deg: f64,
+    /// The forward filter's heading error just before it (computed − true), deg.
+    pub error_before_deg: f64,
+    /// With smoothing: the smoothed attitude's heading error at the epoch it was applied at
+    /// (computed − true), deg; NaN otherwise.
+    pub error_smoothed_deg: f64,
+}
+
+/// A fix, range or heading emitted, waiting for the navigator's record of it. A range and a
+/// heading carry their own simulated error (measured − true).
 #[derive(Debug, Clone, Copy)]
 enum Emitted {
     Fix(FixOut),
     Range(RangeOut, f64),
+    Heading(HeadingOut, f64),
 }
 
 /// The sources of fixes and ranges of one run, and what became of their measurements.
@@ -127,16 +155,20 @@ struct AidSources {
     usbl: Option<(UsblSim, ChaCha8Rng)>,
     gps: Option<(GpsSim, ChaCha8Rng)>,
     beacons: Option<(BeaconSim, ChaCha8Rng)>,
+    heading: Option<(HeadingSim, ChaCha8Rng)>,
     /// Events not yet given to the navigator (arrival-time USBL fixes), in time order.
     pending: VecDeque<(Event, Emitted)>,
     /// Events given, waiting for their record.
     awaiting: VecDeque<(Event, Emitted)>,
     fixes: Vec<FixOut>,
     ranges: Vec<RangeOut>,
-    /// Per entry of `fixes` / `ranges`: the event and the time of the state it was applied to
-    /// (for the smoothed errors), None if never applied.
+    headings: Vec<HeadingOut>,
+    /// Per entry of `fixes` / `ranges` / `headings`: the event and the time of the state it was
+    /// applied to (for the smoothed errors; ranges and headings with their own error), None if
+    /// never applied.
     fix_applied: Vec<Option<(Event, f64)>>,
     range_applied: Vec<Option<(Event, f64, f64)>>,
+    heading_applied: Vec<Option<(Event, f64, f64)>>,
 }
 
 impl AidSources {
@@ -145,13 +177,21 @@ impl AidSources {
             usbl: sc.usbl.as_ref().map(|_| (UsblSim::new(lat0, lon0), rng(seed, AID_STREAMS + 4 * run))),
             gps: sc.gps.as_ref().map(|_| (GpsSim, rng(seed, AID_STREAMS + 4 * run + 1))),
             beacons: sc.beacons.as_ref().map(|b| (BeaconSim::new(b, earth, lat0, lon0), rng(seed, AID_STREAMS + 4 * run + 2))),
+            heading: sc.heading_sensor.as_ref().map(|_| (HeadingSim, rng(seed, AID_STREAMS + 4 * run + 3))),
             pending: VecDeque::new(),
             awaiting: VecDeque::new(),
             fixes: Vec::new(),
             ranges: Vec::new(),
+            headings: Vec::new(),
             fix_applied: Vec::new(),
             range_applied: Vec::new(),
+            heading_applied: Vec::new(),
         }
+    }
+
+    /// Whether the scenario has a source of fixes, ranges or headings.
+    fn any(&self) -> bool {
+        self.usbl.is_some() || self.gps.is_some() || self.beacons.is_some() || self.heading.is_some()
     }
 
     /// Whether DVL epoch time `t` (s) is on a schedule of `interval` from `start` (both whole
@@ -203,6 +243,23 @@ impl AidSources {
                 }
             }
         }
+        if let (Some(m), Some((sim, rng))) = (&sc.heading_sensor, &mut self.heading) {
+            if Self::due(t, m.interval, m.interval) {
+                let (psi, err) = sim.heading(m, truth, rng);
+                let ev = Event::Heading(HeadingEvent { t, heading: psi, sigma: m.sigma });
+                let deg = 180.0 / std::f64::consts::PI;
+                let o = HeadingOut {
+                    t,
+                    status: "not-applied",
+                    nis: f64::NAN,
+                    true_heading_deg: crate::aiding::heading::heading_of(&truth.c_bn) * deg,
+                    heading_error_deg: err * deg,
+                    error_before_deg: f64::NAN,
+                    error_smoothed_deg: f64::NAN,
+                };
+                self.pending.push_back((ev, Emitted::Heading(o, err)));
+            }
+        }
         // Arrival-time fixes may come after later epochs' fixes.
         self.pending.make_contiguous().sort_by(|a, b| event_time(&a.0).total_cmp(&event_time(&b.0)));
     }
@@ -241,6 +298,14 @@ impl AidSources {
                 self.ranges.push(o);
                 self.range_applied.push(Some((ev, r.t_state, meas_err)));
             }
+            Emitted::Heading(mut o, meas_err) => {
+                o.status = r.status.name();
+                o.nis = r.nis;
+                // computed − true = (computed − measured) + (measured − true), wrapped.
+                o.error_before_deg = crate::aiding::heading::wrap(r.innovation[0] + meas_err).to_degrees();
+                self.headings.push(o);
+                self.heading_applied.push(Some((ev, r.t_state, meas_err)));
+            }
         }
     }
 
@@ -255,6 +320,10 @@ impl AidSources {
                 Emitted::Range(o, _) => {
                     self.ranges.push(o);
                     self.range_applied.push(None);
+                }
+                Emitted::Heading(o, _) => {
+                    self.headings.push(o);
+                    self.heading_applied.push(None);
                 }
             }
         }
@@ -274,6 +343,11 @@ impl AidSources {
         for (o, a) in self.ranges.iter_mut().zip(&self.range_applied) {
             if let Some((r, e)) = a.and_then(|(ev, ts, e)| aid_residual(earth, sm, ts, &ev).map(|r| (r, e))) {
                 o.error_smoothed_m = r[0] + e;
+            }
+        }
+        for (o, a) in self.headings.iter_mut().zip(&self.heading_applied) {
+            if let Some((r, e)) = a.and_then(|(ev, ts, e)| aid_residual(earth, sm, ts, &ev).map(|r| (r, e))) {
+                o.error_smoothed_deg = crate::aiding::heading::wrap(r[0] + e).to_degrees();
             }
         }
     }
@@ -501,6 +575,8 @@ pub struct RunResult {
     pub fixes: Vec<FixOut>,
     /// Every beacon range, in time order.
     pub ranges: Vec<RangeOut>,
+    /// Every heading (`[heading_sensor]`), in time order.
+    pub headings: Vec<HeadingOut>,
     /// With [`RunOptions::smooth`]: the smoothed estimate's errors at the epochs of
     /// [`RunResult::epochs`] (NIS NaN, the forward status), else empty.
     pub smoothed: Vec<EpochOut>,
@@ -798,7 +874,7 @@ pub fn run_once(sc: &Scenario, truth: &dyn TruthSource, kind: FilterKind, seed: 
         };
         let mut status = Status::Dropout;
         for r in nav.take_records() {
-            if r.aid == Aid::Fix || r.aid == Aid::Range {
+            if matches!(r.aid, Aid::Fix | Aid::Range | Aid::Heading) {
                 aids.record(&r);
                 continue;
             }
@@ -845,12 +921,12 @@ pub fn run_once(sc: &Scenario, truth: &dyn TruthSource, kind: FilterKind, seed: 
             };
         }
 
-        // The epoch's fixes and ranges, after its ping.
-        if aids.usbl.is_some() || aids.gps.is_some() || aids.beacons.is_some() {
+        // The epoch's fixes, ranges and headings, after its ping.
+        if aids.any() {
             aids.emit(sc, earth, t, &rec.nav);
             aids.flush(&mut nav, t, true)?;
             for r in nav.take_records() {
-                if r.aid == Aid::Fix || r.aid == Aid::Range {
+                if matches!(r.aid, Aid::Fix | Aid::Range | Aid::Heading) {
                     aids.record(&r);
                 }
             }
@@ -915,7 +991,7 @@ pub fn run_once(sc: &Scenario, truth: &dyn TruthSource, kind: FilterKind, seed: 
     }
     counts.depth_updates = nav.counts().depth_updated;
     for r in nav.take_records() {
-        if r.aid == Aid::Fix || r.aid == Aid::Range {
+        if matches!(r.aid, Aid::Fix | Aid::Range | Aid::Heading) {
             aids.record(&r);
         }
     }
@@ -978,6 +1054,7 @@ pub fn run_once(sc: &Scenario, truth: &dyn TruthSource, kind: FilterKind, seed: 
         true_dvl: (dvl.offset, dvl.drift, dvl.scale),
         fixes: aids.fixes,
         ranges: aids.ranges,
+        headings: aids.headings,
     })
 }
 
@@ -1408,6 +1485,9 @@ pub struct AidMetrics {
     pub gps: Option<SourceTally>,
     /// Beacon ranges.
     pub ranges: Option<SourceTally>,
+    /// Headings (`[heading_sensor]`; absent from the summary without one).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub heading: Option<HeadingTally>,
     /// Median horizontal position error (CEP50) over every DVL epoch of every run, against the
     /// truth, m.
     pub cep50_m: f64,
@@ -1417,6 +1497,44 @@ pub struct AidMetrics {
     pub run0_fixes: Vec<FixOut>,
     /// Run 0's ranges, one by one.
     pub run0_ranges: Vec<RangeOut>,
+    /// Run 0's headings, one by one (absent from the summary without a heading sensor).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub run0_headings: Vec<HeadingOut>,
+}
+
+/// What became of the headings over all runs: [`SourceTally`] in degrees (no outliers are
+/// injected into headings).
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize)]
+pub struct HeadingTally {
+    /// Headings emitted.
+    pub emitted: u64,
+    /// By outcome (crate::nav::UpdateStatus names, and `not-applied`).
+    pub by_status: BTreeMap<&'static str, u64>,
+    /// Headings not used by the filter.
+    pub not_used: u64,
+    /// RMS of the forward filter's heading error just before each heading, deg.
+    pub rms_error_before_deg: f64,
+    /// Largest such |error|, deg.
+    pub max_error_before_deg: f64,
+    /// Mean NIS of the headings used (1 when consistent).
+    pub mean_nis_used: f64,
+    /// With smoothing: RMS of the smoothed heading error at each applied heading, deg.
+    pub rms_error_smoothed_deg: Option<f64>,
+}
+
+impl HeadingTally {
+    fn of(t: SourceTally) -> HeadingTally {
+        let deg = 180.0 / std::f64::consts::PI;
+        HeadingTally {
+            emitted: t.emitted,
+            by_status: t.by_status,
+            not_used: t.good_rejected,
+            rms_error_before_deg: t.rms_error_before_m * deg,
+            max_error_before_deg: t.max_error_before_m * deg,
+            mean_nis_used: t.mean_nis_used,
+            rms_error_smoothed_deg: t.rms_error_smoothed_m.map(|v| v * deg),
+        }
+    }
 }
 
 /// The names a fix's or range's outcome can have (crate::nav::UpdateStatus names and
@@ -1428,11 +1546,12 @@ const STATUS_NAMES: [&str; 10] =
 /// keeps these (4 words each) and each epoch's horizontal error (1 word) per run.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct AidSample {
-    /// 0 USBL, 1 GPS, 2 beacon range.
+    /// 0 USBL, 1 GPS, 2 beacon range, 3 heading.
     slot: usize,
     status: &'static str,
     outlier: bool,
-    /// The error before it (horizontal for fixes, |range error| for ranges), m.
+    /// The error before it (horizontal for fixes, |range error| for ranges, m; |heading
+    /// error| for headings, rad).
     err: f64,
     nis: f64,
     /// The smoothed error (same axes; for ranges signed), m; NaN without.
@@ -1442,7 +1561,7 @@ struct AidSample {
 /// One run's samples and its horizontal error at every output epoch.
 type RunAids = (Vec<AidSample>, Vec<f64>);
 
-fn samples(fixes: &[FixOut], ranges: &[RangeOut]) -> Vec<AidSample> {
+fn samples(fixes: &[FixOut], ranges: &[RangeOut], headings: &[HeadingOut]) -> Vec<AidSample> {
     let f = fixes.iter().map(|f| AidSample {
         slot: if f.source == FixSource::Usbl { 0 } else { 1 },
         status: f.status,
@@ -1452,11 +1571,19 @@ fn samples(fixes: &[FixOut], ranges: &[RangeOut]) -> Vec<AidSample> {
         smoothed: f.error_smoothed_ne_m[0].hypot(f.error_smoothed_ne_m[1]),
     });
     let r = ranges.iter().map(|r| AidSample { slot: 2, status: r.status, outlier: false, err: r.error_before_m.abs(), nis: r.nis, smoothed: r.error_smoothed_m });
-    f.chain(r).collect()
+    let h = headings.iter().map(|h| AidSample {
+        slot: 3,
+        status: h.status,
+        outlier: false,
+        err: h.error_before_deg.abs().to_radians(),
+        nis: h.nis,
+        smoothed: h.error_smoothed_deg.to_radians(),
+    });
+    f.chain(r).chain(h).collect()
 }
 
 fn run_aids(res: &RunResult) -> RunAids {
-    (samples(&res.fixes, &res.ranges), res.epochs.iter().map(|e| e.err_n.hypot(e.err_e)).collect())
+    (samples(&res.fixes, &res.ranges, &res.headings), res.epochs.iter().map(|e| e.err_n.hypot(e.err_e)).collect())
 }
 
 fn encode_aids(w: &mut WordWriter, runs: &[RunAids]) {
@@ -1482,7 +1609,7 @@ fn decode_aids(r: &mut WordReader, words: usize, epochs: usize) -> std::result::
                 .map(|_| {
                     let code = r.u64("a fix's source and status")?;
                     let (slot, status, outlier) = ((code & 0xff) as usize, ((code >> 8) & 0xff) as usize, code >> 16);
-                    if slot > 2 || status >= STATUS_NAMES.len() || outlier > 1 {
+                    if slot > 3 || status >= STATUS_NAMES.len() || outlier > 1 {
                         return Err(WordError { word: 0, what: format!("fix code {code:#x}: no such source, status or outlier flag") });
                     }
                     let v = r.f64s(3, "a fix's errors")?;
@@ -1496,18 +1623,17 @@ fn decode_aids(r: &mut WordReader, words: usize, epochs: usize) -> std::result::
 }
 
 impl AidMetrics {
-    /// The metrics of runs given in run order: each run's fixes, ranges and epochs.
-    pub fn of(sc: &Scenario, runs: &[(Vec<FixOut>, Vec<RangeOut>, Vec<f64>)]) -> AidMetrics {
-        let samples: Vec<RunAids> = runs.iter().map(|(f, r, h)| (samples(f, r), h.clone())).collect();
-        let (f0, r0) = runs.first().map_or((Vec::new(), Vec::new()), |(f, r, _)| (f.clone(), r.clone()));
-        AidMetrics::of_samples(sc, &samples, f0, r0)
+    /// The metrics of runs given in run order: each run's fixes, ranges, headings and epochs.
+    pub fn of(sc: &Scenario, runs: &[RunResult]) -> AidMetrics {
+        let samples: Vec<RunAids> = runs.iter().map(run_aids).collect();
+        AidMetrics::of_samples(sc, &samples, runs.first())
     }
 
-    /// The metrics of runs' samples in run order; run 0's fixes and ranges.
-    fn of_samples(sc: &Scenario, runs: &[RunAids], run0_fixes: Vec<FixOut>, run0_ranges: Vec<RangeOut>) -> AidMetrics {
+    /// The metrics of runs' samples in run order; run 0's fixes, ranges and headings.
+    fn of_samples(sc: &Scenario, runs: &[RunAids], run0: Option<&RunResult>) -> AidMetrics {
         let mut m = AidMetrics::default();
-        let mut acc: [(SourceTally, f64, (f64, u64)); 3] = Default::default();
-        let mut smoothed = [(0.0f64, 0u64); 3];
+        let mut acc: [(SourceTally, f64, (f64, u64)); 4] = Default::default();
+        let mut smoothed = [(0.0f64, 0u64); 4];
         let mut herr = Vec::new();
         for (samples, h) in runs {
             for a in samples {
@@ -1528,13 +1654,15 @@ impl AidMetrics {
         for (a, (s2, n)) in acc.iter_mut().zip(smoothed) {
             a.0.rms_error_smoothed_m = (n > 0).then(|| (s2 / n as f64).sqrt());
         }
-        let [u, g, r] = acc;
+        let [u, g, r, h] = acc;
         m.usbl = sc.usbl.is_some().then(|| finish(u));
         m.gps = sc.gps.is_some().then(|| finish(g));
         m.ranges = sc.beacons.is_some().then(|| finish(r));
+        m.heading = sc.heading_sensor.is_some().then(|| HeadingTally::of(finish(h)));
         (m.cep50_m, m.cep95_m) = crate::aiding::fix::cep(&mut herr);
-        m.run0_fixes = run0_fixes;
-        m.run0_ranges = run0_ranges;
+        if let Some(r0) = run0 {
+            (m.run0_fixes, m.run0_ranges, m.run0_headings) = (r0.fixes.clone(), r0.ranges.clone(), r0.headings.clone());
+        }
         m
     }
 }
@@ -1717,7 +1845,7 @@ pub fn monte_carlo_streamed(
     progress: &(dyn Fn(u64) + Sync),
 ) -> Result<Option<McResult>> {
     let n_chunks = chunks(runs);
-    let with_aids = sc.usbl.is_some() || sc.gps.is_some() || sc.beacons.is_some();
+    let with_aids = sc.usbl.is_some() || sc.gps.is_some() || sc.beacons.is_some() || sc.heading_sensor.is_some();
     let nis_window = test.map(|t| t.window);
     let compute = |c: usize| -> Result<Part> {
         let mut stats = vec![EpochStats::default(); sc.output_epochs()];
@@ -1811,7 +1939,7 @@ pub fn monte_carlo_streamed(
         (_, None) => run_once(sc, truth, kind, seed, 0, &RunOptions { keep_rows: true, row_sink: rows.clone(), smooth, nis_window, ..Default::default() })?,
     };
     let times = run0.epochs.iter().map(|e| e.t).collect();
-    let aids = with_aids.then(|| AidMetrics::of_samples(sc, &all_aids, run0.fixes.clone(), run0.ranges.clone()));
+    let aids = with_aids.then(|| AidMetrics::of_samples(sc, &all_aids, Some(&run0)));
     // Names and units from run 0 (a merge decoded sums only).
     let names = run0.calibration.as_deref().unwrap_or(&[]);
     if names.len() != calibration.len() {

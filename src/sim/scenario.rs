@@ -69,6 +69,8 @@ pub struct ScenarioFile {
     pub gps: Option<GpsSpec>,
     /// `[beacons]`: ranges to acoustic beacons (default none).
     pub beacons: Option<BeaconsSpec>,
+    /// `[heading_sensor]`: a compass or AHRS heading (crate::aiding::heading; default none).
+    pub heading_sensor: Option<crate::aiding::heading::HeadingSensorSpec>,
     /// `[output]`: how often the per-epoch outputs are kept (default every DVL epoch).
     pub output: Option<OutputSpec>,
     /// `[current]`: the ocean current the water track measures against (needs
@@ -184,6 +186,8 @@ pub struct Scenario {
     pub gps: Option<GpsModel>,
     /// Beacon ranges.
     pub beacons: Option<BeaconsModel>,
+    /// Compass or AHRS headings.
+    pub heading_sensor: Option<crate::aiding::heading::HeadingSensorModel>,
     /// The DVL's beams (`[dvl.beams]`, crate::aiding::beams): beam-by-beam lock loss and
     /// per-beam updates.
     pub beams: Option<crate::aiding::beams::BeamsModel>,
@@ -328,6 +332,10 @@ impl ScenarioFile {
         if let Some(b) = &beacons {
             epochs_in("beacons.interval", b.interval, dvl.interval)?;
         }
+        let heading_sensor = self.heading_sensor.as_ref().map(|h| h.model()).transpose()?;
+        if let Some(h) = &heading_sensor {
+            epochs_in("heading_sensor.interval", h.interval, dvl.interval)?;
+        }
         let output_every = match &self.output {
             None => 1,
             Some(o) => {
@@ -368,6 +376,7 @@ impl ScenarioFile {
             usbl,
             gps,
             beacons,
+            heading_sensor,
             beams,
             water_track,
             current,

@@ -408,6 +408,20 @@ impl GpsSim {
     }
 }
 
+/// A simulated compass or AHRS (crate::aiding::heading, "A simulated heading sensor").
+#[derive(Debug, Clone, Copy)]
+pub struct HeadingSim;
+
+impl HeadingSim {
+    /// The reported heading of the truth `nav` (rad, wrapped to (−π, π\]) and its error
+    /// against the true heading (rad, bias included). Draws one normal number.
+    pub fn heading<R: Rng>(&self, m: &crate::aiding::heading::HeadingSensorModel, nav: &NavState, rng: &mut R) -> (f64, f64) {
+        use crate::aiding::heading::{heading_of, wrap};
+        let err = m.bias + m.sigma * rng.sample::<f64, _>(StandardNormal);
+        (wrap(heading_of(&nav.c_bn) + err), err)
+    }
+}
+
 /// One run's beacon ranging.
 #[derive(Debug, Clone)]
 pub struct BeaconSim {
