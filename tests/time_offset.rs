@@ -335,3 +335,127 @@ fn simulate_summary_reports_each_calibration_against_its_truth() {
         assert!(r["truth_mean"].as_f64().is_some() && r["sigma_rms"].as_f64().unwrap() > 0.0, "{r}");
     }
 }
+
+/// Diagnostic (ignored): one Monte Carlo of scenarios/time-offset.toml with knobs from the
+/// environment, printing the time-offset estimate against the truth and the position NEES.
+/// `DIAG_STATES` (comma list of blocks; default the scenario's), `DIAG_OFFSET` (the simulated
+/// clock offset, s; default 0.3), `DIAG_RUNS` (32), `DIAG_TRUTH_IMU` (comma list of the
+/// simulated IMU's errors to zero: `gyro_white`, `accel_white`, `gyro_bias`, `accel_bias`,
+/// `scale`, or `markov` for the bias simulated as the one-state filter models it; the filter
+/// keeps the scenario's model), `DIAG_START_TRUTH=1`, `DIAG_ORACLE=1`.
+#[test]
+#[ignore = "diagnostic: prints, asserts nothing"]
+fn diagnostic_time_offset_monte_carlo() {
+    let env = |k: &str| std::env::var(k).ok().filter(|s| !s.is_empty());
+    let mut sc = scenario();
+    if let Some(s) = env("DIAG_STATES") {
+        let names: Vec<&str> = s.split(',').map(str::trim).collect();
+        sc.filter.layout = StateLayout::from_names(&names).unwrap();
+        sc.filter.states = sc.filter.layout.size;
+        if sc.filter.layout.time_offset.is_none() {
+            sc.filter.time_offset_sigma = 0.0;
+        }
+    }
+    if let Some(c) = env("DIAG_COUNT") {
+        sc.filter.layout = if c == "13" { StateLayout::SEED } else { StateLayout::EXTENDED };
+        sc.filter.states = sc.filter.layout.size;
+        sc.filter.time_offset_sigma = 0.0;
+    }
+    if let Some(j) = env("DIAG_JAC") {
+        sc.filter.jacobians = auvnav::ins::error_model::Jacobians::parse(&j).unwrap();
+    }
+    sc.dvl_clock_offset = env("DIAG_OFFSET").map(|s| s.parse().unwrap()).unwrap_or(TRUE_OFFSET);
+    let r: u64 = env("DIAG_RUNS").map(|s| s.parse().unwrap()).unwrap_or(32);
+    let mut opt = RunOptions { start_at_truth: env("DIAG_START_TRUTH").is_some(), oracle_linearization: env("DIAG_ORACLE").is_some(), ..RunOptions::default() };
+    if let Some(z) = env("DIAG_TRUTH_IMU") {
+        let mut m = sc.imu;
+        for w in z.split(',') {
+            match w.trim() {
+                "gyro_white" => m.gyro.white = 0.0,
+                "accel_white" => m.accel.white = 0.0,
+                "gyro_bias" => (m.gyro.bias, m.gyro.markov_sigma) = (0.0, 0.0),
+                "accel_bias" => (m.accel.bias, m.accel.markov_sigma) = (0.0, 0.0),
+                "scale" => (m.gyro.scale_factor, m.accel.scale_factor) = (0.0, 0.0),
+                "all" => m = auvnav::ins::imu_model::ImuModel::PERFECT,
+                "markov" => {
+                    for t in [&mut m.gyro, &mut m.accel] {
+                        t.markov_sigma = t.bias.hypot(t.markov_sigma);
+                        t.bias = 0.0;
+                    }
+                }
+                o => panic!("DIAG_TRUTH_IMU: {o}"),
+            }
+        }
+        opt.truth_imu = Some(m);
+    }
+    if let Some(z) = env("DIAG_TRUTH_DVL") {
+        let mut d = sc.dvl.clone();
+        for w in z.split(',') {
+            match w.trim() {
+                "noise" => d.noise_sigma = 1e-9,
+                "offset" => d.offset_sigma = 0.0,
+                "drift" => d.drift_sigma = 0.0,
+                "scale" => d.scale_sigma = 0.0,
+                o => panic!("DIAG_TRUTH_DVL: {o}"),
+            }
+        }
+        opt.truth_dvl = Some(d);
+    }
+    opt.keep_rows = true;
+    let tr = truth(&sc);
+    let rs: Vec<RunResult> = (0..r).into_par_iter().map(|i| run_once(&sc, &tr, FilterKind::Joseph, 2027, i, &opt).expect("run")).collect();
+    if sc.filter.layout.time_offset.is_some() {
+        let mut z = Vec::new();
+        let (mut s, mut e, mut e2) = (0.0, 0.0, 0.0);
+        for x in &rs {
+            let cal = x.calibration.as_ref().unwrap();
+            let i = cal.iter().position(|c| c.name == "time_offset").unwrap();
+            let err = cal[i].value - x.calibration_truth[i];
+            z.push(err / cal[i].sigma);
+            s += cal[i].sigma;
+            e += err;
+            e2 += err * err;
+        }
+        let n = r as f64;
+        let (m, sd) = (e / n, (e2 / n - (e / n).powi(2)).max(0.0).sqrt());
+        let z2 = z.iter().map(|v| v * v).sum::<f64>();
+        let w1 = z.iter().filter(|v| v.abs() <= 1.0).count();
+        let w2 = z.iter().filter(|v| v.abs() <= 2.0).count();
+        eprintln!("DIAG time offset {:+.3} s: mean error {m:+.5} s (± {:.5}), sd {sd:.5} s, σ mean {:.5} s, Σz² {z2:.1} (mean {:.2}), within 1σ {w1}, 2σ {w2} of {r}", sc.dvl_clock_offset, sd / n.sqrt(), s / n, z2 / n);
+    }
+    let ne = rs[0].epochs.len();
+    let (lo, hi) = (chi2_quantile(0.005, 2 * r as usize) / r as f64, chi2_quantile(0.995, 2 * r as usize) / r as f64);
+    let mut inside = 0;
+    let mut counted = 0;
+    let mut sum = 0.0;
+    let mut prof = String::new();
+    for k in 0..ne {
+        let (m, ..) = nees_at(&rs, k);
+        if rs[0].epochs[k].t >= 60.0 {
+            counted += 1;
+            sum += m;
+            if m >= lo && m <= hi {
+                inside += 1;
+            }
+        }
+        if k % 60 == 59 || k == ne / 2 || k == ne - 1 {
+            prof += &format!(" {:.0}:{m:.2}", rs[0].epochs[k].t);
+        }
+    }
+    let mut hp = String::new();
+    for k in (59..ne).step_by(60) {
+        let (mut hn, mut e2, mut v) = (0.0, 0.0, 0.0);
+        for x in &rs {
+            let row = &x.rows[k];
+            let e = (row.est_euler.0 - row.true_euler.0 + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
+            hn += e * e / row.var_heading;
+            e2 += e * e;
+            v += row.var_heading;
+        }
+        let n = rs.len() as f64;
+        hp += &format!(" {:.0}:{:.2}({:.3}°/{:.3}°)", rs[0].epochs[k].t, hn / n, (e2 / n).sqrt().to_degrees(), (v / n).sqrt().to_degrees());
+    }
+    eprintln!("DIAG heading NEES (RMS error / RMS σ):{hp}");
+    let (nis_s, nis_c) = rs.iter().flat_map(|x| x.update_nis.iter()).fold((0.0, 0usize), |(s, c), (_, v)| (s + v, c + 1));
+    eprintln!("DIAG position NEES (interval {lo:.2} … {hi:.2}): mean after 60 s {:.2}, {:.1} % of epochs inside; profile{prof}; DVL NIS mean {:.3}", sum / counted as f64, 100.0 * inside as f64 / counted as f64, nis_s / nis_c as f64);
+}
