@@ -1279,6 +1279,14 @@ impl<E: EarthModel + Copy, const N: usize> Core<E, N> {
                     let nav = self.sd.nav_state();
                     let (z, h13, r, m) = fix_innovation(&self.earth, &nav, e.lat, e.lon, &e.covariance, &e.lever_arm);
                     let (status, nis) = self.update(Aid::Fix, &z, &h13, &r);
+                    // The record's innovation is in metres (north, east): so are its S and R
+                    // (the update's are in rad² of latitude and longitude).
+                    if let Some((s, rv)) = self.last_sr.as_mut() {
+                        for i in 0..2 {
+                            s[i] *= m[i] * m[i];
+                            rv[i] *= m[i] * m[i];
+                        }
+                    }
                     match status {
                         UpdateStatus::Updated => self.counts.fix_updated += 1,
                         UpdateStatus::Forced => self.counts.fix_forced += 1,

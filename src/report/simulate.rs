@@ -42,6 +42,31 @@ pub(crate) struct SimulateRun {
     pub distance: f64,
     /// Seconds spent on the truth and on the runs.
     pub seconds: (f64, f64),
+    /// The noise self-check of run 0 (crate::analysis::noise_check).
+    pub noise: Vec<crate::analysis::noise_check::NoiseSuggestion>,
+}
+
+/// The noise self-check of run 0 (crate::analysis::noise_check), fed record by record by the
+/// run ([`closed_loop::RecordSink`]), with the NIS sums per aid.
+#[derive(Default)]
+struct NoiseAccumulator {
+    check: crate::analysis::noise_check::NoiseCheck,
+    nis: std::collections::BTreeMap<&'static str, (f64, usize)>,
+}
+
+impl NoiseAccumulator {
+    fn sink(me: &std::sync::Arc<std::sync::Mutex<Self>>) -> closed_loop::RecordSink {
+        let me = std::sync::Arc::clone(me);
+        closed_loop::RecordSink(std::sync::Arc::new(move |r: &crate::nav::UpdateRecord| {
+            let mut a = me.lock().unwrap_or_else(|p| p.into_inner());
+            a.check.push(r);
+            if r.nis.is_finite() {
+                let e = a.nis.entry(crate::analysis::noise_check::aid_key(r.aid)).or_insert((0.0, 0));
+                e.0 += r.nis;
+                e.1 += 1;
+            }
+        }))
+    }
 }
 
 fn monitor_summary(cfg: MonitorConfig, mc: &McResult) -> serde_json::Value {
@@ -219,8 +244,14 @@ fn run_inner(mut sc: Scenario, a: &SimulateOptions, plan: &mut ChunkPlan, rows: 
     let alarm = window_test(monitor_cfg);
     let test = closed_loop::WindowTest { window: monitor_cfg.window, first_alarm: &alarm };
     let streamed = rows.is_some();
-    let Some(mc) = closed_loop::monte_carlo_streamed(&sc, truth, kind, a.runs, a.seed, smooth, Some(&test), plan, rows, progress)? else {
+    let noise_acc = std::sync::Arc::new(std::sync::Mutex::new(NoiseAccumulator::default()));
+    let run0 = closed_loop::Run0Sinks { rows, records: Some(NoiseAccumulator::sink(&noise_acc)) };
+    let Some(mc) = closed_loop::monte_carlo_streamed(&sc, truth, kind, a.runs, a.seed, smooth, Some(&test), plan, run0, progress)? else {
         return Ok(None);
+    };
+    let noise = {
+        let acc = noise_acc.lock().unwrap_or_else(|p| p.into_inner());
+        acc.check.finish(&acc.nis)
     };
     let t_mc = t1.elapsed().as_secs_f64();
     let distance = mc.run0.truth_distance;
@@ -239,7 +270,10 @@ fn run_inner(mut sc: Scenario, a: &SimulateOptions, plan: &mut ChunkPlan, rows: 
             summary["smoothed"]["track_file"] = json!("track_smoothed.csv");
         }
     }
-    let verdict = crate::report::verdict::judge(&simulate_facts(&summary, &mc), &Default::default());
+    // The noise self-check of run 0: what σ its innovations support beside the declared ones.
+    summary["noise_check"] = json!(noise);
+    let mut verdict = crate::report::verdict::judge(&simulate_facts(&summary, &mc), &Default::default());
+    verdict.noise(&noise);
     // The verdict is in verdict.json; summary.json gets it only when the run failed, so that
     // the golden outputs of good runs (tests/golden_simulate.rs) stay bit for bit as recorded.
     let mut v = json!({});
@@ -252,7 +286,7 @@ fn run_inner(mut sc: Scenario, a: &SimulateOptions, plan: &mut ChunkPlan, rows: 
         files.push(("track.geojson".to_string(), track_geojson(&sc, &mc)?));
     }
     let outcome = Outcome { summary, tables, files };
-    Ok(Some(SimulateRun { outcome, scenario: sc, mc, kind, distance, seconds: (t_truth, t_mc), verdict }))
+    Ok(Some(SimulateRun { outcome, scenario: sc, mc, kind, distance, seconds: (t_truth, t_mc), verdict, noise }))
 }
 
 impl SimulateRun {
@@ -339,6 +373,11 @@ impl SimulateRun {
                 );
             }
             let _ = writeln!(text, "horizontal error CEP50 {:.2} m, CEP95 {:.2} m (every epoch of every run)", m.cep50_m, m.cep95_m);
+        }
+        // The noise self-check (run 0), printed where a suggested σ differs from the declared
+        // one by more than the flag ratio.
+        for s in self.noise.iter().filter(|s| s.flagged) {
+            let _ = writeln!(text, "{} (run 0)", s.line());
         }
         text
     }

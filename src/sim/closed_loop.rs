@@ -517,6 +517,28 @@ impl std::fmt::Debug for RowSink {
     }
 }
 
+/// Where a run's update records go as the navigator produces them ([`RunOptions::record_sink`]):
+/// every DVL, depth, fix, range and heading record, accepted or not, for a check that reads
+/// them all (the noise self-check of `simulate`, crate::analysis::noise_check) without the run
+/// keeping them.
+#[derive(Clone)]
+pub struct RecordSink(pub std::sync::Arc<dyn Fn(&UpdateRecord) + Send + Sync>);
+
+impl std::fmt::Debug for RecordSink {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("RecordSink")
+    }
+}
+
+/// What run 0 of a Monte Carlo hands on as it goes ([`monte_carlo_streamed`]).
+#[derive(Debug, Clone, Default)]
+pub struct Run0Sinks {
+    /// Its nav rows ([`RunOptions::row_sink`]; [`McResult::run0`]'s rows then stay empty).
+    pub rows: Option<RowSink>,
+    /// Its update records ([`RunOptions::record_sink`]).
+    pub records: Option<RecordSink>,
+}
+
 /// Options of one run.
 #[derive(Debug, Clone, Default)]
 pub struct RunOptions {
@@ -526,6 +548,8 @@ pub struct RunOptions {
     pub keep_rows: bool,
     /// With `keep_rows`: give each row to this sink instead of keeping it.
     pub row_sink: Option<RowSink>,
+    /// Give each update record to this sink as it is produced (none kept).
+    pub record_sink: Option<RecordSink>,
     /// Errors to impose instead of drawing them.
     pub inject: Injection,
     /// Run the INS without the filter (no DVL updates, no feedback).
@@ -874,6 +898,9 @@ pub fn run_once(sc: &Scenario, truth: &dyn TruthSource, kind: FilterKind, seed: 
         };
         let mut status = Status::Dropout;
         for r in nav.take_records() {
+            if let Some(k) = &opt.record_sink {
+                (k.0)(&r);
+            }
             if matches!(r.aid, Aid::Fix | Aid::Range | Aid::Heading) {
                 aids.record(&r);
                 continue;
@@ -926,6 +953,9 @@ pub fn run_once(sc: &Scenario, truth: &dyn TruthSource, kind: FilterKind, seed: 
             aids.emit(sc, earth, t, &rec.nav);
             aids.flush(&mut nav, t, true)?;
             for r in nav.take_records() {
+            if let Some(k) = &opt.record_sink {
+                (k.0)(&r);
+            }
                 if matches!(r.aid, Aid::Fix | Aid::Range | Aid::Heading) {
                     aids.record(&r);
                 }
@@ -991,6 +1021,9 @@ pub fn run_once(sc: &Scenario, truth: &dyn TruthSource, kind: FilterKind, seed: 
     }
     counts.depth_updates = nav.counts().depth_updated;
     for r in nav.take_records() {
+            if let Some(k) = &opt.record_sink {
+                (k.0)(&r);
+            }
         if matches!(r.aid, Aid::Fix | Aid::Range | Aid::Heading) {
             aids.record(&r);
         }
@@ -1826,11 +1859,12 @@ pub fn monte_carlo_planned(
     plan: &mut ChunkPlan,
     progress: &(dyn Fn(u64) + Sync),
 ) -> Result<Option<McResult>> {
-    monte_carlo_streamed(sc, truth, kind, runs, seed, smooth, test, plan, None, progress)
+    monte_carlo_streamed(sc, truth, kind, runs, seed, smooth, test, plan, Run0Sinks::default(), progress)
 }
 
-/// [`monte_carlo_planned`], with run 0's nav rows given to `rows` as they are produced
-/// ([`RunOptions::row_sink`]; [`McResult::run0`]'s rows then stay empty) when it is given.
+/// [`monte_carlo_planned`], with run 0's nav rows and update records given to `run0`'s sinks
+/// as they are produced ([`Run0Sinks`]). On a merge run 0 is run again (deterministic), so its
+/// records reach the sinks there too.
 #[allow(clippy::too_many_arguments)]
 pub fn monte_carlo_streamed(
     sc: &Scenario,
@@ -1841,9 +1875,10 @@ pub fn monte_carlo_streamed(
     smooth: Option<crate::nav::SmoothingConfig>,
     test: Option<&WindowTest>,
     plan: &mut ChunkPlan,
-    rows: Option<RowSink>,
+    run0: Run0Sinks,
     progress: &(dyn Fn(u64) + Sync),
 ) -> Result<Option<McResult>> {
+    let Run0Sinks { rows, records } = run0;
     let n_chunks = chunks(runs);
     let with_aids = sc.usbl.is_some() || sc.gps.is_some() || sc.beacons.is_some() || sc.heading_sensor.is_some();
     let nis_window = test.map(|t| t.window);
@@ -1856,8 +1891,8 @@ pub fn monte_carlo_streamed(
         let mut sm_stats = vec![EpochStats::default(); if smooth.is_some() { sc.output_epochs() } else { 0 }];
         let mut calibration: Vec<CalibrationStats> = Vec::new();
         for r in c * CHUNK..((c + 1) * CHUNK).min(runs) {
-            let row_sink = if r == 0 { rows.clone() } else { None };
-            let opt = RunOptions { keep_rows: r == 0, row_sink, smooth, nis_window, ..Default::default() };
+            let (row_sink, record_sink) = if r == 0 { (rows.clone(), records.clone()) } else { (None, None) };
+            let opt = RunOptions { keep_rows: r == 0, row_sink, record_sink, smooth, nis_window, ..Default::default() };
             let res = run_once(sc, truth, kind, seed, r as u64, &opt)?;
             for (s, e) in stats.iter_mut().zip(&res.epochs) {
                 s.add(e);
@@ -1936,7 +1971,7 @@ pub fn monte_carlo_streamed(
         (ChunkPlan::Shard { .. }, _) => return Ok(None),
         (_, Some(r)) => r,
         // A merge: run 0's trajectory again (deterministic; its sums came from the shard).
-        (_, None) => run_once(sc, truth, kind, seed, 0, &RunOptions { keep_rows: true, row_sink: rows.clone(), smooth, nis_window, ..Default::default() })?,
+        (_, None) => run_once(sc, truth, kind, seed, 0, &RunOptions { keep_rows: true, row_sink: rows.clone(), record_sink: records.clone(), smooth, nis_window, ..Default::default() })?,
     };
     let times = run0.epochs.iter().map(|e| e.t).collect();
     let aids = with_aids.then(|| AidMetrics::of_samples(sc, &all_aids, Some(&run0)));
