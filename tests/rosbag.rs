@@ -382,3 +382,47 @@ fn a_bag_whose_dvl_is_all_rejected_is_a_failed_run_exit_3() {
     let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("ok/summary.json")).unwrap()).unwrap();
     assert_eq!(s["verdict"], "ok", "{}", s["verdict_reasons"]);
 }
+
+/// `text` with its `[start]` table (up to `[imu]`) replaced by `start`.
+fn with_start(text: &str, start: &str) -> String {
+    let (a, b) = (text.find("[start]").unwrap(), text.find("[imu]").unwrap());
+    format!("{}{start}\n{}", &text[..a], &text[b..])
+}
+
+/// The in-motion alignment (`start.alignment_mode = "in-motion"`, crate::ins::oba) from a bag:
+/// the vehicle is moving at the bag's start. Oracle: `process logs` with the same start on the
+/// same window of the CSV logs — the alignment takes the same bottom-track velocities and IMU
+/// samples through an independent reader, so it finds the same attitude and the tracks agree
+/// to the rounding of the stored values. The window's DVL messages are counted used.
+#[test]
+fn in_motion_alignment_from_a_bag_gives_the_track_of_the_csv_logs() {
+    let start = "[start]\nlatitude = \"30 deg\"\nlongitude = \"120 deg\"\ndepth = \"50 m\"\nalignment = \"60 s\"\nalignment_mode = \"in-motion\"\n";
+    let dir = tmp("in-motion");
+    let cfg = window_logs(&dir, true);
+    std::fs::write(&cfg, with_start(&std::fs::read_to_string(&cfg).unwrap(), start)).unwrap();
+    let csv = csv_track(&cfg);
+    let (bag, acc, run) = bag_run(&bags().join("mission.mcap"), &with_start(&config("mission.toml"), start));
+    assert_eq!(bag.len(), csv.len(), "one row per DVL epoch after the window, the start and the end");
+    let (dp, dh, ds) = compare(&bag, &csv, T_FROM);
+    let sol = run.navigator.in_motion_alignment().expect("the in-motion alignment's solution");
+    eprintln!(
+        "in-motion from mission.mcap vs CSV logs: max |Δposition| {dp:.3e} m, |Δheading| {dh:.3e} deg, |Δσ_east| {ds:.3e} m over {} rows; alignment {:?}",
+        bag.len(),
+        sol
+    );
+    assert!(dp < 1e-6 && dh < 1e-6 && ds < 1e-9, "{dp} {dh} {ds}");
+    // The truth's heading at the bag's start is 60° (mission.toml's given start): the
+    // alignment finds it from the motion to within its own σ (3σ).
+    let first = &bag[0];
+    eprintln!("start heading {:.3}° (σ {:.3}°)", first.heading_deg, first.sigma_heading_deg);
+    assert!((first.heading_deg - 60.0).abs() < 3.0 * first.sigma_heading_deg.max(0.05), "{} ± {}", first.heading_deg, first.sigma_heading_deg);
+    // Every message accounted for: the window's DVL messages used by the alignment, its depth
+    // readings (as in `process logs`) not used, with that reason.
+    for a in &acc {
+        assert!(a.balanced(), "{a:?}");
+        if a.source.ends_with("/dvl/twist") {
+            assert_eq!(a.rejected_total(), 0, "{a:?}");
+        }
+        assert!(a.rejected.keys().all(|k| k == "during the alignment window"), "{a:?}");
+    }
+}

@@ -281,10 +281,13 @@ pub fn run_bag(setup: &BagSetup, path: &Path, mut epoch: impl FnMut(Option<&Upda
         StartAttitude::Align(window) => {
             (Navigator::new(&cfg, Start::Align { lat, lon, depth: depth0, window })?, f64::NAN, t_first + window + 1e-9)
         }
-        StartAttitude::InMotion(_) => {
-            invalid!("start.alignment_mode", "`start.alignment_mode` = \"in-motion\" is built for `process logs` only, not for bags: give the attitude or align at rest")
+        StartAttitude::InMotion(window) => {
+            (Navigator::new(&cfg, Start::InMotion { lat, lon, depth: depth0, window })?, f64::NAN, t_first + window + 1e-9)
         }
     };
+    // The in-motion alignment takes the window's bottom-track velocities (as `process logs`
+    // does, crate::formats::log_source: counted used, no update record of their own).
+    let in_motion = matches!(s.attitude, StartAttitude::InMotion(_));
     let mut started = nav.is_aligned();
     if started {
         epoch(None, &nav, "start");
@@ -324,6 +327,16 @@ pub fn run_bag(setup: &BagSetup, path: &Path, mut epoch: impl FnMut(Option<&Upda
             }
             _ if t > t_imu_end + 1e-9 => {
                 a.unuse(e.at, "after the last IMU message", format!("time {t} s after the last IMU message"));
+                None
+            }
+            Item::Dvl { v: Some(v), cov } if in_motion && t <= align_end => {
+                if let Err(err) = nav.dvl(&DvlEvent { t, velocity: Some(v), covariance: cov }) {
+                    a.unuse(e.at, "refused by the navigator", err.to_string());
+                }
+                None
+            }
+            Item::Dvl { v: None, .. } if in_motion && t <= align_end => {
+                a.unuse(e.at, "invalid (no bottom lock)", "velocity_valid false: not used by the in-motion alignment");
                 None
             }
             _ if t <= align_end => {
