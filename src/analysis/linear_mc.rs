@@ -712,165 +712,202 @@ fn horizontal_error(e: &Epoch<impl Real>, err: &StateVector) -> f64 {
     (err[idx::LAT] * e.m_per_lat).hypot(err[idx::LON] * e.m_per_lon)
 }
 
-/// The non-zero entries (row, column, value) of a matrix.
-fn nonzeros<T: Real, const R: usize, const C: usize>(a: &SMatrix<T, R, C>) -> Vec<(usize, usize, T)> {
-    let mut v = Vec::new();
-    for i in 0..R {
-        for j in 0..C {
-            if a[(i, j)] != T::zero() {
-                v.push((i, j, a[(i, j)]));
-            }
-        }
-    }
-    v
+/// The non-zeros of an R×C matrix row by row, each (column, value), rows in increasing order
+/// and columns in increasing order within a row; `len[i]` is row i's count. Every column is
+/// below C (built only by [`Rows::of`]), which [`Rows::mul`] relies on.
+struct Rows<T, const R: usize, const C: usize> {
+    len: [u8; R],
+    entries: Box<[(u32, T)]>,
 }
 
-/// y = A x for a sparse A and CHUNK right-hand sides stored lane-wise (x[j][b] is state j of
-/// run b), so the inner loop runs over contiguous lanes and vectorises. The entries come row by
-/// row ([`nonzeros`]): a row's sum is kept in registers, 0 + a_{ij₁} x_{j₁} + a_{ij₂} x_{j₂} + …
-/// in the entries' order, and stored once (the same additions in the same order as adding each
-/// term into y, so the same bits, without a store and reload per term).
-#[inline(always)]
-fn sparse_mul<T: Real, const R: usize, const C: usize>(a: &[(usize, usize, T)], x: &[[T; CHUNK]; C]) -> [[T; CHUNK]; R] {
-    let mut y = [[T::zero(); CHUNK]; R];
-    let mut k = 0;
-    while k < a.len() {
-        let i = a[k].0;
-        let mut acc = [T::zero(); CHUNK];
-        while k < a.len() && a[k].0 == i {
-            let (_, j, v) = a[k];
-            for (yb, xb) in acc.iter_mut().zip(&x[j]) {
-                *yb += v * *xb;
+impl<T: Real, const R: usize, const C: usize> Rows<T, R, C> {
+    fn of(a: &SMatrix<T, R, C>) -> Self {
+        let mut len = [0u8; R];
+        let mut entries = Vec::with_capacity((0..R).map(|i| (0..C).filter(|&j| a[(i, j)] != T::zero()).count()).sum());
+        for (i, n) in len.iter_mut().enumerate() {
+            for j in 0..C {
+                if a[(i, j)] != T::zero() {
+                    entries.push((j as u32, a[(i, j)]));
+                    *n += 1;
+                }
             }
-            k += 1;
         }
-        // acc is never −0 (a sum from +0), so y[i] + acc = acc when row i is new: the bits of
-        // the term-by-term sum.
-        for (yb, ab) in y[i].iter_mut().zip(acc) {
-            *yb += ab;
+        Rows { len, entries: entries.into_boxed_slice() }
+    }
+
+    /// An empty matrix (no non-zeros).
+    fn none() -> Self {
+        Rows { len: [0; R], entries: Box::new([]) }
+    }
+
+    /// y = A x for L right-hand sides stored lane-wise (x[j][b] is state j of lane b), so the
+    /// inner loop runs over contiguous lanes and vectorises. Row i's sum is kept in registers,
+    /// 0 + a_{ij₁} x_{j₁} + a_{ij₂} x_{j₂} + … in column order, and stored once: the additions
+    /// and the order of a dense product that skips the exact zeros of A (a row without
+    /// non-zeros gives +0). A sum from +0 is never −0, so storing it equals adding it into a
+    /// zeroed y. Each lane's arithmetic is the same whatever L, so a run's numbers do not
+    /// depend on how many lanes walk together.
+    #[inline(always)]
+    fn mul<const L: usize>(&self, x: &[[T; L]; C], y: &mut [[T; L]; R]) {
+        let mut k = 0;
+        for (yi, &n) in y.iter_mut().zip(&self.len) {
+            let mut acc = [T::zero(); L];
+            for &(j, v) in &self.entries[k..k + n as usize] {
+                debug_assert!((j as usize) < C);
+                // SAFETY: every column of `entries` is below C (`Rows::of`).
+                let xj = unsafe { x.get_unchecked(j as usize) };
+                for (ab, xb) in acc.iter_mut().zip(xj) {
+                    *ab += v * *xb;
+                }
+            }
+            k += n as usize;
+            *yi = acc;
         }
     }
-    y
 }
 
-/// The shared-gain matrices of one epoch in sparse form.
+/// The shared-gain matrices of one epoch in sparse form, as the kernel of the filter's
+/// precision uses them (the f64 error recursion reads `phi`, `h`, `gain64`, `fix_gain64`; the
+/// two propagations in T also `phi_t`, `h_t`, `gain`, `fix_gain`, which are empty otherwise).
 struct SparseEpoch<T: Real> {
-    phi: Vec<(usize, usize, f64)>,
-    phi_t: Vec<(usize, usize, T)>,
-    h: Vec<(usize, usize, f64)>,
-    h_t: Vec<(usize, usize, T)>,
-    gain: Vec<(usize, usize, T)>,
-    gain64: Vec<(usize, usize, f64)>,
-    /// The fix gain of a fix epoch (empty otherwise), in T and in f64.
-    fix_gain: Vec<(usize, usize, T)>,
-    fix_gain64: Vec<(usize, usize, f64)>,
-    /// Truth's process-noise square root (diagonal: (i, i, σ); full: all entries).
-    q_sqrt: Vec<(usize, usize, f64)>,
+    phi: Rows<f64, N, N>,
+    h: Rows<f64, M, N>,
+    gain64: Rows<f64, N, M>,
+    /// The fix gain of a fix epoch (empty otherwise).
+    fix_gain64: Rows<f64, N, M>,
+    phi_t: Rows<T, N, N>,
+    h_t: Rows<T, M, N>,
+    gain: Rows<T, N, M>,
+    fix_gain: Rows<T, N, M>,
+    /// Truth's process-noise square root (diagonal: σ_i at (i, i) for the noisy states; full:
+    /// all entries).
+    q_sqrt: Rows<f64, N, N>,
     /// States with non-zero diagonal process noise, in index order (the draw order).
     noisy: Vec<usize>,
 }
 
 impl<T: Real> SparseEpoch<T> {
     fn of(e: &Epoch<T>) -> Self {
+        let two = T::EPSILON.as_f64() != f64::EPSILON;
+        let fix_gain = |f: &FixEpoch<T>| Rows::of(&f.gain);
         SparseEpoch {
-            phi: nonzeros(&e.phi),
-            phi_t: nonzeros(&e.phi_t),
-            h: nonzeros(&e.h),
-            h_t: nonzeros(&e.h_t),
-            gain: nonzeros(&e.gain),
-            gain64: nonzeros(&widen(&e.gain)),
-            fix_gain: e.fix.as_ref().map_or_else(Vec::new, |f| nonzeros(&f.gain)),
-            fix_gain64: e.fix.as_ref().map_or_else(Vec::new, |f| nonzeros(&widen(&f.gain))),
+            phi: Rows::of(&e.phi),
+            h: Rows::of(&e.h),
+            gain64: Rows::of(&widen(&e.gain)),
+            fix_gain64: e.fix.as_ref().map_or_else(Rows::none, |f| Rows::of(&widen(&f.gain))),
+            phi_t: if two { Rows::of(&e.phi_t) } else { Rows::none() },
+            h_t: if two { Rows::of(&e.h_t) } else { Rows::none() },
+            gain: if two { Rows::of(&e.gain) } else { Rows::none() },
+            fix_gain: if two { e.fix.as_ref().map_or_else(Rows::none, fix_gain) } else { Rows::none() },
             noisy: (0..N).filter(|&i| e.q_sqrt_diag[i] != 0.0).collect(),
             q_sqrt: match &e.q_sqrt {
-                None => nonzeros(&StateMatrix::from_diagonal(&e.q_sqrt_diag)),
-                Some(l) => nonzeros(l),
+                None => Rows::of(&StateMatrix::from_diagonal(&e.q_sqrt_diag)),
+                Some(l) => Rows::of(l),
             },
         }
     }
 }
 
-/// N×CHUNK lane arrays: `x[i][b]` is state i of run b.
-type Lanes<T, const R: usize> = [[T; CHUNK]; R];
+/// R×L lane arrays: `x[i][b]` is state i of lane b.
+type Lanes<T, const R: usize, const L: usize> = [[T; L]; R];
 
 /// The random draws of a chunk's runs, one stream per lane, in the order of [`Truth`]: lane b
-/// is run `runs.start + b`'s stream, every draw is made for all CHUNK lanes at once (the lanes
+/// is run `runs.start + b`'s stream, every draw is made for all L lanes at once (the lanes
 /// past the chunk's last run draw too, from the streams of the next runs' numbers, and are
-/// never read).
-struct LaneNoise {
-    gen: NormalLanes<CHUNK>,
-    active: usize,
+/// never read). The buffers are the kernel's, reused every epoch.
+struct LaneNoise<const L: usize> {
+    gen: NormalLanes<L>,
+    /// The standard deviates driving Q_k's square root (rows of quiet states stay 0 and are
+    /// never read by the diagonal square root).
+    w: Lanes<f64, N, L>,
+    /// W = Q_k^{1/2} w.
+    lw: Lanes<f64, N, L>,
+    /// V and V_f.
+    v: Lanes<f64, M, L>,
+    vf: Lanes<f64, M, L>,
 }
 
-impl LaneNoise {
-    fn new(seed: u64, runs: &std::ops::Range<usize>) -> Self {
-        LaneNoise { gen: NormalLanes::new(seed, runs.start as u64), active: runs.len() }
+impl<const L: usize> LaneNoise<L> {
+    fn new(seed: u64, runs: &std::ops::Range<usize>) -> Box<Self> {
+        Box::new(LaneNoise {
+            gen: NormalLanes::new(seed, runs.start as u64),
+            w: [[0.0; L]; N],
+            lw: [[0.0; L]; N],
+            v: [[0.0; L]; M],
+            vf: [[0.0; L]; M],
+        })
     }
 
     /// X₀ (or E₀, since X̂₀ = 0) of every lane.
     #[inline(always)]
-    fn initial<T: Real>(&mut self, prep: &Prepared<T>) -> Lanes<f64, N> {
-        let mut x = [[0.0f64; CHUNK]; N];
+    fn initial<T: Real>(&mut self, prep: &Prepared<T>, x: &mut Lanes<f64, N, L>) {
         for (i, xi) in x.iter_mut().enumerate() {
             let z = self.gen.next_normal();
-            for b in 0..CHUNK {
+            for b in 0..L {
                 xi[b] = prep.p0_true_sqrt[i] * z[b];
             }
         }
-        x
     }
 
-    /// The truth's process noise W (already multiplied by Q_k's square root), DVL noise V
-    /// and fix noise V_f (zero when the epoch has no fix) of one epoch.
+    /// The truth's process noise W (already multiplied by Q_k's square root) into `lw`, DVL
+    /// noise V into `v` and, at a fix epoch, the fix noise V_f into `vf`.
     #[inline(always)]
-    fn epoch<T: Real>(
-        &mut self,
-        prep: &Prepared<T>,
-        e: &Epoch<T>,
-        sp: &SparseEpoch<T>,
-    ) -> (Lanes<f64, N>, Lanes<f64, M>, Lanes<f64, M>) {
+    fn epoch<T: Real>(&mut self, prep: &Prepared<T>, e: &Epoch<T>, sp: &SparseEpoch<T>) {
         let g = &mut self.gen;
-        let mut w = [[0.0f64; CHUNK]; N];
-        let mut v = [[0.0f64; CHUNK]; M];
-        let mut vf = [[0.0f64; CHUNK]; M];
         if e.q_sqrt.is_some() {
-            for wi in w.iter_mut() {
+            for wi in self.w.iter_mut() {
                 *wi = g.next_normal();
             }
         } else {
             for &i in &sp.noisy {
-                w[i] = g.next_normal();
+                self.w[i] = g.next_normal();
             }
         }
-        for (i, vi) in v.iter_mut().enumerate() {
+        for (i, vi) in self.v.iter_mut().enumerate() {
             let z = g.next_normal();
-            for b in 0..CHUNK {
+            for b in 0..L {
                 vi[b] = prep.r_true_sqrt[i] * z[b];
             }
         }
         if let Some(f) = &e.fix {
-            for (i, vi) in vf.iter_mut().enumerate() {
+            for (i, vi) in self.vf.iter_mut().enumerate() {
                 let z = g.next_normal();
-                for b in 0..CHUNK {
+                for b in 0..L {
                     vi[b] = f.r_true_sqrt[i] * z[b];
                 }
             }
         }
-        (sparse_mul::<f64, N, N>(&sp.q_sqrt, &w), v, vf)
+        sp.q_sqrt.mul(&self.w, &mut self.lw);
     }
 }
 
-/// Sums of one epoch over the chunk's lanes, from each lane's innovation ν and estimation
-/// error `err(b)`; pushes each lane's NIS onto its run's sequence.
+/// The output of the chunk of `runs`, sums zeroed and NIS sequences empty.
+fn chunk_out<T: Real>(prep: &Prepared<T>, runs: &std::ops::Range<usize>) -> ChunkOut {
+    let k_epochs = prep.epochs.len();
+    ChunkOut {
+        acc: vec![[0.0f64; 6]; k_epochs],
+        finals: Vec::with_capacity(runs.len()),
+        nis: vec![Vec::with_capacity(k_epochs); runs.len()],
+        mon: Vec::new(),
+        pd_run0: None,
+        failed: 0,
+        gate: GateCounts::default(),
+        acc_smoothed: Vec::new(),
+    }
+}
+
+/// Sums of epoch k over the chunk's active lanes (in lane order), from each lane's innovation
+/// ν and estimation error `err(b)`; pushes each lane's NIS onto its run's sequence.
 #[inline(always)]
-fn record_epoch<T: Real>(
-    a: &mut [f64; 6],
-    nis_runs: &mut [Vec<f64>],
+fn record_epoch<T: Real, const L: usize>(
+    out: &mut ChunkOut,
+    k: usize,
     e: &Epoch<T>,
-    nu: &Lanes<f64, M>,
+    nu: &Lanes<f64, M, L>,
     err: impl Fn(usize) -> (f64, f64),
 ) {
-    for (b, nis_run) in nis_runs.iter_mut().enumerate() {
+    let a = &mut out.acc[k];
+    for (b, nis_run) in out.nis.iter_mut().enumerate() {
         let nu64 = nalgebra::Vector2::new(nu[0][b], nu[1][b]);
         let nis = (nu64.transpose() * e.s_inv * nu64)[0];
         nis_run.push(nis);
@@ -878,75 +915,114 @@ fn record_epoch<T: Real>(
     }
 }
 
-/// Each lane's final horizontal error.
-fn final_errors<T: Real>(prep: &Prepared<T>, active: usize, err: impl Fn(usize) -> StateVector) -> Vec<f64> {
-    (0..active).map(|b| prep.epochs.last().map_or(f64::NAN, |e| horizontal_error(e, &err(b)))).collect()
+/// Each active lane's final horizontal error.
+fn final_errors<T: Real>(prep: &Prepared<T>, out: &mut ChunkOut, err: impl Fn(usize) -> StateVector) {
+    for b in 0..out.nis.len() {
+        out.finals.push(prep.epochs.last().map_or(f64::NAN, |e| horizontal_error(e, &err(b))));
+    }
+}
+
+/// The lane arrays of the two-propagation kernel, reused every epoch.
+struct TwoState<T: Real, const L: usize> {
+    x: Lanes<f64, N, L>,
+    xh: Lanes<T, N, L>,
+    xp: Lanes<T, N, L>,
+    hx: Lanes<f64, M, L>,
+    hxh: Lanes<T, M, L>,
+    nu: Lanes<T, M, L>,
+    nu64: Lanes<f64, M, L>,
+    knu: Lanes<T, N, L>,
 }
 
 /// A chunk of runs of a filter whose gain is shared: X̂ = Φ X̂ + K (Z − H Φ X̂) with the
-/// covariance run's K. The chunk's runs are propagated together as the lanes of N×CHUNK
-/// arrays with sparse products; each lane draws from its own run's stream in the same order as
-/// [`Truth`], so the numbers are those of the run-by-run path. The truth runs in f64, the
-/// estimate in the filter's precision T.
+/// covariance run's K. The chunk's runs are propagated together as the lanes of N×L arrays
+/// (L = CHUNK) with sparse products ([`Rows::mul`]) into buffers reused every epoch; each lane
+/// draws from its own run's stream in the same order as [`Truth`], so the numbers are those of
+/// the run-by-run path. The truth runs in f64, the estimate in the filter's precision T.
 #[inline(always)]
-fn shared_gain_chunk<T: Real>(
+fn shared_gain_chunk<T: Real, const L: usize>(
     seed: u64,
     runs: std::ops::Range<usize>,
     prep: &Prepared<T>,
     sparse: &[SparseEpoch<T>],
 ) -> ChunkOut {
-    let mut acc = vec![[0.0f64; 6]; prep.epochs.len()];
-    let mut noise = LaneNoise::new(seed, &runs);
-    let mut nis_runs = vec![Vec::with_capacity(prep.epochs.len()); noise.active];
-    let mut x = noise.initial(prep);
-    let mut xh = [[T::zero(); CHUNK]; N];
+    let mut out = chunk_out(prep, &runs);
+    let mut noise = LaneNoise::<L>::new(seed, &runs);
+    let z64 = [[0.0f64; L]; N];
+    let zt = [[T::zero(); L]; N];
+    let mut s = Box::new(TwoState {
+        x: z64,
+        xh: zt,
+        xp: zt,
+        hx: [[0.0; L]; M],
+        hxh: [[T::zero(); L]; M],
+        nu: [[T::zero(); L]; M],
+        nu64: [[0.0; L]; M],
+        knu: zt,
+    });
+    let mut xn = Box::new(z64);
+    noise.initial(prep, &mut s.x);
     for (k, (e, sp)) in prep.epochs.iter().zip(sparse).enumerate() {
+        let s = &mut *s;
         // Truth: X = Φ X + W, Z = H X + V.
-        let (lw, v, vf) = noise.epoch(prep, e, sp);
-        x = sparse_mul::<f64, N, N>(&sp.phi, &x);
+        noise.epoch(prep, e, sp);
+        sp.phi.mul(&s.x, &mut xn);
         for i in 0..N {
-            for b in 0..CHUNK {
-                x[i][b] += lw[i][b];
+            for b in 0..L {
+                s.x[i][b] = xn[i][b] + noise.lw[i][b];
             }
         }
-        let hx = sparse_mul::<f64, M, N>(&sp.h, &x);
+        sp.h.mul(&s.x, &mut s.hx);
         // Estimate: X̂ = Φ X̂, ν = Z − H X̂, X̂ += K ν.
-        xh = sparse_mul::<T, N, N>(&sp.phi_t, &xh);
-        let hxh = sparse_mul::<T, M, N>(&sp.h_t, &xh);
-        let mut nu = [[T::zero(); CHUNK]; M];
+        sp.phi_t.mul(&s.xh, &mut s.xp);
+        sp.h_t.mul(&s.xp, &mut s.hxh);
         for i in 0..M {
-            for b in 0..CHUNK {
-                nu[i][b] = T::from_f(hx[i][b] + v[i][b]) - hxh[i][b];
+            for b in 0..L {
+                s.nu[i][b] = T::from_f(s.hx[i][b] + noise.v[i][b]) - s.hxh[i][b];
             }
         }
-        let knu = sparse_mul::<T, N, M>(&sp.gain, &nu);
+        sp.gain.mul(&s.nu, &mut s.knu);
         for i in 0..N {
-            for b in 0..CHUNK {
-                xh[i][b] += knu[i][b];
+            for b in 0..L {
+                s.xh[i][b] = s.xp[i][b] + s.knu[i][b];
             }
         }
         if e.fix.is_some() {
             // ν_f = Z_f − H_f X̂, Z_f = H_f X + V_f; X̂ += K_f ν_f.
-            let mut nuf = [[T::zero(); CHUNK]; M];
-            for (i, s) in [idx::LAT, idx::LON].into_iter().enumerate() {
-                for b in 0..CHUNK {
-                    nuf[i][b] = T::from_f(x[s][b] + vf[i][b]) - xh[s][b];
+            let mut nuf = [[T::zero(); L]; M];
+            for (i, st) in [idx::LAT, idx::LON].into_iter().enumerate() {
+                for b in 0..L {
+                    nuf[i][b] = T::from_f(s.x[st][b] + noise.vf[i][b]) - s.xh[st][b];
                 }
             }
-            let kf = sparse_mul::<T, N, M>(&sp.fix_gain, &nuf);
+            sp.fix_gain.mul(&nuf, &mut s.knu);
             for i in 0..N {
-                for b in 0..CHUNK {
-                    xh[i][b] += kf[i][b];
+                for b in 0..L {
+                    s.xh[i][b] += s.knu[i][b];
                 }
             }
         }
-        let nu64 = nu.map(|r| r.map(|v| v.as_f64()));
-        record_epoch(&mut acc[k], &mut nis_runs, e, &nu64, |b| {
+        for i in 0..M {
+            for b in 0..L {
+                s.nu64[i][b] = s.nu[i][b].as_f64();
+            }
+        }
+        let (x, xh) = (&s.x, &s.xh);
+        record_epoch(&mut out, k, e, &s.nu64, |b| {
             (x[idx::LAT][b] - xh[idx::LAT][b].as_f64(), x[idx::LON][b] - xh[idx::LON][b].as_f64())
         });
     }
-    let finals = final_errors(prep, noise.active, |b| StateVector::from_fn(|i, _| x[i][b] - xh[i][b].as_f64()));
-    ChunkOut { acc, finals, nis: nis_runs, mon: Vec::new(), pd_run0: None, failed: 0, gate: GateCounts::default(), acc_smoothed: Vec::new() }
+    let (x, xh) = (&s.x, &s.xh);
+    final_errors(prep, &mut out, |b| StateVector::from_fn(|i, _| x[i][b] - xh[i][b].as_f64()));
+    out
+}
+
+/// The lane arrays of the error-recursion kernel, reused every epoch.
+struct ErrorState<const L: usize> {
+    e: Lanes<f64, N, L>,
+    e_pred: Lanes<f64, N, L>,
+    nu: Lanes<f64, M, L>,
+    knu: Lanes<f64, N, L>,
 }
 
 /// The shared-gain kernel of an f64 filter: truth and filter share Φ and H exactly, so the
@@ -954,76 +1030,81 @@ fn shared_gain_chunk<T: Real>(
 ///   E⁻ = Φ E + W,   ν = Z − H X̂⁻ = H E⁻ + V,   E = E⁻ − K ν,
 /// one sparse product with Φ per epoch instead of two. The draws are those of [`Truth`]; the
 /// results equal the two-propagation kernel's up to rounding (tested against full filters).
+/// Lanes as in [`shared_gain_chunk`]; smoothing keeps every epoch's E and E⁻ of the lanes.
 #[inline(always)]
-fn shared_gain_error_chunk<T: Real>(
+fn shared_gain_error_chunk<T: Real, const L: usize>(
     seed: u64,
     runs: std::ops::Range<usize>,
     prep: &Prepared<T>,
     sparse: &[SparseEpoch<T>],
 ) -> ChunkOut {
-    let mut acc = vec![[0.0f64; 6]; prep.epochs.len()];
-    let mut noise = LaneNoise::new(seed, &runs);
-    let mut nis_runs = vec![Vec::with_capacity(prep.epochs.len()); noise.active];
-    let mut e = noise.initial(prep);
+    let mut out = chunk_out(prep, &runs);
+    let mut noise = LaneNoise::<L>::new(seed, &runs);
+    let z = [[0.0f64; L]; N];
+    let mut s = Box::new(ErrorState { e: z, e_pred: z, nu: [[0.0; L]; M], knu: z });
+    noise.initial(prep, &mut s.e);
     // With smoothing: every epoch's E (posterior) and E⁻ (prior) of the chunk's lanes.
     let keep = if prep.smoother.is_some() { prep.epochs.len() } else { 0 };
     let (mut e_post, mut e_prior) = (Vec::with_capacity(keep), Vec::with_capacity(keep));
     for (k, (ep, sp)) in prep.epochs.iter().zip(sparse).enumerate() {
-        let (lw, v, vf) = noise.epoch(prep, ep, sp);
-        let mut e_pred = sparse_mul::<f64, N, N>(&sp.phi, &e);
+        let s = &mut *s;
+        noise.epoch(prep, ep, sp);
+        sp.phi.mul(&s.e, &mut s.e_pred);
         for i in 0..N {
-            for b in 0..CHUNK {
-                e_pred[i][b] += lw[i][b];
+            for b in 0..L {
+                s.e_pred[i][b] += noise.lw[i][b];
             }
         }
-        let mut nu = sparse_mul::<f64, M, N>(&sp.h, &e_pred);
+        sp.h.mul(&s.e_pred, &mut s.nu);
         for i in 0..M {
-            for b in 0..CHUNK {
-                nu[i][b] += v[i][b];
+            for b in 0..L {
+                s.nu[i][b] += noise.v[i][b];
             }
         }
-        let knu = sparse_mul::<f64, N, M>(&sp.gain64, &nu);
+        sp.gain64.mul(&s.nu, &mut s.knu);
         for i in 0..N {
-            for b in 0..CHUNK {
-                e[i][b] = e_pred[i][b] - knu[i][b];
+            for b in 0..L {
+                s.e[i][b] = s.e_pred[i][b] - s.knu[i][b];
             }
         }
         if ep.fix.is_some() {
             // ν_f = H_f E + V_f; E −= K_f ν_f.
-            let mut nuf = [[0.0f64; CHUNK]; M];
-            for (i, s) in [idx::LAT, idx::LON].into_iter().enumerate() {
-                for b in 0..CHUNK {
-                    nuf[i][b] = e[s][b] + vf[i][b];
+            let mut nuf = [[0.0f64; L]; M];
+            for (i, st) in [idx::LAT, idx::LON].into_iter().enumerate() {
+                for b in 0..L {
+                    nuf[i][b] = s.e[st][b] + noise.vf[i][b];
                 }
             }
-            let kf = sparse_mul::<f64, N, M>(&sp.fix_gain64, &nuf);
+            sp.fix_gain64.mul(&nuf, &mut s.knu);
             for i in 0..N {
-                for b in 0..CHUNK {
-                    e[i][b] -= kf[i][b];
+                for b in 0..L {
+                    s.e[i][b] -= s.knu[i][b];
                 }
             }
         }
-        record_epoch(&mut acc[k], &mut nis_runs, ep, &nu, |b| (e[idx::LAT][b], e[idx::LON][b]));
+        let e = &s.e;
+        record_epoch(&mut out, k, ep, &s.nu, |b| (e[idx::LAT][b], e[idx::LON][b]));
         if keep > 0 {
-            e_prior.push(e_pred);
-            e_post.push(e);
+            e_prior.push(s.e_pred);
+            e_post.push(s.e);
         }
     }
-    let finals = final_errors(prep, noise.active, |b| StateVector::from_fn(|i, _| e[i][b]));
-    let acc_smoothed = match &prep.smoother {
-        Some(sm) => smoothed_sums(prep, sm, &e_post, &e_prior, noise.active),
-        None => Vec::new(),
-    };
-    ChunkOut { acc, finals, nis: nis_runs, mon: Vec::new(), pd_run0: None, failed: 0, gate: GateCounts::default(), acc_smoothed }
+    let e = &s.e;
+    final_errors(prep, &mut out, |b| StateVector::from_fn(|i, _| e[i][b]));
+    if let Some(sm) = &prep.smoother {
+        let active = out.finals.len();
+        out.acc_smoothed = smoothed_sums(prep, sm, &e_post, &e_prior, active);
+    }
+    out
 }
 
 /// The backward pass of a chunk's runs (module docs): Eˢ_k = E_k + C_k (Eˢ_{k+1} − E⁻_{k+1}),
 /// summed per epoch over the active lanes as [Σδn², Σδe², ΣNEES].
-fn smoothed_sums<T: Real>(
+fn smoothed_sums<T: Real, const L: usize>(
     prep: &Prepared<T>,
     sm: &SmootherPrep,
-    e_post: &[Lanes<f64, N>],
-    e_prior: &[Lanes<f64, N>],
+    e_post: &[Lanes<f64, N, L>],
+    e_prior: &[Lanes<f64, N, L>],
     active: usize,
 ) -> Vec<[f64; 3]> {
     let k_epochs = e_post.len();
@@ -1033,9 +1114,9 @@ fn smoothed_sums<T: Real>(
     for k in (0..k_epochs).rev() {
         if k + 1 < k_epochs {
             let c = &sm.gains[k];
-            let mut d = [[0.0f64; CHUNK]; N];
+            let mut d = [[0.0f64; L]; N];
             for j in 0..N {
-                for b in 0..CHUNK {
+                for b in 0..L {
                     d[j][b] = es[j][b] - e_prior[k + 1][j][b];
                 }
             }
@@ -1044,7 +1125,7 @@ fn smoothed_sums<T: Real>(
                 for j in 0..N {
                     let cij = c[(i, j)];
                     if cij != 0.0 {
-                        for b in 0..CHUNK {
+                        for b in 0..L {
                             es[i][b] += cij * d[j][b];
                         }
                     }
@@ -1069,26 +1150,26 @@ fn smoothed_sums<T: Real>(
     acc
 }
 
-/// The shared-gain kernel for the filter's precision: the error recursion in f64, the two
-/// propagations (truth in f64, estimate in T) otherwise.
+/// The shared-gain kernel for the filter's precision, L lanes: the error recursion in f64, the
+/// two propagations (truth in f64, estimate in T) otherwise.
 #[inline(always)]
-fn shared_gain_kernel<T: Real>(
+fn shared_gain_kernel<T: Real, const L: usize>(
     seed: u64,
     runs: std::ops::Range<usize>,
     prep: &Prepared<T>,
     sparse: &[SparseEpoch<T>],
 ) -> ChunkOut {
     if T::EPSILON.as_f64() == f64::EPSILON {
-        shared_gain_error_chunk(seed, runs, prep, sparse)
+        shared_gain_error_chunk::<T, L>(seed, runs, prep, sparse)
     } else {
-        shared_gain_chunk(seed, runs, prep, sparse)
+        shared_gain_chunk::<T, L>(seed, runs, prep, sparse)
     }
 }
 
-/// [`shared_gain_chunk`], compiled for AVX2 where the processor has it (checked at run time).
+/// [`shared_gain_kernel`], compiled for AVX2 where the processor has it (checked at run time).
 /// The kernel's lane loops then run 4 f64 (8 f32) wide. No FMA contraction is enabled, so every
 /// operation rounds as in the baseline build and the results are bit-identical on any x86-64.
-fn shared_gain_chunk_fast<T: Real>(
+fn shared_gain_lanes<T: Real, const L: usize>(
     seed: u64,
     runs: std::ops::Range<usize>,
     prep: &Prepared<T>,
@@ -1097,20 +1178,20 @@ fn shared_gain_chunk_fast<T: Real>(
     #[cfg(target_arch = "x86_64")]
     {
         #[target_feature(enable = "avx2")]
-        fn avx2<T: Real>(
+        fn avx2<T: Real, const L: usize>(
             seed: u64,
             runs: std::ops::Range<usize>,
             prep: &Prepared<T>,
             sparse: &[SparseEpoch<T>],
         ) -> ChunkOut {
-            shared_gain_kernel(seed, runs, prep, sparse)
+            shared_gain_kernel::<T, L>(seed, runs, prep, sparse)
         }
         if std::is_x86_feature_detected!("avx2") {
             // SAFETY: the processor supports AVX2, checked just above.
-            return unsafe { avx2(seed, runs, prep, sparse) };
+            return unsafe { avx2::<T, L>(seed, runs, prep, sparse) };
         }
     }
-    shared_gain_kernel(seed, runs, prep, sparse)
+    shared_gain_kernel::<T, L>(seed, runs, prep, sparse)
 }
 
 /// Runs of a data-dependent (adaptive) filter: every run runs the filter itself.
@@ -1297,7 +1378,7 @@ fn run_inner<T: Real>(
         let runs = c * CHUNK..((c + 1) * CHUNK).min(case.runs);
         let n = runs.len() as u64;
         let mut out = if shared_gain {
-            shared_gain_chunk_fast(case.seed, runs, &prep, &sparse)
+            shared_gain_lanes::<T, CHUNK>(case.seed, runs, &prep, &sparse)
         } else {
             full_filter_chunk(case.seed, runs, &prep, gate)
         };
