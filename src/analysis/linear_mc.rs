@@ -373,6 +373,11 @@ fn is_diagonal(q: &StateMatrix) -> bool {
     (0..N).all(|i| (0..N).all(|j| i == j || q[(i, j)] == 0.0))
 }
 
+/// Epochs of the covariance run whose model matrices are built (in parallel) and whose
+/// diagnostics are computed (in parallel) at a time: a few hundred kB of buffers, reused,
+/// instead of every epoch's.
+const COV_BLOCK: usize = 64;
+
 /// What the covariance run leaves for the Monte Carlo.
 struct Prepared<T: Real> {
     epochs: Vec<Epoch<T>>,
@@ -402,15 +407,15 @@ fn covariance_run<T: Real>(
     let mut filter = make(SVector::zeros(), cast(&p0));
     let template = filter.boxed_clone();
     let mut epochs: Vec<Epoch<T>> = Vec::with_capacity(m.epochs);
-    let mut ps = Vec::with_capacity(m.epochs);
+    let mut ps = Vec::with_capacity(COV_BLOCK);
+    let mut pd = Vec::with_capacity(m.epochs);
     let mut sigmas = Vec::with_capacity(m.epochs);
     let mut failed = 0;
     let mut stored: Vec<RtsEpoch<N>> = Vec::with_capacity(if post.smooth { m.epochs } else { 0 });
     // The model matrices of each epoch depend only on the trajectory, not on the filter:
-    // build them in parallel (each epoch independently, so the result is thread-count free).
-    let mats: Vec<_> = (1..=m.epochs)
-        .into_par_iter()
-        .map(|k| {
+    // build them in parallel (each epoch independently, so the result is thread-count free),
+    // COV_BLOCK epochs at a time into one reused buffer.
+    let mat_of = |k: usize| {
             let a = m.system_matrix((k - 1) as f64 * m.step);
             let (phi, q, q_true) = match case.discretisation {
                 Discretisation::Seed => (
@@ -437,63 +442,68 @@ fn covariance_run<T: Real>(
                 _ => cast(&phi),
             };
             (phi, q, q_true, m.measurement_matrix(k as f64 * m.step), phi_t)
-        })
-        .collect();
-    for (k, (phi, q, q_true, h, phi_t)) in (1..=m.epochs).zip(mats) {
-        let h_t: SMatrix<T, M, N> = cast(&h);
-        let q_t: SMatrix<T, N, N> = cast(&q);
-        filter.predict(&phi_t, &q_t);
-        let p_prior = if post.smooth { widen(&filter.covariance()) } else { StateMatrix::zeros() };
-        let inn = filter.update(&SVector::zeros(), &h_t, &r_t).ok();
-        failed += usize::from(inn.is_none());
-        let lat = m.lat_at_epoch(k);
-        let (m_per_lat, m_per_lon) = (m.earth.radius, m.earth.radius * lat.cos());
-        let fix = match (post.fixes, fix_period) {
-            (Some(f), Some(period)) if k % period == 0 => {
-                let (sl, so) = (f.sigma_m / m_per_lat, f.sigma_m / m_per_lon);
-                let h_t: SMatrix<T, M, N> = cast(&fix_h());
-                let r_t: Matrix2<T> = cast(&Matrix2::new(sl * sl, 0.0, 0.0, so * so));
-                let inn = filter.update(&SVector::zeros(), &h_t, &r_t).ok();
-                failed += usize::from(inn.is_none());
-                Some(FixEpoch { h_t, r_t, r_true_sqrt: [sl, so], gain: inn.map_or_else(SMatrix::zeros, |i| i.gain) })
+    };
+    let mut mats = Vec::with_capacity(COV_BLOCK);
+    for start in (1..=m.epochs).step_by(COV_BLOCK) {
+        let end = (start + COV_BLOCK).min(m.epochs + 1);
+        mats.par_extend((start..end).into_par_iter().map(mat_of));
+        for (k, (phi, q, q_true, h, phi_t)) in (start..end).zip(mats.drain(..)) {
+            let h_t: SMatrix<T, M, N> = cast(&h);
+            let q_t: SMatrix<T, N, N> = cast(&q);
+            filter.predict(&phi_t, &q_t);
+            let p_prior = if post.smooth { widen(&filter.covariance()) } else { StateMatrix::zeros() };
+            let inn = filter.update(&SVector::zeros(), &h_t, &r_t).ok();
+            failed += usize::from(inn.is_none());
+            let lat = m.lat_at_epoch(k);
+            let (m_per_lat, m_per_lon) = (m.earth.radius, m.earth.radius * lat.cos());
+            let fix = match (post.fixes, fix_period) {
+                (Some(f), Some(period)) if k % period == 0 => {
+                    let (sl, so) = (f.sigma_m / m_per_lat, f.sigma_m / m_per_lon);
+                    let h_t: SMatrix<T, M, N> = cast(&fix_h());
+                    let r_t: Matrix2<T> = cast(&Matrix2::new(sl * sl, 0.0, 0.0, so * so));
+                    let inn = filter.update(&SVector::zeros(), &h_t, &r_t).ok();
+                    failed += usize::from(inn.is_none());
+                    Some(FixEpoch { h_t, r_t, r_true_sqrt: [sl, so], gain: inn.map_or_else(SMatrix::zeros, |i| i.gain) })
+                }
+                _ => None,
+            };
+            let p = filter.covariance();
+            let pf = widen(&p);
+            if post.smooth {
+                let z = StateVector::zeros();
+                stored.push(RtsEpoch { phi, x_prior: z, p_prior, x_post: z, p_post: pf });
             }
-            _ => None,
-        };
-        let p = filter.covariance();
-        let pf = widen(&p);
-        if post.smooth {
-            let z = StateVector::zeros();
-            stored.push(RtsEpoch { phi, x_prior: z, p_prior, x_post: z, p_post: pf });
+            sigmas.push((
+                pf[(idx::LAT, idx::LAT)].max(0.0).sqrt() * m_per_lat,
+                pf[(idx::LON, idx::LON)].max(0.0).sqrt() * m_per_lon,
+            ));
+            let p_pos = Matrix2::new(pf[(0, 0)], pf[(0, 1)], pf[(1, 0)], pf[(1, 1)]);
+            let (gain, s_inv) = match &inn {
+                Some(i) => (i.gain, widen(&i.s).try_inverse().unwrap_or_else(Matrix2::zeros)),
+                None => (SMatrix::zeros(), Matrix2::zeros()),
+            };
+            epochs.push(Epoch {
+                phi,
+                q_sqrt: (!is_diagonal(&q_true)).then(|| psd_sqrt(&q_true)),
+                q_sqrt_diag: q_true.diagonal().map(|v| v.max(0.0).sqrt()),
+                h,
+                phi_t,
+                q_t,
+                h_t,
+                gain,
+                s_inv,
+                p_pos_inv: p_pos.cholesky().map(|c| c.inverse()),
+                m_per_lat,
+                m_per_lon,
+                fix,
+            });
+            ps.push(p);
         }
-        sigmas.push((
-            pf[(idx::LAT, idx::LAT)].max(0.0).sqrt() * m_per_lat,
-            pf[(idx::LON, idx::LON)].max(0.0).sqrt() * m_per_lon,
-        ));
-        let p_pos = Matrix2::new(pf[(0, 0)], pf[(0, 1)], pf[(1, 0)], pf[(1, 1)]);
-        let (gain, s_inv) = match &inn {
-            Some(i) => (i.gain, widen(&i.s).try_inverse().unwrap_or_else(Matrix2::zeros)),
-            None => (SMatrix::zeros(), Matrix2::zeros()),
-        };
-        epochs.push(Epoch {
-            phi,
-            q_sqrt: (!is_diagonal(&q_true)).then(|| psd_sqrt(&q_true)),
-            q_sqrt_diag: q_true.diagonal().map(|v| v.max(0.0).sqrt()),
-            h,
-            phi_t,
-            q_t,
-            h_t,
-            gain,
-            s_inv,
-            p_pos_inv: p_pos.cholesky().map(|c| c.inverse()),
-            m_per_lat,
-            m_per_lon,
-            fix,
-        });
-        ps.push(p);
+        // The diagnostics of each epoch are independent: compute them in parallel.
+        pd.par_extend(ps.par_iter().map(PdDiagnostics::of));
+        ps.clear();
     }
     let smoother = if post.smooth { Some(smoother_prep(&stored, &epochs)?) } else { None };
-    // The diagnostics of each epoch are independent: compute them in parallel.
-    let pd = ps.par_iter().map(PdDiagnostics::of).collect();
     Ok(Prepared {
         epochs,
         sigmas,
@@ -881,13 +891,58 @@ impl<const L: usize> LaneNoise<L> {
     }
 }
 
+/// Buffers of folded chunks handed back to the shared-gain kernel (per-epoch sums, NIS
+/// sequences), so that the next chunks reuse them instead of allocating, and faulting in, fresh
+/// memory: at most one window of chunks' buffers.
+#[derive(Default)]
+struct Spare {
+    acc: std::sync::Mutex<Vec<Sums>>,
+    nis: std::sync::Mutex<Vec<Vec<Vec<f64>>>>,
+}
+
+impl Spare {
+    /// Zeroed sums of `k_epochs` epochs.
+    fn acc(&self, k_epochs: usize) -> Sums {
+        let old = self.acc.lock().map(|mut v| v.pop()).unwrap_or(None);
+        match old {
+            Some(mut a) => {
+                a.clear();
+                a.resize(k_epochs, [0.0; 6]);
+                a
+            }
+            None => vec![[0.0f64; 6]; k_epochs],
+        }
+    }
+
+    /// `runs` empty NIS sequences with room for `k_epochs` epochs.
+    fn nis(&self, runs: usize, k_epochs: usize) -> Vec<Vec<f64>> {
+        let mut v = self.nis.lock().map(|mut v| v.pop()).unwrap_or(None).unwrap_or_default();
+        v.truncate(runs);
+        v.iter_mut().for_each(Vec::clear);
+        v.resize_with(runs, || Vec::with_capacity(k_epochs));
+        v
+    }
+
+    fn give_acc(&self, a: Sums) {
+        if let Ok(mut v) = self.acc.lock() {
+            v.push(a);
+        }
+    }
+
+    fn give_nis(&self, n: Vec<Vec<f64>>) {
+        if let Ok(mut v) = self.nis.lock() {
+            v.push(n);
+        }
+    }
+}
+
 /// The output of the chunk of `runs`, sums zeroed and NIS sequences empty.
-fn chunk_out<T: Real>(prep: &Prepared<T>, runs: &std::ops::Range<usize>) -> ChunkOut {
+fn chunk_out<T: Real>(prep: &Prepared<T>, runs: &std::ops::Range<usize>, spare: &Spare) -> ChunkOut {
     let k_epochs = prep.epochs.len();
     ChunkOut {
-        acc: vec![[0.0f64; 6]; k_epochs],
+        acc: spare.acc(k_epochs),
         finals: Vec::with_capacity(runs.len()),
-        nis: vec![Vec::with_capacity(k_epochs); runs.len()],
+        nis: spare.nis(runs.len(), k_epochs),
         mon: Vec::new(),
         pd_run0: None,
         failed: 0,
@@ -945,8 +1000,9 @@ fn shared_gain_chunk<T: Real, const L: usize>(
     runs: std::ops::Range<usize>,
     prep: &Prepared<T>,
     sparse: &[SparseEpoch<T>],
+    spare: &Spare,
 ) -> ChunkOut {
-    let mut out = chunk_out(prep, &runs);
+    let mut out = chunk_out(prep, &runs, spare);
     let mut noise = LaneNoise::<L>::new(seed, &runs);
     let z64 = [[0.0f64; L]; N];
     let zt = [[T::zero(); L]; N];
@@ -1037,8 +1093,9 @@ fn shared_gain_error_chunk<T: Real, const L: usize>(
     runs: std::ops::Range<usize>,
     prep: &Prepared<T>,
     sparse: &[SparseEpoch<T>],
+    spare: &Spare,
 ) -> ChunkOut {
-    let mut out = chunk_out(prep, &runs);
+    let mut out = chunk_out(prep, &runs, spare);
     let mut noise = LaneNoise::<L>::new(seed, &runs);
     let z = [[0.0f64; L]; N];
     let mut s = Box::new(ErrorState { e: z, e_pred: z, nu: [[0.0; L]; M], knu: z });
@@ -1158,11 +1215,12 @@ fn shared_gain_kernel<T: Real, const L: usize>(
     runs: std::ops::Range<usize>,
     prep: &Prepared<T>,
     sparse: &[SparseEpoch<T>],
+    spare: &Spare,
 ) -> ChunkOut {
     if T::EPSILON.as_f64() == f64::EPSILON {
-        shared_gain_error_chunk::<T, L>(seed, runs, prep, sparse)
+        shared_gain_error_chunk::<T, L>(seed, runs, prep, sparse, spare)
     } else {
-        shared_gain_chunk::<T, L>(seed, runs, prep, sparse)
+        shared_gain_chunk::<T, L>(seed, runs, prep, sparse, spare)
     }
 }
 
@@ -1174,6 +1232,7 @@ fn shared_gain_lanes<T: Real, const L: usize>(
     runs: std::ops::Range<usize>,
     prep: &Prepared<T>,
     sparse: &[SparseEpoch<T>],
+    spare: &Spare,
 ) -> ChunkOut {
     #[cfg(target_arch = "x86_64")]
     {
@@ -1183,15 +1242,16 @@ fn shared_gain_lanes<T: Real, const L: usize>(
             runs: std::ops::Range<usize>,
             prep: &Prepared<T>,
             sparse: &[SparseEpoch<T>],
+            spare: &Spare,
         ) -> ChunkOut {
-            shared_gain_kernel::<T, L>(seed, runs, prep, sparse)
+            shared_gain_kernel::<T, L>(seed, runs, prep, sparse, spare)
         }
         if std::is_x86_feature_detected!("avx2") {
             // SAFETY: the processor supports AVX2, checked just above.
-            return unsafe { avx2::<T, L>(seed, runs, prep, sparse) };
+            return unsafe { avx2::<T, L>(seed, runs, prep, sparse, spare) };
         }
     }
-    shared_gain_kernel::<T, L>(seed, runs, prep, sparse)
+    shared_gain_kernel::<T, L>(seed, runs, prep, sparse, spare)
 }
 
 /// Runs of a data-dependent (adaptive) filter: every run runs the filter itself.
@@ -1374,17 +1434,23 @@ fn run_inner<T: Real>(
     } else {
         Vec::new()
     };
+    // The shared-gain kernel reuses the buffers of folded chunks (none are computed in a merge).
+    let reuse = shared_gain && !matches!(plan, ChunkPlan::Merged { .. });
+    let spare = Spare::default();
     let compute = |c: usize| {
         let runs = c * CHUNK..((c + 1) * CHUNK).min(case.runs);
         let n = runs.len() as u64;
         let mut out = if shared_gain {
-            shared_gain_lanes::<T, CHUNK>(case.seed, runs, &prep, &sparse)
+            shared_gain_lanes::<T, CHUNK>(case.seed, runs, &prep, &sparse, &spare)
         } else {
             full_filter_chunk(case.seed, runs, &prep, gate)
         };
         if let Some(m) = monitor {
             out.mon = out.nis.iter().map(|r| m.outcome(r)).collect();
-            out.nis = Vec::new();
+            let nis = std::mem::take(&mut out.nis);
+            if reuse {
+                spare.give_nis(nis);
+            }
         }
         progress(n);
         Ok(out)
@@ -1424,6 +1490,9 @@ fn run_inner<T: Real>(
             for j in 0..6 {
                 t[j] += a[j];
             }
+        }
+        if reuse {
+            spare.give_acc(out.acc);
         }
         final_errors_m.extend_from_slice(&out.finals);
         nis_runs.extend(out.nis);
