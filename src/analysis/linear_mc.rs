@@ -318,8 +318,8 @@ pub fn model_dump(case: &LinearCase) -> ModelDump {
     }
 }
 
-/// Matrices of one epoch, precomputed once for all runs.
-struct Epoch<T: Real> {
+/// The dense model matrices of one epoch: the truth's (f64) and the filter's (T).
+struct Dense<T: Real> {
     phi: StateMatrix,
     /// Square root of the truth's Q_k: diagonal (seed) or full (Van Loan).
     q_sqrt: Option<StateMatrix>,
@@ -328,7 +328,15 @@ struct Epoch<T: Real> {
     phi_t: SMatrix<T, N, N>,
     q_t: SMatrix<T, N, N>,
     h_t: SMatrix<T, M, N>,
-    gain: SMatrix<T, N, M>,
+}
+
+/// What one epoch leaves for all runs.
+struct Epoch<T: Real> {
+    /// The dense matrices, kept for runs that run the filter themselves (`None` when the gain
+    /// is shared: the kernel reads [`SparseEpoch`]).
+    dense: Option<Box<Dense<T>>>,
+    /// Whether the truth's Q_k square root is full (every state driven) rather than diagonal.
+    full_q: bool,
     s_inv: Matrix2<f64>,
     p_pos_inv: Option<Matrix2<f64>>,
     /// Metres per radian of latitude and of longitude.
@@ -381,6 +389,11 @@ const COV_BLOCK: usize = 64;
 /// What the covariance run leaves for the Monte Carlo.
 struct Prepared<T: Real> {
     epochs: Vec<Epoch<T>>,
+    /// Whether the runs share the covariance run's gains (then `epochs` keep no dense matrices).
+    shared: bool,
+    /// The sparse form of every epoch for the shared-gain kernel (empty unless shared and
+    /// chunks are computed).
+    sparse: Vec<SparseEpoch<T>>,
     sigmas: Vec<(f64, f64)>,
     pd: Vec<PdDiagnostics>,
     failed: usize,
@@ -398,6 +411,8 @@ fn covariance_run<T: Real>(
     make: &dyn Fn(SVector<T, N>, SMatrix<T, N, N>) -> Box<dyn KalmanFilter<T, N, M>>,
     post: &PostOptions,
     fix_period: Option<usize>,
+    allow_shared: bool,
+    computes_chunks: bool,
 ) -> Result<Prepared<T>, FilterError> {
     let m = &case.model;
     let one = NoiseScale::ONE;
@@ -406,6 +421,9 @@ fn covariance_run<T: Real>(
     let r_true = m.r(&case.truth);
     let mut filter = make(SVector::zeros(), cast(&p0));
     let template = filter.boxed_clone();
+    let shared = allow_shared && template.gain_is_data_independent();
+    let sparse = shared && computes_chunks;
+    let mut sparse_epochs = Vec::with_capacity(if sparse { m.epochs } else { 0 });
     let mut epochs: Vec<Epoch<T>> = Vec::with_capacity(m.epochs);
     let mut ps = Vec::with_capacity(COV_BLOCK);
     let mut pd = Vec::with_capacity(m.epochs);
@@ -441,18 +459,27 @@ fn covariance_run<T: Real>(
                 }
                 _ => cast(&phi),
             };
-            (phi, q, q_true, m.measurement_matrix(k as f64 * m.step), phi_t)
+            let h = m.measurement_matrix(k as f64 * m.step);
+            let d = Dense {
+                phi,
+                q_sqrt: (!is_diagonal(&q_true)).then(|| psd_sqrt(&q_true)),
+                q_sqrt_diag: q_true.diagonal().map(|v| v.max(0.0).sqrt()),
+                h,
+                phi_t,
+                q_t: cast(&q),
+                h_t: cast(&h),
+            };
+            let sp = sparse.then(|| SparseEpoch::model(&d));
+            (d, sp)
     };
     let mut mats = Vec::with_capacity(COV_BLOCK);
     for start in (1..=m.epochs).step_by(COV_BLOCK) {
         let end = (start + COV_BLOCK).min(m.epochs + 1);
         mats.par_extend((start..end).into_par_iter().map(mat_of));
-        for (k, (phi, q, q_true, h, phi_t)) in (start..end).zip(mats.drain(..)) {
-            let h_t: SMatrix<T, M, N> = cast(&h);
-            let q_t: SMatrix<T, N, N> = cast(&q);
-            filter.predict(&phi_t, &q_t);
+        for (k, (d, sp)) in (start..end).zip(mats.drain(..)) {
+            filter.predict(&d.phi_t, &d.q_t);
             let p_prior = if post.smooth { widen(&filter.covariance()) } else { StateMatrix::zeros() };
-            let inn = filter.update(&SVector::zeros(), &h_t, &r_t).ok();
+            let inn = filter.update(&SVector::zeros(), &d.h_t, &r_t).ok();
             failed += usize::from(inn.is_none());
             let lat = m.lat_at_epoch(k);
             let (m_per_lat, m_per_lon) = (m.earth.radius, m.earth.radius * lat.cos());
@@ -471,7 +498,7 @@ fn covariance_run<T: Real>(
             let pf = widen(&p);
             if post.smooth {
                 let z = StateVector::zeros();
-                stored.push(RtsEpoch { phi, x_prior: z, p_prior, x_post: z, p_post: pf });
+                stored.push(RtsEpoch { phi: d.phi, x_prior: z, p_prior, x_post: z, p_post: pf });
             }
             sigmas.push((
                 pf[(idx::LAT, idx::LAT)].max(0.0).sqrt() * m_per_lat,
@@ -482,15 +509,12 @@ fn covariance_run<T: Real>(
                 Some(i) => (i.gain, widen(&i.s).try_inverse().unwrap_or_else(Matrix2::zeros)),
                 None => (SMatrix::zeros(), Matrix2::zeros()),
             };
+            if let Some(sp) = sp {
+                sparse_epochs.push(sp.with_gains(&gain, fix.as_ref()));
+            }
             epochs.push(Epoch {
-                phi,
-                q_sqrt: (!is_diagonal(&q_true)).then(|| psd_sqrt(&q_true)),
-                q_sqrt_diag: q_true.diagonal().map(|v| v.max(0.0).sqrt()),
-                h,
-                phi_t,
-                q_t,
-                h_t,
-                gain,
+                full_q: d.q_sqrt.is_some(),
+                dense: (!shared).then(|| Box::new(d)),
                 s_inv,
                 p_pos_inv: p_pos.cholesky().map(|c| c.inverse()),
                 m_per_lat,
@@ -506,6 +530,8 @@ fn covariance_run<T: Real>(
     let smoother = if post.smooth { Some(smoother_prep(&stored, &epochs)?) } else { None };
     Ok(Prepared {
         epochs,
+        shared,
+        sparse: sparse_epochs,
         sigmas,
         pd,
         failed,
@@ -676,7 +702,8 @@ impl<'a, T: Real> Truth<'a, T> {
     /// Advance the truth `x` through epoch `e` and return the DVL measurement and the
     /// position fix of the epoch, if it has one.
     #[inline]
-    fn step(&mut self, e: &Epoch<T>, x: &mut StateVector) -> (SVector<f64, M>, Option<SVector<f64, M>>) {
+    fn step(&mut self, ep: &Epoch<T>, x: &mut StateVector) -> (SVector<f64, M>, Option<SVector<f64, M>>) {
+        let e = ep.dense.as_deref().expect("a run that runs its filter keeps the dense matrices");
         *x = e.phi * *x;
         match &e.q_sqrt {
             None => {
@@ -693,7 +720,7 @@ impl<'a, T: Real> Truth<'a, T> {
         }
         let r = &self.prep.r_true_sqrt;
         let z = e.h * *x + SVector::<f64, M>::from_fn(|i, _| r[i] * normal(&mut self.rng));
-        let zf = e.fix.as_ref().map(|f| {
+        let zf = ep.fix.as_ref().map(|f| {
             SVector::<f64, M>::new(x[idx::LAT], x[idx::LON])
                 + SVector::<f64, M>::from_fn(|i, _| f.r_true_sqrt[i] * normal(&mut self.rng))
         });
@@ -797,24 +824,36 @@ struct SparseEpoch<T: Real> {
 }
 
 impl<T: Real> SparseEpoch<T> {
-    fn of(e: &Epoch<T>) -> Self {
+    /// The model's matrices of an epoch; the gains are set by [`SparseEpoch::with_gains`].
+    fn model(e: &Dense<T>) -> Self {
         let two = T::EPSILON.as_f64() != f64::EPSILON;
-        let fix_gain = |f: &FixEpoch<T>| Rows::of(&f.gain);
         SparseEpoch {
             phi: Rows::of(&e.phi),
             h: Rows::of(&e.h),
-            gain64: Rows::of(&widen(&e.gain)),
-            fix_gain64: e.fix.as_ref().map_or_else(Rows::none, |f| Rows::of(&widen(&f.gain))),
+            gain64: Rows::none(),
+            fix_gain64: Rows::none(),
             phi_t: if two { Rows::of(&e.phi_t) } else { Rows::none() },
             h_t: if two { Rows::of(&e.h_t) } else { Rows::none() },
-            gain: if two { Rows::of(&e.gain) } else { Rows::none() },
-            fix_gain: if two { e.fix.as_ref().map_or_else(Rows::none, fix_gain) } else { Rows::none() },
+            gain: Rows::none(),
+            fix_gain: Rows::none(),
             noisy: (0..N).filter(|&i| e.q_sqrt_diag[i] != 0.0).collect(),
             q_sqrt: match &e.q_sqrt {
                 None => Rows::of(&StateMatrix::from_diagonal(&e.q_sqrt_diag)),
                 Some(l) => Rows::of(l),
             },
         }
+    }
+
+    /// The epoch's DVL gain and, at a fix epoch, its fix gain.
+    fn with_gains(mut self, gain: &SMatrix<T, N, M>, fix: Option<&FixEpoch<T>>) -> Self {
+        let two = T::EPSILON.as_f64() != f64::EPSILON;
+        self.gain64 = Rows::of(&widen(gain));
+        self.fix_gain64 = fix.map_or_else(Rows::none, |f| Rows::of(&widen(&f.gain)));
+        if two {
+            self.gain = Rows::of(gain);
+            self.fix_gain = fix.map_or_else(Rows::none, |f| Rows::of(&f.gain));
+        }
+        self
     }
 }
 
@@ -864,7 +903,7 @@ impl<const L: usize> LaneNoise<L> {
     #[inline(always)]
     fn epoch<T: Real>(&mut self, prep: &Prepared<T>, e: &Epoch<T>, sp: &SparseEpoch<T>) {
         let g = &mut self.gen;
-        if e.q_sqrt.is_some() {
+        if e.full_q {
             for wi in self.w.iter_mut() {
                 *wi = g.next_normal();
             }
@@ -1281,14 +1320,15 @@ fn full_filter_chunk<T: Real>(
         let mut pd_this = (run == 0).then(|| Vec::with_capacity(k_epochs));
         for (k, e) in prep.epochs.iter().enumerate() {
             let (z, zf) = truth.step(e, &mut x);
-            f.predict(&e.phi_t, &e.q_t);
+            let d = e.dense.as_deref().expect("a run that runs its filter keeps the dense matrices");
+            f.predict(&d.phi_t, &d.q_t);
             let z_t = cast(&z);
             let nis = match &mut run_gate {
-                None => f.update(&z_t, &e.h_t, &prep.r_t).map(|i| i.nis.as_f64()).unwrap_or_else(|_| {
+                None => f.update(&z_t, &d.h_t, &prep.r_t).map(|i| i.nis.as_f64()).unwrap_or_else(|_| {
                     out.failed += 1;
                     f64::NAN
                 }),
-                Some(g) => match g.update(f.as_mut(), &z_t, &e.h_t, &prep.r_t) {
+                Some(g) => match g.update(f.as_mut(), &z_t, &d.h_t, &prep.r_t) {
                     GateOutcome::Accepted(i) | GateOutcome::Forced(i) => i.nis.as_f64(),
                     GateOutcome::Rejected { reason, nis } => {
                         out.failed += usize::from(reason == RejectReason::FilterError);
@@ -1424,24 +1464,20 @@ fn run_inner<T: Real>(
 ) -> crate::error::Result<LinearResult> {
     let clock = std::time::Instant::now();
     let fix_period = post.fixes.and_then(|f| f.period_epochs(case.model.step, "--fixes").ok());
-    let prep = covariance_run(case, make, post, fix_period)?;
+    let computes_chunks = !matches!(plan, ChunkPlan::Merged { .. });
+    let prep = covariance_run(case, make, post, fix_period, !force_full && gate.is_none(), computes_chunks)?;
     let covariance_seconds = clock.elapsed().as_secs_f64();
-    let shared_gain = !force_full && gate.is_none() && prep.template.gain_is_data_independent();
+    let shared_gain = prep.shared;
     let k_epochs = prep.epochs.len();
     let n_chunks = chunks(case.runs);
-    let sparse: Vec<SparseEpoch<T>> = if shared_gain && !matches!(plan, ChunkPlan::Merged { .. }) {
-        prep.epochs.par_iter().map(SparseEpoch::of).collect()
-    } else {
-        Vec::new()
-    };
     // The shared-gain kernel reuses the buffers of folded chunks (none are computed in a merge).
-    let reuse = shared_gain && !matches!(plan, ChunkPlan::Merged { .. });
+    let reuse = shared_gain && computes_chunks;
     let spare = Spare::default();
     let compute = |c: usize| {
         let runs = c * CHUNK..((c + 1) * CHUNK).min(case.runs);
         let n = runs.len() as u64;
         let mut out = if shared_gain {
-            shared_gain_lanes::<T, CHUNK>(case.seed, runs, &prep, &sparse, &spare)
+            shared_gain_lanes::<T, CHUNK>(case.seed, runs, &prep, &prep.sparse, &spare)
         } else {
             full_filter_chunk(case.seed, runs, &prep, gate)
         };
