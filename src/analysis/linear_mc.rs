@@ -48,6 +48,21 @@
 //! rand_distr's `StandardNormal`: the Monte Carlo numbers of `paper` and `compare` changed once,
 //! with the same statistics.)
 //!
+//! # The shared-gain kernel
+//!
+//! A chunk's CHUNK runs are the lanes of N×CHUNK arrays (state i of run b at `[i][b]`, so each
+//! operation runs over contiguous lanes). For an f64 filter an epoch is
+//!   E⁻ = Φ_k E + Q_k^{1/2} w,   ν = H_k E⁻ + V,   E = E⁻ − K_k ν,
+//! and for an f32 filter the truth X and the estimate X̂ are propagated apart. Each product runs
+//! over the non-zeros of its matrix only, held row by row as (column, value) pairs with the
+//! row lengths; row i's sum is 0 + a_{ij₁} x_{j₁} + a_{ij₂} x_{j₂} + … in column order, so it
+//! equals the dense product's bit for bit (the skipped terms x·0 do not change a sum from +0).
+//! The products write into buffers the chunk reuses every epoch, and the chunks reuse the
+//! per-epoch sums and NIS buffers of folded chunks. With a shared gain the covariance run keeps
+//! only this sparse form of each epoch (≈ 2 kB), not the dense matrices, which only runs that
+//! run their own filter need; it builds the model matrices and the diagnostics of P 64 epochs at
+//! a time, in parallel, into reused buffers.
+//!
 //! # Streaming fold and sharding ([`ChunkPlan`])
 //!
 //! Chunks are computed a window at a time (4 per thread), and each window's chunks are added
