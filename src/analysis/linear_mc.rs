@@ -1601,3 +1601,72 @@ fn run_inner<T: Real>(
         fixes_per_run: prep.epochs.iter().filter(|e| e.fix.is_some()).count(),
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A deterministic stream of numbers in (−1, 1) (SplitMix64), for random test matrices.
+    struct Mix(u64);
+    impl Mix {
+        fn next(&mut self) -> f64 {
+            self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+            let mut z = self.0;
+            z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+            z ^= z >> 31;
+            (z >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+        }
+    }
+
+    /// A random R×C matrix with about `density` of its entries non-zero and some −0 entries.
+    fn sparse_matrix<const R: usize, const C: usize>(mix: &mut Mix, density: f64) -> SMatrix<f64, R, C> {
+        SMatrix::from_fn(|_, _| {
+            let u = mix.next();
+            let v = mix.next() * 10f64.powi((mix.next() * 6.0) as i32);
+            if u.abs() < density {
+                v
+            } else if u > 0.9 {
+                -0.0
+            } else {
+                0.0
+            }
+        })
+    }
+
+    /// Oracle: nalgebra's dense product of each lane's column, which sums every term (the zeros
+    /// included) in increasing column order. `Rows::mul` must give the same numbers bit for bit
+    /// (an exact zero may differ only in sign: a row of zeros is +0 here), whatever the sparsity.
+    fn check<const R: usize, const C: usize>(mix: &mut Mix, density: f64) {
+        let a = sparse_matrix::<R, C>(mix, density);
+        let rows = Rows::of(&a);
+        assert_eq!(rows.entries.len(), a.iter().filter(|v| **v != 0.0).count());
+        let mut x = [[0.0f64; CHUNK]; C];
+        for xj in x.iter_mut() {
+            for v in xj.iter_mut() {
+                *v = mix.next() * 1e3;
+            }
+        }
+        let mut y = [[f64::NAN; CHUNK]; R];
+        rows.mul(&x, &mut y);
+        for b in 0..CHUNK {
+            let xb = SVector::<f64, C>::from_fn(|j, _| x[j][b]);
+            let dense = a * xb;
+            for i in 0..R {
+                let (got, want) = (y[i][b], dense[i]);
+                assert!(got == want && (want == 0.0 || got.to_bits() == want.to_bits()), "row {i} lane {b}: {got:e} against {want:e}");
+            }
+        }
+    }
+
+    #[test]
+    fn sparse_rows_product_equals_the_dense_product_bit_for_bit() {
+        let mut mix = Mix(7);
+        for k in 0..200 {
+            let density = [0.0, 0.1, 0.4, 0.8, 1.0][k % 5];
+            check::<N, N>(&mut mix, density);
+            check::<M, N>(&mut mix, density);
+            check::<N, M>(&mut mix, density);
+        }
+    }
+}
