@@ -97,6 +97,51 @@ fn h_column_is_the_derivative_of_the_time_shifted_velocity() {
     assert!((d - want).norm() < 1e-12, "{d:?} vs {want:?}");
 }
 
+/// (a') The rate the engine uses (named layouts, crate::aiding::dvl, "Clock offset"): the
+/// mean rate of the head velocity over the last ping interval T, ā = (v_h(t) − v_h(t − T))/T,
+/// v_h = C_n^b v^n + ω_eb^b × l. Oracle: the trajectory's own head velocity shifted in time.
+/// With noise-free data the model's residual r(t) = C_b^n [v_h(t − δt) + δt ā] − C_b^n v_h(t)
+/// (δt = 0.3 s, T = 1 s, the scenario's lever arm) regressed on H = C_b^n ā over the
+/// scenario's pings is the bias the model itself puts into δτ̂ (−0.0011 s, from ā's lag of T/2):
+/// it must be below the standard error of the 32-run mean (σ/√32 ≈ 0.0023 s) of the check below.
+/// For contrast, a rate lagged by a whole interval more ((v_h(t − T) − v_h(t − 2T))/T, a sign
+/// or indexing slip) gives −0.033 s.
+#[test]
+fn interval_mean_rate_makes_no_bias_of_its_own() {
+    let earth = Wgs84;
+    let sc = scenario();
+    let p = &sc.profile;
+    let (lat, h) = (30f64.to_radians(), -50.0);
+    let l = Vector3::new(0.0, 1.2, -0.4);
+    let head = |t: f64| {
+        let k = p.kinematics(t);
+        let c_nb = k.c_bn.transpose();
+        let w_ib = k.w_nb_b + c_nb * (earth_rate_n(&earth, lat) + transport_rate_n(&earth, lat, h, &k.vel));
+        let w_eb = w_ib - c_nb * earth_rate_n(&earth, lat);
+        c_nb * k.vel + w_eb.cross(&l)
+    };
+    let (dt, tt) = (0.3, 1.0);
+    let bias = |lag: f64| {
+        let (mut num, mut den) = (0.0, 0.0);
+        let mut t = 3.0;
+        while t < p.duration {
+            let c_bn = p.kinematics(t).c_bn;
+            let a = (head(t - lag) - head(t - lag - tt)) / tt;
+            let hcol = time_offset_h(&c_bn, &a);
+            let rv = c_bn * (head(t - dt) + dt * a - head(t));
+            num += hcol.x * rv.x + hcol.y * rv.y;
+            den += hcol.norm_squared();
+            t += tt;
+        }
+        // z = V − C v_used, so a residual r in v_used is −r in z; δτ̂'s bias is Σ Hᵀ(−r)/Σ|H|².
+        -num / den
+    };
+    let (b, wrong) = (bias(0.0), bias(tt));
+    eprintln!("model bias of δτ̂ with the interval-mean rate {b:+.5} s; lagged one interval more {wrong:+.5} s");
+    assert!(b.abs() < 0.0023, "{b}");
+    assert!(wrong.abs() > 3.0 * b.abs().max(1e-4), "{wrong} vs {b}");
+}
+
 /// Two-sided 99 % acceptance interval of k ~ Binomial(n, p): the smallest and largest k with
 /// P(X < k_lo) ≤ 0.005 and P(X > k_hi) ≤ 0.005.
 fn binomial_interval(n: u64, p: f64) -> (u64, u64) {
@@ -165,7 +210,7 @@ fn without_block(sc: &Scenario) -> Scenario {
 /// the middle and the end is at most 1.3× the baseline's (the block removes what the offset
 /// adds). Without the block (offset unmodelled) the NEES is printed (the optimism) and the DVL
 /// NIS must exceed the modelled run's. The strict Gaussian check of the estimate is the
-/// ignored test below (it fails today: docs/calibration.md, "The DVL–IMU clock offset").
+/// next test.
 #[test]
 fn monte_carlo_estimate_converges_and_the_state_restores_the_baseline_consistency() {
     const R: u64 = 32;
@@ -202,11 +247,12 @@ fn monte_carlo_estimate_converges_and_the_state_restores_the_baseline_consistenc
 /// (b, strict) The Gaussian consistency of the estimate over 32 runs: for a consistent filter
 /// z = (δt̂ − δt)/σ is N(0, 1), so the count of |z| ≤ 1 is Binomial(32, 0.683), of |z| ≤ 2
 /// Binomial(32, 0.954), Σz² is χ²(32), and the position NEES (mean over runs) lies in its χ²
-/// interval. Ignored: it fails today (mean z² ≈ 1.8–2.3, the estimate ≈ 0.01 s low; the
-/// baseline scenario without offset or block has position NEES ≈ 6 itself), see
-/// docs/calibration.md, "The DVL–IMU clock offset". Run with `--ignored`.
+/// interval at the middle and the end, and at ≥ 97 % of the epochs after the first minute.
+/// Oracle: the simulated truth. It failed before session 10 (mean z² 2.27, the estimate
+/// 0.016 s low; position NEES ≈ 4.8): the last IMU pair's noise in H, and the held velocity of
+/// H's DVL columns, which did not follow the speed changes (docs/calibration.md, "The DVL–IMU
+/// clock offset").
 #[test]
-#[ignore = "fails today: σ of the time offset optimistic by ≈ 1.4× (docs/calibration.md)"]
 fn monte_carlo_estimate_is_gaussian_consistent() {
     const R: u64 = 32;
     let with = runs(&scenario(), R);
@@ -225,6 +271,14 @@ fn monte_carlo_estimate_is_gaussian_consistent() {
         let (m, lo, hi) = nees_at(&with, k);
         assert!(m >= lo && m <= hi, "NEES {m} at epoch {k} not in {lo} … {hi}");
     }
+    let late: Vec<usize> = (0..n).filter(|&k| with[0].epochs[k].t >= 60.0).collect();
+    let inside = late.iter().filter(|&&k| {
+        let (m, lo, hi) = nees_at(&with, k);
+        m >= lo && m <= hi
+    });
+    let frac = inside.count() as f64 / late.len() as f64;
+    eprintln!("position NEES inside its 99 % interval at {:.1} % of the epochs after 60 s", 100.0 * frac);
+    assert!(frac >= 0.97, "{frac}");
 }
 
 fn auvnav(args: &[&str]) -> std::process::Output {

@@ -40,17 +40,23 @@
 //!       = C_n^b (C_b^n f^b − (2ω_ie^n + ω_en^n) × v^n + g^n) − ω_nb^b × v_b,
 //!   ω_nb^b = ω_ib^b − C_n^b (ω_ie^n + ω_en^n)   ([`body_velocity_rate`]).
 //! For water track v^n is replaced by the velocity through the water v^n − c (c constant over
-//! the offset), which changes only the −ω_nb^b × v_b term. The engine keeps an estimate δt̂
-//! and extrapolates each ping to its stamp, v_used = ṽ_b + δt̂ a_b, so the velocity it resolves
-//! is v_b − δτ a_b with δτ = δt − δt̂ the state, and z = V_SINS − C_b^n v_used gains
-//!   H_δτ = ∂z/∂δτ = +(C_b^n a_b)_{E,N}   ([`time_offset_h`]),
+//! the offset), which changes only the −ω_nb^b × v_b term. The Navigator takes for a_b the
+//! head velocity's mean rate over the last ping interval T from its own mechanization,
+//!   ā = (v_h(t) − v_h(t − T))/T,   v_h = C_n^b V + ω_eb^b × l   (feedback jumps taken out),
+//! (plus ω_nb^b × C_n^b ĉ for water track), and [`body_velocity_rate`] only at the first ping
+//! and after a gap of more than 30 s: the last IMU pair's noise in a_b would be
+//! errors-in-variables noise in H (docs/calibration.md, "The DVL–IMU clock offset"). The
+//! engine keeps an estimate δt̂ and extrapolates each ping to its stamp, v_used = ṽ_b + δt̂ ā,
+//! so the velocity it resolves is v_b − δτ ā with δτ = δt − δt̂ the state, and
+//! z = V_SINS − C_b^n v_used gains
+//!   H_δτ = ∂z/∂δτ = +(C_b^n ā)_{E,N}   ([`time_offset_h`]),
 //! the navigation-frame image of the body-frame acceleration (the sign is that of the state
 //! δt − δt̂; ∂z/∂δt̂ = −(C_b^n a_b)_{E,N}). The estimate is fed back into this extrapolation,
 //! not into the time the ping is applied at: a positive δt̂ would move the ping into the
 //! past of the mechanized state, which the navigator (no delayed-state buffer) cannot
-//! re-align to. What is neglected: the O(δt² |ä_b|/2) term of the expansion, the lever-arm
-//! rate ω̇ × l, and the DVL's own scale/misalignment acting on the correction δt̂ a_b (a
-//! product of two small errors). Observability: δτ enters only through a_b, so a straight run
+//! re-align to. What is neglected: the O(δt² |ä_b|/2) term of the expansion and ā's lag of
+//! T/2 behind t (with ā the lever-arm rate ω̇ × l is included), and the DVL's own
+//! scale/misalignment acting on the correction δt̂ ā (a product of two small errors). Observability: δτ enters only through a_b, so a straight run
 //! at constant speed — and, for a vehicle that flies along its own x-axis without sideslip, a
 //! steady turn, in which v_b is constant — carries no information about it; speed changes do
 //! (and turns, when the velocity has a sideways component: a current in water track, a lever

@@ -36,6 +36,28 @@
 //! the sensor corrections and the filter state reset to zero; between epochs the corrections of
 //! Markov sensor errors decay as the filter's prediction of them does.
 //!
+//! ## DVL linearisation points (named layouts)
+//! A DVL ping's H is not taken at one velocity for all its columns. The DVL-error columns (δK,
+//! δΔ; the misalignment's) are at a held body-frame velocity, re-taken when the 30-ping running
+//! mean of the pings moves by 2 cm/s: at the INS velocity their gain would correlate with the
+//! ping's own noise (docs/calibration.md, "The DVL scale bias"). The attitude columns (φ_E,
+//! φ_N, φ_U) are at the INS velocity, as in the count layouts and as OC's null space assumes:
+//! at the held velocity, which lags each speed change by up to its size, φ_U's column no
+//! longer cancels the heading's effect on the INS velocity and the filter learns a heading the
+//! DVL does not observe (docs/calibration.md, "The DVL–IMU clock offset", cause 1). The
+//! exception is a ping at which the INS velocity is not tied to the DVL: when the larger σ of
+//! P's horizontal velocity block before the update exceeds `RETIE_VEL_SIGMA` (0.1 m/s, the
+//! bound of [`MAX_CONSTRAINED_JUMP`]) the attitude columns are at the ping's own velocity.
+//! That is the first ping after an outage (after scenarios/calibration.toml's 10 minutes the
+//! INS velocity is off by 8–26 m/s, σ 7–8 m/s), where a column at the INS velocity is wrong by
+//! the whole error and gave the filter heading information the ping does not hold (heading
+//! NEES 275 over the 10 minutes after the outage, 0.88 with the rule). The rule is on the
+//! covariance, not on a count of pings, because what it asks is whether the INS velocity is
+//! known to the linearisation's accuracy: the first accepted ping ties it (gain ≈ 1), and from
+//! the second on σ_V is at the DVL noise again. A ping's own noise in those columns is
+//! harmless for one ping (its correlation with z matters for the DVL scale averaged over
+//! hours). Rates for the time offset: crate::aiding::dvl, "Clock offset".
+//!
 //! ## Ranges
 //! A beacon range is a scalar measurement (crate::aiding::range). The filters are built for
 //! two-component measurements, so the range is padded to two: z = (z_ρ, 0), H = (h_ρ; 0),
@@ -103,6 +125,17 @@ const TIME_TOL: f64 = 1e-9;
 pub const MAX_CONSTRAINED_JUMP: f64 = 0.1;
 /// Aiding events waiting for the IMU to reach their time.
 const QUEUE_CAP: usize = 256;
+/// Named layouts with `time_offset`: a DVL ping more than this many seconds after the last one
+/// takes the instantaneous body-velocity rate instead of the mean over the interval
+/// (crate::aiding::dvl, "Clock offset"; docs/calibration.md, "The DVL–IMU clock offset").
+const MECH_GAP: f64 = 30.0;
+/// Named layouts: the horizontal INS velocity σ, m/s (the larger axis of P's velocity block
+/// before the update), up to which a DVL ping's attitude H columns are evaluated at the INS
+/// velocity; above it (the first pings, and after an outage, where the INS velocity is off by
+/// metres a second) at the ping's own velocity. The same bound as [`MAX_CONSTRAINED_JUMP`]:
+/// the velocity error beyond which a linearisation at the INS velocity gives the filter
+/// heading information the pings do not hold (docs/calibration.md, "The DVL–IMU clock offset").
+const RETIE_VEL_SIGMA: f64 = MAX_CONSTRAINED_JUMP;
 /// Update records kept until the caller takes them (older ones are dropped and counted).
 const RECORDS_CAP: usize = 4096;
 
@@ -763,6 +796,11 @@ struct Core<E: EarthModel + Copy, const N: usize> {
     /// The flag is the track mode (water) they were taken in: a switch between bottom and
     /// water track starts them again (the water-relative velocity differs by the current).
     dvl_lin: Option<(Vector3<f64>, Vector3<f64>, bool)>,
+    /// Named layouts: the INS's head velocity in body axes (C_n^b V + ω_eb^b × l) at the last
+    /// DVL ping, moved by every feedback jump since, and that ping's time: the velocity the
+    /// mechanization alone carried from there (module docs of crate::aiding::dvl, "Clock
+    /// offset"; docs/calibration.md, "The DVL–IMU clock offset").
+    dvl_mech: Option<(Vector3<f64>, f64)>,
     qc_n: SVector<f64, N>,
     sd: Strapdown<E>,
     filter: Box<dyn KalmanFilter<f64, N, 2>>,
@@ -854,6 +892,7 @@ impl<E: EarthModel + Copy, const N: usize> Core<E, N> {
             last_force: Vector3::new(0.0, 0.0, earth.gravity(nav0.lat, nav0.h)),
             water_noise: cfg.water_track.map(|w| w.noise_sigma),
             dvl_lin: None,
+            dvl_mech: None,
             sd,
             filter,
             gate_dvl: make_gate(&f.gate, 2)?,
@@ -1208,11 +1247,30 @@ impl<E: EarthModel + Copy, const N: usize> Core<E, N> {
                     }
                     Some(v) => {
                         let nav = self.sd.nav_state();
+                        // Named layouts: the INS head velocity's change since the last ping made by
+                        // the mechanization alone (feedback jumps taken out), none after a gap of
+                        // more than MECH_GAP s (or at the first ping).
+                        let mech = self.blocks.layout.named.then(|| {
+                            let head = self.ins_head_velocity();
+                            let d = self.dvl_mech.filter(|&(_, t0)| tm - t0 > TIME_TOL && tm - t0 <= MECH_GAP).map(|(h0, t0)| (head - h0, tm - t0));
+                            self.dvl_mech = Some((head, tm));
+                            d
+                        }).flatten();
                         let v = if self.blocks.layout.time_offset.is_some() {
                             // The ping extrapolated to its stamp by the estimated offset, and the
-                            // offset's H column (crate::aiding::dvl, "Clock offset").
+                            // offset's H column (crate::aiding::dvl, "Clock offset"): the head
+                            // velocity's mean rate over the last ping interval from the
+                            // mechanization (not the last IMU pair's, whose noise correlates H with
+                            // z), the instantaneous rate without one.
                             let c = if water { self.current } else { Vector2::zeros() };
-                            let a_b = body_velocity_rate(&self.earth, &nav, &self.last_force, &self.last_rate, &c);
+                            let a_b = match mech {
+                                Some((d, dt)) => {
+                                    // The water-relative velocity C_n^b (V − c) turns by ω_nb × C_n^b c more.
+                                    let turn = if water { body_velocity_rate(&self.earth, &nav, &self.last_force, &self.last_rate, &c) - body_velocity_rate(&self.earth, &nav, &self.last_force, &self.last_rate, &Vector2::zeros()) } else { Vector3::zeros() };
+                                    d / dt + turn
+                                }
+                                None => body_velocity_rate(&self.earth, &nav, &self.last_force, &self.last_rate, &c),
+                            };
                             self.h_tau = Some(time_offset_h(&nav.c_bn, &a_b));
                             v + self.time_offset * a_b
                         } else {
@@ -1231,7 +1289,7 @@ impl<E: EarthModel + Copy, const N: usize> Core<E, N> {
                             self.h_mis = Some(misalignment_h(&nav.c_bn, &dvl_head_velocity(&v, &self.corr)));
                         }
                         if self.blocks.layout.named && self.oracle.is_none() {
-                            // H's δK, φ_U, δΔ columns at a held body-frame velocity (re-taken when
+                            // H's δK, δΔ columns at a held body-frame velocity (re-taken when
                             // the 30-ping running mean moves by 2 cm/s), not at the INS velocity
                             // whose ping-to-ping noise correlates with z (docs/calibration.md,
                             // "The DVL scale bias"); the 13/16-state count layouts keep the seed's H.
@@ -1245,7 +1303,27 @@ impl<E: EarthModel + Copy, const N: usize> Core<E, N> {
                             };
                             self.dvl_lin = Some((held, mean, water));
                             let post = NavState { vel: nav.c_bn * held, ..nav };
+                            // The attitude columns at the INS velocity (through the water for
+                            // water track, V − ĉ: what C_b^n v_b resolves) while it is tied to the
+                            // DVL, at this ping's own velocity while it is not (σ_V above
+                            // RETIE_VEL_SIGMA: the first ping after an outage, where the INS
+                            // velocity is off by metres a second). Module docs, "DVL
+                            // linearisation points"; docs/calibration.md, "The DVL–IMU clock
+                            // offset".
+                            let p = self.filter.covariance();
+                            let (a, b, d) = (p[(idx::VE, idx::VE)], p[(idx::VE, idx::VN)], p[(idx::VN, idx::VN)]);
+                            let sigma_v = (0.5 * (a + d) + (0.25 * (a - d) * (a - d) + b * b).sqrt()).sqrt();
+                            let v_att = if sigma_v <= RETIE_VEL_SIGMA {
+                                let c = if water { self.current } else { Vector2::zeros() };
+                                nav.vel - Vector3::new(c.x, c.y, 0.0)
+                            } else {
+                                nav.c_bn * vb
+                            };
+                            let at_att = dvl_innovation(&self.earth, &NavState { vel: v_att, ..nav }, &v, &self.corr, &self.last_rate, &self.lever).1;
                             h13 = dvl_innovation(&self.earth, &post, &v, &self.corr, &self.last_rate, &self.lever).1;
+                            for c in [idx::PHI_E, idx::PHI_N, idx::PHI_U] {
+                                h13.set_column(c, &at_att.column(c));
+                            }
                         }
                         let r = match e.covariance {
                             Some(c) => {
@@ -1465,12 +1543,29 @@ impl<E: EarthModel + Copy, const N: usize> Core<E, N> {
         (status, nis, innovation)
     }
 
+    /// The INS velocity of the DVL head in body axes, C_n^b V + ω_eb^b × l (ω_eb^b = ω_ib^b −
+    /// C_n^b ω_ie^n, the last mechanized body rate): what the DVL measures, from the INS.
+    fn ins_head_velocity(&self) -> Vector3<f64> {
+        let nav = self.sd.nav_state();
+        let c_nb = nav.c_bn.transpose();
+        let w_eb = self.last_rate - c_nb * crate::ins::earth_rate_n(&self.earth, nav.lat);
+        c_nb * nav.vel + w_eb.cross(&self.lever)
+    }
+
     /// Feed the filter's estimate back into the mechanization and the corrections, and reset
     /// it to zero.
     fn feed_back(&mut self) {
         let xn = self.filter.state();
         let x: StateVector = xn.fixed_rows::<13>(0).into_owned();
+        let before = self.dvl_mech.map(|_| self.ins_head_velocity());
         feedback(&mut self.sd, &mut self.corr, &x);
+        if let Some(b) = before {
+            // The jump is not the mechanization's: carried into the reference.
+            let jump = self.ins_head_velocity() - b;
+            if let Some((h, _)) = self.dvl_mech.as_mut() {
+                *h += jump;
+            }
+        }
         // Several updates of one epoch (a DVL ping and a fix) add their jumps.
         self.jump_vel -= Vector2::new(x[idx::VE], x[idx::VN]);
         self.jump_lat -= x[idx::LAT];
