@@ -610,7 +610,7 @@ pub struct RunResult {
     /// only, crate::nav::layout).
     pub calibration: Option<Vec<crate::nav::layout::CalibrationEstimate>>,
     /// The simulated truth of each of [`RunResult::calibration`], in its unit (NaN where the
-    /// simulation does not expose it: the IMU scale factors), at the end of the run.
+    /// simulation has none to give), at the end of the run.
     pub calibration_truth: Vec<f64>,
     /// Length of the truth trajectory at the end of the run, m.
     pub truth_distance: f64,
@@ -1044,6 +1044,7 @@ pub fn run_once(sc: &Scenario, truth: &dyn TruthSource, kind: FilterKind, seed: 
         // With a two-state bias (crate::nav::layout) `*_bias_*` is the Markov part alone and
         // `*_bias_constant_*` the random constant.
         let ((gc, gm), (ac, am)) = (imu.gyro_drift_parts(), imu.accel_bias_parts());
+        let (gs, as_) = imu.scale_factors();
         let two = |p: &str| c.iter().any(|e| e.name.starts_with(p));
         let (g, a) = (if two("gyro_bias_constant_") { gm } else { g }, if two("accel_bias_constant_") { am } else { a });
         c.iter()
@@ -1055,6 +1056,10 @@ pub fn run_once(sc: &Scenario, truth: &dyn TruthSource, kind: FilterKind, seed: 
                 };
                 match e.name {
                     n if n.starts_with("gyro_bias_constant_") => gc[axis(n)] * deg * 3600.0,
+                    // The engine's ŝ divides the measured increment by 1 + ŝ (crate::nav::layout):
+                    // the same s the simulated IMU multiplies it by; in ppm.
+                    n if n.starts_with("gyro_scale_") => gs[axis(n)] * 1e6,
+                    n if n.starts_with("accel_scale_") => as_[axis(n)] * 1e6,
                     n if n.starts_with("accel_bias_constant_") => ac[axis(n)] / 9.80665e-6,
                     n if n.starts_with("gyro_bias_") => g[axis(n)] * deg * 3600.0,
                     n if n.starts_with("accel_bias_") => a[axis(n)] / 9.80665e-6,

@@ -116,6 +116,11 @@ impl ImuSim {
     pub fn gyro_drift_parts(&self) -> (Vector3<f64>, Vector3<f64>) {
         (self.gyro.bias, self.gyro.markov)
     }
+    /// The scale-factor errors drawn for this run, (gyro, accelerometer): a measured increment
+    /// is (1 + s) times the true one (module docs).
+    pub fn scale_factors(&self) -> (Vector3<f64>, Vector3<f64>) {
+        (self.gyro.scale, self.accel.scale)
+    }
     /// The accelerometer bias's two parts, (random constant, Markov part now), m/s².
     pub fn accel_bias_parts(&self) -> (Vector3<f64>, Vector3<f64>) {
         (self.accel.bias, self.accel.markov)
