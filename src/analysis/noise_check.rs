@@ -60,6 +60,8 @@ struct AidSamples {
 #[derive(Debug, Default)]
 pub struct NoiseCheck {
     aids: BTreeMap<&'static str, (Aid, AidSamples)>,
+    /// Per aid, Σ NIS and the count over every record with a finite NIS (not decimated).
+    nis: BTreeMap<&'static str, (f64, usize)>,
 }
 
 /// What the innovations of one aid support.
@@ -97,12 +99,6 @@ fn aid_name(aid: Aid) -> (&'static str, &'static str, f64) {
     }
 }
 
-/// The aid's name in the check's outputs (`dvl`, `fix`, …): the key of the NIS means given to
-/// [`NoiseCheck::finish`].
-pub fn aid_key(aid: Aid) -> &'static str {
-    aid_name(aid).0
-}
-
 fn median(v: &mut [f64]) -> f64 {
     v.sort_by(f64::total_cmp);
     let n = v.len();
@@ -120,12 +116,15 @@ impl NoiseCheck {
     }
 
     /// Count one update record: its innovation is used when one was formed (finite NIS,
-    /// finite S and R), whatever the gate decided.
+    /// finite S and R), whatever the gate decided; its NIS goes into the aid's mean.
     pub fn push(&mut self, r: &UpdateRecord) {
         if !r.nis.is_finite() {
             return;
         }
         let (name, _, _) = aid_name(r.aid);
+        let e = self.nis.entry(name).or_insert((0.0, 0));
+        e.0 += r.nis;
+        e.1 += 1;
         let (_, a) = self.aids.entry(name).or_insert_with(|| (r.aid, AidSamples { stride: 1, ..Default::default() }));
         a.seen += 1;
         if (a.seen - 1) % a.stride != 0 {
@@ -147,9 +146,10 @@ impl NoiseCheck {
         }
     }
 
-    /// The suggestion for every aid with at least [`MIN_SAMPLES`] innovations, and the NIS
-    /// (from the records) alongside.
-    pub fn finish(&self, nis: &BTreeMap<&'static str, (f64, usize)>) -> Vec<NoiseSuggestion> {
+    /// The suggestion for every aid with at least [`MIN_SAMPLES`] innovations, and the mean NIS
+    /// of its records alongside.
+    pub fn finish(&self) -> Vec<NoiseSuggestion> {
+        let nis = &self.nis;
         let mut out = Vec::new();
         for (name, (aid, a)) in &self.aids {
             let (_, unit, k) = aid_name(*aid);
@@ -187,20 +187,14 @@ impl NoiseCheck {
         out
     }
 
-    /// [`NoiseCheck::finish`] with the NIS means taken from the same records (each record's
-    /// NIS counted once per aid, whatever its status).
+    /// [`NoiseCheck::finish`] of the records `records` (each record's NIS counted once per aid,
+    /// whatever its status).
     pub fn of<'a>(records: impl IntoIterator<Item = &'a UpdateRecord>) -> Vec<NoiseSuggestion> {
         let mut c = NoiseCheck::new();
-        let mut nis: BTreeMap<&'static str, (f64, usize)> = BTreeMap::new();
         for r in records {
             c.push(r);
-            if r.nis.is_finite() {
-                let e = nis.entry(aid_name(r.aid).0).or_insert((0.0, 0));
-                e.0 += r.nis;
-                e.1 += 1;
-            }
         }
-        c.finish(&nis)
+        c.finish()
     }
 }
 
@@ -291,7 +285,7 @@ mod tests {
         }
         let a = &c.aids["dvl"].1;
         assert!(a.axes[0].len() <= MAX_SAMPLES && a.axes[0].len() >= MAX_SAMPLES / 2, "{}", a.axes[0].len());
-        let s = &c.finish(&BTreeMap::new())[0];
+        let s = &c.finish()[0];
         assert!((s.suggested_sigma - 0.02).abs() < 0.001, "{s:?}");
     }
 }

@@ -461,7 +461,6 @@ pub(crate) fn logs(config: &Path, smooth: bool, spill: bool) -> Result<ProcessRu
     let mut stats = TrackStats::default();
     let (mut fig, mut page_track, mut page_records) = (Thinned::new(MAX_DRAWN_POINTS), Thinned::new(MAX_DRAWN_POINTS), Thinned::new(MAX_DRAWN_POINTS));
     let mut noise = crate::analysis::noise_check::NoiseCheck::new();
-    let mut nis: BTreeMap<&'static str, (f64, usize)> = BTreeMap::new();
     let mut epochs: BTreeMap<&'static str, usize> = BTreeMap::new();
     let mut sink_error = None;
     // The fix records are kept for the library's outcome, else written to the spill folder as
@@ -477,11 +476,6 @@ pub(crate) fn logs(config: &Path, smooth: bool, spill: bool) -> Result<ProcessRu
             if let Some(r) = rec {
                 page_records.push(*r);
                 noise.push(r);
-                if r.nis.is_finite() {
-                    let e = nis.entry(crate::analysis::noise_check::aid_key(r.aid)).or_insert((0.0, 0));
-                    e.0 += r.nis;
-                    e.1 += 1;
-                }
                 *epochs.entry(r.status.name()).or_default() += 1;
             }
             page_track.push(row.clone());
@@ -726,7 +720,7 @@ pub(crate) fn logs(config: &Path, smooth: bool, spill: bool) -> Result<ProcessRu
             }
         }
     }
-    let verdict = noise_and_verdict(noise.finish(&nis), verdict, &mut summary, &mut text);
+    let verdict = noise_and_verdict(noise.finish(), verdict, &mut summary, &mut text);
     let mut tables: Vec<Table> = track.iter().map(|t| track_table(t, &LOGS_EXTRAS)).collect();
     if !run.aid_records.is_empty() {
         tables.push(aid_table(&run.aid_records, smoothed_residuals.as_deref()));

@@ -46,27 +46,10 @@ pub(crate) struct SimulateRun {
     pub noise: Vec<crate::analysis::noise_check::NoiseSuggestion>,
 }
 
-/// The noise self-check of run 0 (crate::analysis::noise_check), fed record by record by the
-/// run ([`closed_loop::RecordSink`]), with the NIS sums per aid.
-#[derive(Default)]
-struct NoiseAccumulator {
-    check: crate::analysis::noise_check::NoiseCheck,
-    nis: std::collections::BTreeMap<&'static str, (f64, usize)>,
-}
-
-impl NoiseAccumulator {
-    fn sink(me: &std::sync::Arc<std::sync::Mutex<Self>>) -> closed_loop::RecordSink {
-        let me = std::sync::Arc::clone(me);
-        closed_loop::RecordSink(std::sync::Arc::new(move |r: &crate::nav::UpdateRecord| {
-            let mut a = me.lock().unwrap_or_else(|p| p.into_inner());
-            a.check.push(r);
-            if r.nis.is_finite() {
-                let e = a.nis.entry(crate::analysis::noise_check::aid_key(r.aid)).or_insert((0.0, 0));
-                e.0 += r.nis;
-                e.1 += 1;
-            }
-        }))
-    }
+/// A sink feeding run 0's update records to the noise self-check `check` as the run goes.
+fn noise_sink(check: &std::sync::Arc<std::sync::Mutex<crate::analysis::noise_check::NoiseCheck>>) -> closed_loop::RecordSink {
+    let check = std::sync::Arc::clone(check);
+    closed_loop::RecordSink(std::sync::Arc::new(move |r: &crate::nav::UpdateRecord| check.lock().unwrap_or_else(|p| p.into_inner()).push(r)))
 }
 
 fn monitor_summary(cfg: MonitorConfig, mc: &McResult) -> serde_json::Value {
@@ -244,15 +227,12 @@ fn run_inner(mut sc: Scenario, a: &SimulateOptions, plan: &mut ChunkPlan, rows: 
     let alarm = window_test(monitor_cfg);
     let test = closed_loop::WindowTest { window: monitor_cfg.window, first_alarm: &alarm };
     let streamed = rows.is_some();
-    let noise_acc = std::sync::Arc::new(std::sync::Mutex::new(NoiseAccumulator::default()));
-    let run0 = closed_loop::Run0Sinks { rows, records: Some(NoiseAccumulator::sink(&noise_acc)) };
+    let noise_check = std::sync::Arc::new(std::sync::Mutex::new(crate::analysis::noise_check::NoiseCheck::new()));
+    let run0 = closed_loop::Run0Sinks { rows, records: Some(noise_sink(&noise_check)) };
     let Some(mc) = closed_loop::monte_carlo_streamed(&sc, truth, kind, a.runs, a.seed, smooth, Some(&test), plan, run0, progress)? else {
         return Ok(None);
     };
-    let noise = {
-        let acc = noise_acc.lock().unwrap_or_else(|p| p.into_inner());
-        acc.check.finish(&acc.nis)
-    };
+    let noise = noise_check.lock().unwrap_or_else(|p| p.into_inner()).finish();
     let t_mc = t1.elapsed().as_secs_f64();
     let distance = mc.run0.truth_distance;
     let mut summary = summarise(&sc, &mc, distance, kind, a.seed);
