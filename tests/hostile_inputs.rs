@@ -206,32 +206,27 @@ fn summary(dir: &Path) -> serde_json::Value {
 #[test]
 fn the_scan_limit_is_configurable() {
     const JUNK: usize = 2 << 20;
+    const REAL: &str = "../shared/data/pd0/RDI_withBT.000";
     let d = tmp("scan-limit");
-    let real = std::fs::read("../shared/data/pd0/RDI_withBT.000").unwrap();
+    let real = std::fs::read(REAL).unwrap();
     let late = d.join("late.000");
     std::fs::write(&late, [junk(JUNK, 11, false), real.clone()].concat()).unwrap();
     let between = d.join("between.000");
-    std::fs::write(
-        &between,
-        [real.clone(), junk(JUNK, 12, false), real.clone()].concat(),
-    )
-    .unwrap();
+    std::fs::write(&between, [real.clone(), junk(JUNK, 12, false), real.clone()].concat()).unwrap();
+    // `auvnav pd0 FILE EXTRA…`: its exit code, CSV row count and stderr.
     let rows = |f: &Path, extra: &[&str]| -> (i32, usize, String) {
         let csv = d.join("rows.csv");
-        let args: Vec<&str> = ["pd0", f.to_str().unwrap()]
-            .into_iter()
-            .chain(extra.iter().copied())
-            .collect();
+        let args: Vec<&str> = ["pd0", f.to_str().unwrap()].into_iter().chain(extra.iter().copied()).collect();
         let o = run_measured(&args, Some(&csv), SECS);
         assert!(!o.stderr.contains("panicked"), "{}", o.stderr);
-        let n = std::fs::read_to_string(&csv)
-            .unwrap()
-            .lines()
-            .count()
-            .saturating_sub(1);
-        (o.code, n, o.stderr)
+        (o.code, std::fs::read_to_string(&csv).unwrap().lines().count().saturating_sub(1), o.stderr)
     };
-    let (code, n_real, _) = rows(Path::new("../shared/data/pd0/RDI_withBT.000"), &[]);
+    // `auvnav process INPUT… EXTRA… --out OUT`.
+    let process = |input: &[&str], extra: &[&str], out: &Path| -> Outcome {
+        let args: Vec<&str> = ["process"].into_iter().chain(input.iter().copied()).chain(extra.iter().copied()).chain(["--out", out.to_str().unwrap()]).collect();
+        run(&args, SECS)
+    };
+    let (code, n_real, _) = rows(Path::new(REAL), &[]);
     assert_eq!(code, 0);
     assert!(n_real > 10);
     // Junk first: the default 16 MiB reads through 2 MiB of it; 1 MiB does not.
@@ -239,11 +234,7 @@ fn the_scan_limit_is_configurable() {
     assert_eq!(rows(&late, &[]).1, n_real);
     let (code, n, err) = rows(&late, &["--scan-limit", "1 MiB"]);
     assert_eq!((code, n), (2, 0), "{err}");
-    assert!(
-        err.contains("no checksum-valid PD0 ensemble in the first 1048576 bytes (the scan limit")
-            && err.contains("not a PD0 stream"),
-        "{err}"
-    );
+    assert!(err.contains("no checksum-valid PD0 ensemble in the first 1048576 bytes (the scan limit") && err.contains("not a PD0 stream"), "{err}");
     assert_eq!(rows(&late, &["--scan-limit=3MB"]).1, n_real);
     assert_eq!(rows(&late, &["--scan-limit", "none"]).1, n_real);
     // Junk between two copies: the rows before it are written, then exit 2 naming where the
@@ -252,169 +243,46 @@ fn the_scan_limit_is_configurable() {
     // reading stopped, more than the limit later and before the junk's end.
     let (code, n, err) = rows(&between, &["--scan-limit", "1 MiB"]);
     assert_eq!((code, n), (2, n_real), "{err}");
-    let num = |after: &str| -> usize {
-        err.split(after)
-            .nth(1)
-            .unwrap()
-            .split(|c: char| !c.is_ascii_digit())
-            .next()
-            .unwrap()
-            .parse()
-            .unwrap()
-    };
-    let (from, to) = (
-        num("(the scan limit) from byte "),
-        num("(after the last valid one) to byte "),
-    );
+    let num = |after: &str| -> usize { err.split(after).nth(1).unwrap().split(|c: char| !c.is_ascii_digit()).next().unwrap().parse().unwrap() };
+    let (from, to) = (num("(the scan limit) from byte "), num("(after the last valid one) to byte "));
     assert!(from <= real.len() && from + 65_537 > real.len(), "{err}");
     assert!(to > from + (1 << 20) && to <= real.len() + JUNK, "{err}");
     assert_eq!(rows(&between, &[]).1, 2 * n_real);
 
     // process pd0: the same limit, and the summary says which one took effect.
     let used = |dir: &Path| summary(dir)["records_used"].clone();
-    let out = d.join("p-real");
-    let o = run(
-        &[
-            "process",
-            "pd0",
-            "../shared/data/pd0/RDI_withBT.000",
-            "--out",
-            out.to_str().unwrap(),
-        ],
-        SECS,
-    );
+    let limit = |dir: &Path| summary(dir)["filter"]["scan_limit_bytes"].clone();
+    let late_pd0 = ["pd0", late.to_str().unwrap()];
+    let o = process(&["pd0", REAL], &[], &d.join("p-real"));
     assert!(o.code == 0 || o.code == 3, "{}", o.stderr);
-    let real_used = used(&out);
-    let o = run(
-        &[
-            "process",
-            "pd0",
-            late.to_str().unwrap(),
-            "--scan-limit",
-            "1 MiB",
-            "--out",
-            d.join("p-1").to_str().unwrap(),
-        ],
-        SECS,
-    );
-    expect(&o, 2, &["in the first 1048576 bytes (the scan limit"]);
-    let out = d.join("p-none");
-    let o = run(
-        &[
-            "process",
-            "pd0",
-            late.to_str().unwrap(),
-            "--scan-limit",
-            "none",
-            "--out",
-            out.to_str().unwrap(),
-        ],
-        SECS,
-    );
+    let real_used = used(&d.join("p-real"));
+    expect(&process(&late_pd0, &["--scan-limit", "1 MiB"], &d.join("p-1")), 2, &["in the first 1048576 bytes (the scan limit"]);
+    let o = process(&late_pd0, &["--scan-limit", "none"], &d.join("p-none"));
     assert!(o.code == 0 || o.code == 3, "{}", o.stderr);
-    assert_eq!(used(&out), real_used);
-    assert!(summary(&out)["filter"]["scan_limit_bytes"].is_null());
-    let out = d.join("p-default");
-    run(
-        &[
-            "process",
-            "pd0",
-            late.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-        ],
-        SECS,
-    );
-    assert_eq!(summary(&out)["filter"]["scan_limit_bytes"], 16 << 20);
+    assert_eq!(used(&d.join("p-none")), real_used);
+    assert!(limit(&d.join("p-none")).is_null());
+    process(&late_pd0, &[], &d.join("p-default"));
+    assert_eq!(limit(&d.join("p-default")), 16 << 20);
 
     // process waterlinked --file: junk lines first, then the example recording.
     let wl = std::fs::read("examples/waterlinked/dvl.jsonl").unwrap();
     let wl_late = d.join("late.jsonl");
-    std::fs::write(
-        &wl_late,
-        [junk(JUNK, 13, true), b"\n".to_vec(), wl].concat(),
-    )
-    .unwrap();
-    let reports = |dir: &Path| summary(dir)["filter"]["scan_limit_bytes"].clone();
-    let o = run(
-        &[
-            "process",
-            "waterlinked",
-            "--file",
-            wl_late.to_str().unwrap(),
-            "--scan-limit",
-            "1 MiB",
-            "--out",
-            d.join("w-1").to_str().unwrap(),
-        ],
-        SECS,
-    );
-    expect(
-        &o,
-        2,
-        &[
-            "no Water Linked report from byte 0 to byte",
-            "(more than the scan limit)",
-        ],
-    );
-    let out = d.join("w-4");
-    let o = run(
-        &[
-            "process",
-            "waterlinked",
-            "--file",
-            wl_late.to_str().unwrap(),
-            "--scan-limit",
-            "4 MiB",
-            "--out",
-            out.to_str().unwrap(),
-        ],
-        SECS,
-    );
+    std::fs::write(&wl_late, [junk(JUNK, 13, true), b"\n".to_vec(), wl].concat()).unwrap();
+    let late_wl = ["waterlinked", "--file", wl_late.to_str().unwrap()];
+    expect(&process(&late_wl, &["--scan-limit", "1 MiB"], &d.join("w-1")), 2, &["no Water Linked report from byte 0 to byte", "(more than the scan limit)"]);
+    let o = process(&late_wl, &["--scan-limit", "4 MiB"], &d.join("w-4"));
     assert!(o.code == 0 || o.code == 3, "{}", o.stderr);
-    assert_eq!(reports(&out), 4 << 20);
-    let out_real = d.join("w-real");
-    run(
-        &[
-            "process",
-            "waterlinked",
-            "--file",
-            "examples/waterlinked/dvl.jsonl",
-            "--out",
-            out_real.to_str().unwrap(),
-        ],
-        SECS,
-    );
+    assert_eq!(limit(&d.join("w-4")), 4 << 20);
+    process(&["waterlinked", "--file", "examples/waterlinked/dvl.jsonl"], &[], &d.join("w-real"));
     let vel = |dir: &Path| summary(dir)["velocity_reports"].clone();
-    assert_eq!(vel(&out), vel(&out_real));
-    assert!(vel(&out).as_u64().unwrap() > 10, "{}", summary(&out));
+    assert_eq!(vel(&d.join("w-4")), vel(&d.join("w-real")));
+    assert!(vel(&d.join("w-4")).as_u64().unwrap() > 10, "{}", summary(&d.join("w-4")));
 
     // Refused values, on every command that takes the option: exit 2 naming it.
     for bad in ["0 B", "-1 MiB", "16", "16 m", "2 TiB", "1 KiB"] {
-        for args in [
-            vec!["pd0", late.to_str().unwrap(), "--scan-limit", bad],
-            vec![
-                "process",
-                "pd0",
-                late.to_str().unwrap(),
-                "--scan-limit",
-                bad,
-                "--out",
-                d.join("bad").to_str().unwrap(),
-            ],
-            vec![
-                "process",
-                "waterlinked",
-                "--file",
-                wl_late.to_str().unwrap(),
-                "--scan-limit",
-                bad,
-                "--out",
-                d.join("bad").to_str().unwrap(),
-            ],
-        ] {
-            let o = run(&args, SECS);
-            expect(&o, 2, &["--scan-limit"]);
+        expect(&run(&["pd0", late.to_str().unwrap(), "--scan-limit", bad], SECS), 2, &["--scan-limit"]);
+        for input in [&late_pd0[..], &late_wl[..]] {
+            expect(&process(input, &["--scan-limit", bad], &d.join("bad")), 2, &["--scan-limit"]);
         }
     }
 }
