@@ -164,7 +164,8 @@ fn streamed_rows_do_not_grow_the_memory_of_a_longer_mission() {
     // 4 h and 8 h: 14 400 more rows. Kept, they cost ≈ 1.05 kB each (NavRow, the table's
     // columns, the text statuses): 15 MB (the binary before the change: 24.9 → 40.1 MB).
     // Streamed, what is left per epoch is the statistics over runs, run 0's epoch errors,
-    // its track and the monitor's counts (≈ 0.4 kB: 6 MB).
+    // its track, the monitor's counts and the noise check's innovations (≈ 0.3 kB: 4.5 MB
+    // measured, session 11).
     let short = hostile_common::simulate_peak_rss_kb(&text(14_400), dir.path(), "four-hours");
     let long = hostile_common::simulate_peak_rss_kb(&text(28_800), dir.path(), "eight-hours");
     let growth_mb = (long - short) as f64 / 1024.0;
@@ -172,9 +173,10 @@ fn streamed_rows_do_not_grow_the_memory_of_a_longer_mission() {
     assert!(growth_mb < 9.0, "peak RSS {short} kB at 4 h, {long} kB at 8 h: grew {growth_mb:.1} MB");
     let rows = std::fs::read_to_string(dir.path().join("eight-hours/nav.csv")).unwrap().lines().count();
     assert_eq!(rows, 28_840 + 1, "nav.csv rows (the turn adds 40 s) and its header");
-    // With the report page: the page draws run 0's rows thinned to at most 5000
-    // (track_csv::Thinned), so they do not grow the memory either; the page is written and
-    // holds no more rows than that.
+    // With the report page: the page draws run 0's rows and epochs thinned to at most 5000
+    // (track_csv::Thinned) and counts the rest (html::UpdateTally), and statistics.csv and
+    // track.geojson are written a slice at a time, so the page adds nothing that grows
+    // (2.9 MB measured with it, session 11; 9.8 MB before); it holds no more rows than that.
     let short = hostile_common::simulate_peak_rss_kb_with(&text(14_400), dir.path(), "four-hours-report", &["--report"]);
     let long = hostile_common::simulate_peak_rss_kb_with(&text(28_800), dir.path(), "eight-hours-report", &["--report"]);
     let growth_mb = (long - short) as f64 / 1024.0;

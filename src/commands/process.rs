@@ -358,8 +358,12 @@ pub(crate) fn finish(run: &crate::report::process::ProcessRun, dir: &std::path::
         let page = if matches!(p.mode, "process pd0" | "process waterlinked") {
             crate::report::html::ReportPage::from_dead_reckoning(&p.track, &run.outcome.summary, &p.frame, &p.config.0, &p.config.1).with_mode(p.mode)
         } else {
-            crate::report::html::ReportPage::from_logs(&p.track, &p.records, &run.outcome.summary, &p.frame, p.gate_probability, &p.config.0, &p.config.1)
-                .with_mode(p.mode)
+            let page = crate::report::html::ReportPage::from_logs(&p.track, &p.records, &run.outcome.summary, &p.frame, p.gate_probability, &p.config.0, &p.config.1)
+                .with_mode(p.mode);
+            match &p.tally {
+                Some(t) => page.with_tally(t.clone()),
+                None => page,
+            }
         };
         crate::report::html::write_report(&dir, &page)?;
     }

@@ -119,6 +119,7 @@ pub(crate) fn merge(a: &SimulateArgs, set: crate::report::shard::ShardSet, out: 
 fn write(a: &SimulateArgs, run: crate::report::simulate::SimulateRun, dir: &std::path::Path, scenario_text: &str) -> Result<()> {
     let dir = dir.to_path_buf();
     run.outcome.write(&dir)?;
+    crate::report::simulate::write_streamed_files(&dir, &run)?;
     crate::report::simulate::plot(&dir, &run)?;
     if a.report {
         let page = crate::report::html::ReportPage::from_simulation(&run.scenario, &run.mc, &run.outcome.summary, &a.scenario.display().to_string(), scenario_text);

@@ -192,6 +192,19 @@ impl Table {
         self.columns.iter().map(|c| c.0.as_str()).collect()
     }
 
+    /// Append the table's rows (no header) to `w`, the CSV file `path` (for messages), as
+    /// [`Table::write_csv`] prints them: a long table written a slice at a time.
+    pub(crate) fn append_rows<W: std::io::Write>(&self, w: &mut csv::Writer<W>, path: &Path) -> Result<()> {
+        let n = self.rows();
+        if let Some((h, _)) = self.columns.iter().find(|c| c.1.len() != n) {
+            return Err(Error::invalid(&self.name, format!("table `{}`: column `{h}` has not {n} rows", self.name)));
+        }
+        for i in 0..n {
+            w.write_record((0..self.columns.len()).map(|j| self.cell(i, j))).map_err(|e| Error::write(path, e))?;
+        }
+        Ok(())
+    }
+
     /// Write the table as CSV (header row, then one line per row) to `path`.
     pub fn write_csv(&self, path: &Path) -> Result<()> {
         let n = self.rows();

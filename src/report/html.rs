@@ -68,6 +68,7 @@ use crate::error::{Error, Result};
 use crate::filters::gate::chi2_quantile;
 use crate::nav::track::TrackRow;
 use crate::nav::{Aid, UpdateRecord};
+use crate::report::track_csv::{Thinned, MAX_DRAWN_POINTS};
 use crate::sim::closed_loop::McResult;
 use crate::sim::scenario::Scenario;
 use plotters::coord::Shift;
@@ -115,6 +116,71 @@ impl From<&UpdateRecord> for Update {
             Aid::DvlBeams => "dvl-beams",
         };
         Update { t: r.t, aid, status: r.status.name().to_string(), nis: r.nis, innovation: r.innovation }
+    }
+}
+
+/// Exact tallies of a run's aiding epochs, accumulated one epoch at a time ([`UpdateTally::push`]):
+/// what the page states in numbers — the epochs, their outcomes, the DVL NIS statistics and
+/// the intervals without bottom lock — whatever it draws. A long run's page draws at most
+/// [`crate::report::track_csv::MAX_DRAWN_POINTS`] of its epochs
+/// ([`crate::report::track_csv::Thinned`]), while its tally has seen every one.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct UpdateTally {
+    /// Aiding epochs seen.
+    pub epochs: usize,
+    /// Epochs by (aid, outcome), in the order first seen.
+    pub outcomes: Vec<(&'static str, String, usize)>,
+    /// DVL epochs with a finite NIS.
+    pub nis_n: usize,
+    /// Σ of those NIS, summed in order.
+    pub nis_sum: f64,
+    /// Those inside the 95 % band of one NIS ([`nis_band`]`(1)`).
+    pub nis_inside: usize,
+    /// Intervals of consecutive DVL epochs without bottom lock (each epoch covers the interval
+    /// since the previous DVL epoch).
+    pub no_lock: Vec<(f64, f64)>,
+    prev_dvl_t: Option<f64>,
+}
+
+impl UpdateTally {
+    /// The tally of `updates`.
+    pub fn of<'a>(updates: impl IntoIterator<Item = &'a Update>) -> UpdateTally {
+        let mut t = UpdateTally::default();
+        for u in updates {
+            t.push(u);
+        }
+        t
+    }
+
+    /// Count one more epoch.
+    pub fn push(&mut self, u: &Update) {
+        self.epochs += 1;
+        match self.outcomes.iter_mut().find(|o| o.0 == u.aid && o.1 == u.status) {
+            Some(o) => o.2 += 1,
+            None => self.outcomes.push((u.aid, u.status.clone(), 1)),
+        }
+        if u.aid != "dvl" {
+            return;
+        }
+        if u.nis.is_finite() {
+            let band = nis_band(1);
+            self.nis_n += 1;
+            self.nis_sum += u.nis;
+            self.nis_inside += (u.nis >= band.0 && u.nis <= band.1) as usize;
+        }
+        if u.status == "no-bottom-lock" {
+            let a = self.prev_dvl_t.filter(|t| t.is_finite()).unwrap_or(u.t);
+            match self.no_lock.last_mut() {
+                Some(l) if l.1 == a => l.1 = u.t,
+                _ => self.no_lock.push((a, u.t)),
+            }
+        }
+        self.prev_dvl_t = Some(u.t);
+    }
+
+    /// The NIS statistics of the DVL epochs counted.
+    pub fn nis_stats(&self) -> NisStats {
+        NisStats::of_sums(self.nis_n, self.nis_sum, self.nis_inside)
     }
 }
 
@@ -172,8 +238,10 @@ pub struct ReportPage {
     pub truth: Vec<(f64, f64)>,
     /// Errors against the truth (None without one).
     pub errors: Option<ErrorSeries>,
-    /// The aiding epochs (the DVL's are plotted).
+    /// The aiding epochs drawn (the DVL's are plotted): all of them, or a long run's thinned.
     pub updates: Vec<Update>,
+    /// The tallies of every aiding epoch of the run (the numbers the page prints).
+    pub tally: UpdateTally,
     /// The χ² gate's acceptance probability (None: no gate).
     pub gate_probability: Option<f64>,
     /// Accounting of the inputs.
@@ -201,6 +269,7 @@ impl ReportPage {
         config_name: &str,
         config_text: &str,
     ) -> ReportPage {
+        let updates: Vec<Update> = records.iter().map(Update::from).collect();
         ReportPage {
             title: config_name.to_string(),
             mode: "process logs".into(),
@@ -208,7 +277,8 @@ impl ReportPage {
             track: track.to_vec(),
             truth: Vec::new(),
             errors: None,
-            updates: records.iter().map(Update::from).collect(),
+            tally: UpdateTally::of(&updates),
+            updates,
             gate_probability,
             accounting: accounting_of_summary(summary),
             messages: string_list(&summary["rejection_messages"]),
@@ -226,7 +296,7 @@ impl ReportPage {
     pub fn from_dead_reckoning(track: &[TrackRow], summary: &Value, frame: &LocalFrame, config_name: &str, config_text: &str) -> ReportPage {
         let t0 = track.first().map(|r| r.t).unwrap_or(0.0);
         let track: Vec<TrackRow> = track.iter().map(|r| TrackRow { t: r.t - t0, ..r.clone() }).collect();
-        let updates = track
+        let updates: Vec<Update> = track
             .iter()
             .map(|r| Update { t: r.t, aid: "dvl", status: r.status.clone(), nis: r.nis, innovation: [f64::NAN; 2] })
             .collect();
@@ -234,6 +304,7 @@ impl ReportPage {
         ReportPage {
             title: summary["file"].as_str().or(summary["source"].as_str()).map(str::to_string).unwrap_or_else(|| config_name.to_string()),
             mode: "process pd0".into(),
+            tally: UpdateTally::of(&updates),
             updates,
             gate_probability: None,
             ..ReportPage::from_logs(track, &[], summary, frame, None, config_name, config_text)
@@ -243,6 +314,13 @@ impl ReportPage {
     /// The same page, saying `mode` produced it (`process bag`, …).
     pub fn with_mode(mut self, mode: &str) -> ReportPage {
         self.mode = mode.to_string();
+        self
+    }
+
+    /// The same page with the tally of every aiding epoch of the run, where the page was given
+    /// its epochs thinned (a streamed `process logs` run).
+    pub fn with_tally(mut self, tally: UpdateTally) -> ReportPage {
+        self.tally = tally;
         self
     }
 
@@ -289,18 +367,25 @@ impl ReportPage {
                 (p.x, p.y)
             })
             .collect();
+        // Every epoch is tallied; at most MAX_DRAWN_POINTS of them (evenly spaced, the first and
+        // the last) are drawn, so the page's memory does not grow with the mission.
         let e = &mc.run0.epochs;
+        let update = |x: &crate::sim::closed_loop::EpochOut| Update { t: x.t, aid: "dvl", status: x.status.name().to_string(), nis: x.nis, innovation: [f64::NAN; 2] };
+        let mut tally = UpdateTally::default();
+        for x in e {
+            tally.push(&update(x));
+        }
+        let drawn = Thinned::of(0..e.len(), MAX_DRAWN_POINTS, |_| false);
         let errors = ErrorSeries {
-            t: e.iter().map(|x| x.t).collect(),
-            east: e.iter().map(|x| x.err_e).collect(),
-            north: e.iter().map(|x| x.err_n).collect(),
-            sigma_east: e.iter().map(|x| x.var_e.sqrt()).collect(),
-            sigma_north: e.iter().map(|x| x.var_n.sqrt()).collect(),
-            mc_rms_horizontal: if mc.runs > 1 { mc.stats.iter().map(|s| s.rms_h()).collect() } else { Vec::new() },
+            t: drawn.iter().map(|&i| e[i].t).collect(),
+            east: drawn.iter().map(|&i| e[i].err_e).collect(),
+            north: drawn.iter().map(|&i| e[i].err_n).collect(),
+            sigma_east: drawn.iter().map(|&i| e[i].var_e.sqrt()).collect(),
+            sigma_north: drawn.iter().map(|&i| e[i].var_n.sqrt()).collect(),
+            mc_rms_horizontal: if mc.runs > 1 { drawn.iter().map(|&i| mc.stats.get(i).map_or(f64::NAN, |s| s.rms_h())).collect() } else { Vec::new() },
             runs: mc.runs,
         };
-        let updates =
-            e.iter().map(|x| Update { t: x.t, aid: "dvl", status: x.status.name().to_string(), nis: x.nis, innovation: [f64::NAN; 2] }).collect();
+        let updates = drawn.iter().map(|&i| update(&e[i])).collect();
         let c = &mc.counts;
         let accounting = vec![SourceAccount {
             name: format!("DVL pings, all {} runs", mc.runs),
@@ -321,6 +406,7 @@ impl ReportPage {
             truth,
             errors: Some(errors),
             updates,
+            tally,
             gate_probability: sc.filter.gate.probability,
             accounting,
             messages: Vec::new(),
@@ -342,7 +428,7 @@ impl ReportPage {
             escape(&self.mode),
             env!("CARGO_PKG_VERSION"),
             self.track.len(),
-            self.updates.len()
+            self.tally.epochs
         );
         h.push_str(&verdict_html(&self.summary));
         h.push_str("<nav><a href=\"#track\">track</a> · <a href=\"#time\">error and σ</a> · <a href=\"#nis\">innovations and NIS</a> · <a href=\"#accounting\">accounting</a> · <a href=\"#summary\">summary</a> · <a href=\"#config\">configuration</a></nav>\n");
@@ -362,7 +448,7 @@ impl ReportPage {
         h.push_str("<section id=\"time\"><h2>Error and σ against time</h2>");
         match &self.errors {
             Some(e) => {
-                let shade = no_lock_intervals(&self.updates);
+                let shade = &self.tally.no_lock;
                 for (axis, err, sig) in [("north", &e.north, &e.sigma_north), ("east", &e.east, &e.sigma_east)] {
                     h.push_str(&figure(&axis_error_svg(axis, &e.t, err, sig, &shade)?, &format!("Run 0: {axis} position error (estimated − true) and the filter's ±1σ, ±3σ; grey: no bottom lock.")));
                 }
@@ -383,7 +469,8 @@ impl ReportPage {
         } else {
             h.push_str("<p class=\"note\">This run's records keep no innovation values (a simulation or a dead-reckoning run keeps the NIS only).</p>");
         }
-        let stats = NisStats::of(&dvl);
+        // The numbers are of every DVL epoch (the tally), the plot of the drawn ones.
+        let stats = self.tally.nis_stats();
         if stats.n > 0 {
             h.push_str(&figure(&nis_svg(&dvl, self.gate_probability)?, &format!("NIS of each DVL epoch (χ² with {NIS_DOF} degrees of freedom if the filter is consistent), its 95 % band, the moving mean over {} updates with its band, and the gate threshold.", stats.window)));
             let _ = write!(
@@ -403,7 +490,7 @@ impl ReportPage {
         }
         h.push_str("</section>\n");
 
-        h.push_str(&accounting_html(&self.accounting, &self.messages, &self.updates));
+        h.push_str(&accounting_html(&self.accounting, &self.messages, &self.tally));
         h.push_str(&summary_html(&self.summary));
         let _ = write!(
             h,
@@ -538,7 +625,7 @@ fn verdict_html(s: &Value) -> String {
     h
 }
 
-fn accounting_html(acc: &[SourceAccount], messages: &[String], updates: &[Update]) -> String {
+fn accounting_html(acc: &[SourceAccount], messages: &[String], tally: &UpdateTally) -> String {
     let mut h = String::from("<section id=\"accounting\"><h2>Accounting</h2><table><tr><th>input</th><th>read</th><th>used</th><th>not used, by reason</th><th>check</th></tr>");
     for a in acc {
         let _ = write!(h, "<tr><td>{}</td><td class=\"n\">{}</td><td class=\"n\">{}</td><td>", escape(&a.name), a.read, a.used);
@@ -564,10 +651,7 @@ fn accounting_html(acc: &[SourceAccount], messages: &[String], updates: &[Update
         }
         h.push_str("</ul></details>");
     }
-    let mut by: BTreeMap<(&str, &str), usize> = BTreeMap::new();
-    for u in updates {
-        *by.entry((u.aid, u.status.as_str())).or_default() += 1;
-    }
+    let by: BTreeMap<(&str, &str), usize> = tally.outcomes.iter().map(|(aid, st, n)| ((*aid, st.as_str()), *n)).collect();
     if !by.is_empty() {
         h.push_str("<p>Aiding epochs of the plotted run by outcome:</p><table><tr><th>aid</th><th>outcome</th><th>epochs</th></tr>");
         for ((aid, st), n) in by {
@@ -783,20 +867,9 @@ fn time_chart<'a, 'b>(
 
 /// Intervals of consecutive DVL epochs without bottom lock (each epoch covers the interval
 /// since the previous epoch).
+#[cfg(test)]
 fn no_lock_intervals(updates: &[Update]) -> Vec<(f64, f64)> {
-    let mut out: Vec<(f64, f64)> = Vec::new();
-    let mut prev_t = f64::NAN;
-    for u in updates.iter().filter(|u| u.aid == "dvl") {
-        if u.status == "no-bottom-lock" {
-            let a = if prev_t.is_finite() { prev_t } else { u.t };
-            match out.last_mut() {
-                Some(l) if l.1 == a => l.1 = u.t,
-                _ => out.push((a, u.t)),
-            }
-        }
-        prev_t = u.t;
-    }
-    out
+    UpdateTally::of(updates).no_lock
 }
 
 fn axis_error_svg(axis: &str, t: &[f64], err: &[f64], sig: &[f64], shade: &[(f64, f64)]) -> Result<String> {
@@ -897,15 +970,24 @@ pub struct NisStats {
 impl NisStats {
     /// The statistics of the finite NIS values of `updates`.
     pub fn of(updates: &[&Update]) -> NisStats {
-        let v: Vec<f64> = updates.iter().map(|u| u.nis).filter(|x| x.is_finite()).collect();
-        let n = v.len();
         let band = nis_band(1);
-        let inside = v.iter().filter(|&&x| x >= band.0 && x <= band.1).count() as f64 / n.max(1) as f64;
+        let (mut n, mut sum, mut inside) = (0, 0.0, 0);
+        for x in updates.iter().map(|u| u.nis).filter(|x| x.is_finite()) {
+            n += 1;
+            sum += x;
+            inside += (x >= band.0 && x <= band.1) as usize;
+        }
+        NisStats::of_sums(n, sum, inside)
+    }
+
+    /// The statistics of `n` finite NIS values of sum `sum`, `inside` of them inside the band
+    /// of one NIS.
+    pub fn of_sums(n: usize, sum: f64, inside: usize) -> NisStats {
         NisStats {
             n,
-            mean: v.iter().sum::<f64>() / n.max(1) as f64,
-            band,
-            inside,
+            mean: sum / n.max(1) as f64,
+            band: nis_band(1),
+            inside: inside as f64 / n.max(1) as f64,
             mean_band: nis_band(n.max(1)),
             window: NIS_WINDOW.min((n / 4).max(1)),
         }
@@ -1217,6 +1299,7 @@ mod tests {
             truth: vec![],
             errors: None,
             updates: vec![],
+            tally: UpdateTally::default(),
             gate_probability: None,
             accounting: vec![],
             messages: vec![],
@@ -1305,6 +1388,51 @@ mod tests {
     }
 
     #[test]
+    fn a_thinned_page_states_the_tally_of_every_epoch() {
+        // 12 000 DVL epochs (NIS cycling through values inside and outside the band, two stretches
+        // without bottom lock) and some depth epochs; the page draws at most MAX_DRAWN_POINTS of
+        // them, and its numbers must be those of all of them, counted here directly.
+        let band = nis_band(1);
+        let mut ups = Vec::new();
+        for i in 0..12_000 {
+            let t = i as f64;
+            let lost = (3000..3010).contains(&i) || (9000..9500).contains(&i);
+            let nis = if lost { f64::NAN } else { [0.01, 0.5, 2.0, 9.0][i % 4] + (i % 7) as f64 * 0.01 };
+            let status = if lost { "no-bottom-lock" } else if i % 4 == 3 { "rejected" } else { "updated" };
+            ups.push(Update { t, aid: "dvl", status: status.into(), nis, innovation: [f64::NAN; 2] });
+            if i % 10 == 0 {
+                ups.push(Update { t, aid: "depth", status: "updated".into(), nis: 0.3, innovation: [f64::NAN; 2] });
+            }
+        }
+        let finite: Vec<f64> = ups.iter().filter(|u| u.aid == "dvl").map(|u| u.nis).filter(|x| x.is_finite()).collect();
+        let tally = UpdateTally::of(&ups);
+        assert_eq!(tally.epochs, ups.len());
+        assert_eq!(tally.nis_n, finite.len());
+        assert_eq!(tally.nis_inside, finite.iter().filter(|&&x| x >= band.0 && x <= band.1).count());
+        assert!((tally.nis_sum - finite.iter().sum::<f64>()).abs() < 1e-9);
+        assert_eq!(tally.no_lock, vec![(2999.0, 3009.0), (8999.0, 9499.0)]);
+        let count = |aid: &str, st: &str| ups.iter().filter(|u| u.aid == aid && u.status == st).count();
+        for (aid, st, n) in &tally.outcomes {
+            assert_eq!(*n, count(aid, st), "{aid} {st}");
+        }
+        assert_eq!(tally.outcomes.iter().map(|o| o.2).sum::<usize>(), ups.len());
+        // The page with its epochs thinned and the tally states the numbers of the whole run.
+        let mut p = page(vec![row(0.0, 0.0, 0.0, 1.0, 1.0), row(1.0, 100.0, 30.0, 1.0, 2.0)], json!({}));
+        p.updates = Thinned::of(ups.iter().cloned(), MAX_DRAWN_POINTS, |_| false);
+        assert!(p.updates.len() <= MAX_DRAWN_POINTS + 2);
+        let p = p.with_tally(tally.clone());
+        let html = p.render().unwrap();
+        assert!(html.contains(&format!("{} aiding epochs", ups.len())), "the header's count");
+        assert!(html.contains(&format!("<tr><th>DVL epochs with a NIS</th><td>{}</td></tr>", finite.len())));
+        let st = NisStats::of_sums(finite.len(), finite.iter().sum(), tally.nis_inside);
+        assert!(html.contains(&format!("{:.1} % (95 % if consistent)", 100.0 * st.inside)));
+        assert!(html.contains(&format!("<tr><td>dvl</td><td>no-bottom-lock</td><td class=\"n\">{}</td></tr>", count("dvl", "no-bottom-lock"))));
+        assert!(html.contains(&format!("<tr><td>depth</td><td>updated</td><td class=\"n\">{}</td></tr>", count("depth", "updated"))));
+        // What the drawn epochs alone would say differs (the check can fail).
+        assert_ne!(UpdateTally::of(&p.updates).epochs, ups.len());
+    }
+
+    #[test]
     fn nice_steps_are_round_and_inside() {
         let s = nice_steps(30.00123, 30.01987);
         assert!((3..=8).contains(&s.len()), "{s:?}");
@@ -1342,7 +1470,7 @@ mod tests {
         assert_eq!(a.len(), 2);
         let dvl = a.iter().find(|x| x.name == "dvl").unwrap();
         assert_eq!((dvl.unaccounted(), a.iter().find(|x| x.name == "imu").unwrap().unaccounted()), (1, 0));
-        let h = accounting_html(&a, &[], &[]);
+        let h = accounting_html(&a, &[], &UpdateTally::default());
         assert!(h.contains("1 records unaccounted") && h.contains("read = used + not used ✓"));
         // Without a `logs` table, the common keys.
         let a = accounting_of_summary(&json!({"records_read": 3, "records_used": 3, "rejected": {}}));

@@ -93,6 +93,9 @@ pub(crate) struct PageInputs {
     /// The mode (`process logs`, `process pd0`): pd0's records are its track rows' velocity
     /// updates (crate::report::html::ReportPage::from_dead_reckoning).
     pub mode: &'static str,
+    /// The tally of every update record, where `records` holds them thinned (`process logs`).
+    #[cfg(feature = "cli")]
+    pub tally: Option<crate::report::html::UpdateTally>,
 }
 
 /// Where `process logs` puts its track rows: kept (the library's outcome), or written to a
@@ -460,6 +463,9 @@ pub(crate) fn logs(config: &Path, smooth: bool, spill: bool) -> Result<ProcessRu
     };
     let mut stats = TrackStats::default();
     let (mut fig, mut page_track, mut page_records) = (Thinned::new(MAX_DRAWN_POINTS), Thinned::new(MAX_DRAWN_POINTS), Thinned::new(MAX_DRAWN_POINTS));
+    // The page's numbers are of every record, its plots of the thinned ones.
+    #[cfg(feature = "cli")]
+    let mut page_tally = crate::report::html::UpdateTally::default();
     let mut noise = crate::analysis::noise_check::NoiseCheck::new();
     let mut epochs: BTreeMap<&'static str, usize> = BTreeMap::new();
     let mut sink_error = None;
@@ -475,6 +481,8 @@ pub(crate) fn logs(config: &Path, smooth: bool, spill: bool) -> Result<ProcessRu
             fig.push((row.east_m, row.north_m));
             if let Some(r) = rec {
                 page_records.push(*r);
+                #[cfg(feature = "cli")]
+                page_tally.push(&crate::report::html::Update::from(r));
                 noise.push(r);
                 *epochs.entry(r.status.name()).or_default() += 1;
             }
@@ -736,7 +744,7 @@ pub(crate) fn logs(config: &Path, smooth: bool, spill: bool) -> Result<ProcessRu
     let outcome = Outcome { summary, tables, files: geo.map(|g| ("track.geojson".into(), g)).into_iter().collect() };
     let gate_probability = nav.config().filter.gate.probability;
     let (track, records) = (page_track.finish(), page_records.finish());
-    let page = Some(PageInputs { track, records, frame, gate_probability, config: (config.display().to_string(), config_text), mode: "process logs" });
+    let page = Some(PageInputs { track, records, frame, gate_probability, config: (config.display().to_string(), config_text), mode: "process logs", #[cfg(feature = "cli")] tally: Some(page_tally) });
     Ok(ProcessRun { outcome, dir_name, figure, text, page, verdict, spill })
 }
 
@@ -839,7 +847,7 @@ pub(crate) fn bag(bag: &Path, config: &Path) -> Result<ProcessRun> {
     let stem_name = bag.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_else(|| "bag".into());
     let outcome = Outcome { summary, tables: vec![track_table(&track, &LOGS_EXTRAS)], files: vec![("track.geojson".into(), geo)] };
     let gate_probability = f.gate.probability;
-    let page = Some(PageInputs { track, records, frame, gate_probability, config: (config.display().to_string(), config_text), mode: "process bag" });
+    let page = Some(PageInputs { track, records, frame, gate_probability, config: (config.display().to_string(), config_text), mode: "process bag", #[cfg(feature = "cli")] tally: None });
     Ok(ProcessRun { outcome, dir_name: format!("bag-{stem_name}"), figure, text, page, verdict, spill: None })
 }
 
@@ -1033,6 +1041,8 @@ pub(crate) fn pd0(file: &Path, a: &Pd0ProcessOptions) -> Result<ProcessRun> {
         gate_probability: None,
         config: ("command-line options".into(), options),
         mode: "process pd0",
+        #[cfg(feature = "cli")]
+        tally: None,
     };
     let outcome = Outcome { summary: s, tables, files: vec![("track.geojson".into(), geo)] };
     Ok(ProcessRun { outcome, dir_name, figure, text, page: Some(page), verdict, spill: None })
@@ -1190,6 +1200,8 @@ pub(crate) fn waterlinked(reader: &mut dyn BufRead, input: WlInput, a: &Waterlin
         gate_probability: None,
         config: ("command-line options".into(), options),
         mode: "process waterlinked",
+        #[cfg(feature = "cli")]
+        tally: None,
     };
     let outcome = Outcome { summary: s, tables: vec![track_table(&track, &extras)], files: vec![("track.geojson".into(), geo)] };
     Ok(ProcessRun { outcome, dir_name: input.dir_name, figure, text, page: Some(page), verdict, spill: None })

@@ -44,6 +44,9 @@ pub(crate) struct SimulateRun {
     pub seconds: (f64, f64),
     /// The noise self-check of run 0 (crate::analysis::noise_check).
     pub noise: Vec<crate::analysis::noise_check::NoiseSuggestion>,
+    /// A streamed run ([`run_streamed`]): nav.csv is written and track.geojson is left out of
+    /// the outcome's files for [`write_streamed_files`].
+    pub streamed: bool,
 }
 
 /// A sink feeding run 0's update records to the noise self-check `check` as the run goes.
@@ -239,7 +242,8 @@ fn run_inner(mut sc: Scenario, a: &SimulateOptions, plan: &mut ChunkPlan, rows: 
     if let (Some(obj), serde_json::Value::Object(m)) = (summary.as_object_mut(), monitor_summary(monitor_cfg, &mc)) {
         obj.extend(m);
     }
-    let mut tables = if streamed { vec![stats_table(&mc)] } else { vec![nav_table(&mc), stats_table(&mc)] };
+    // A streamed run writes statistics.csv a slice at a time later (write_streamed_files).
+    let mut tables = if streamed { vec![] } else { vec![nav_table(&mc), stats_table(&mc)] };
     if let Some(sm) = &mc.smoothed {
         summary["smoothed"] = smoothed_summary(sm, &mc);
         let mut t = stats_table(&McResult { stats: sm.clone(), ..mc.clone() });
@@ -262,11 +266,12 @@ fn run_inner(mut sc: Scenario, a: &SimulateOptions, plan: &mut ChunkPlan, rows: 
         verdict.insert_into(&mut summary);
     }
     let mut files = vec![("verdict.json".to_string(), serde_json::to_string_pretty(&v).unwrap_or_default())];
-    if !mc.run0.track.is_empty() {
+    // A streamed run prints track.geojson into its file later (write_streamed_files).
+    if !streamed && !mc.run0.track.is_empty() {
         files.push(("track.geojson".to_string(), track_geojson(&sc, &mc)?));
     }
     let outcome = Outcome { summary, tables, files };
-    Ok(Some(SimulateRun { outcome, scenario: sc, mc, kind, distance, seconds: (t_truth, t_mc), verdict, noise }))
+    Ok(Some(SimulateRun { outcome, scenario: sc, mc, kind, distance, seconds: (t_truth, t_mc), verdict, noise, streamed }))
 }
 
 impl SimulateRun {
@@ -628,16 +633,40 @@ fn smoothed_track_table(sc: &Scenario, mc: &McResult) -> Table {
 /// (RFC 7946 positions, \[lon, lat\] in degrees), printed position by position
 /// (crate::report::track_csv::GeoJsonStream: no per-point JSON value in memory, only the text).
 fn track_geojson(sc: &Scenario, mc: &McResult) -> Result<String> {
-    let rows = &mc.run0.track;
-    let smoothed = mc.smoothed.is_some() && mc.run0.smoothed.len() == rows.len();
+    let mut g = crate::report::track_csv::GeoJsonStream::in_memory("track.geojson", &track_geojson_props(sc, mc))?;
+    track_geojson_positions(&mut g, sc, mc)?;
+    g.into_text()
+}
+
+/// [`track_geojson`] written to `path` as it is printed (the command's streamed run: the text
+/// is never all in memory).
+#[cfg(feature = "cli")]
+fn write_track_geojson(path: &Path, sc: &Scenario, mc: &McResult) -> Result<()> {
+    let mut g = crate::report::track_csv::GeoJsonStream::create(path, &track_geojson_props(sc, mc))?;
+    track_geojson_positions(&mut g, sc, mc)?;
+    g.finish()
+}
+
+/// Whether track.geojson has a smoothed line.
+fn geojson_smoothed(mc: &McResult) -> bool {
+    mc.smoothed.is_some() && mc.run0.smoothed.len() == mc.run0.track.len()
+}
+
+/// track.geojson's lines' properties.
+fn track_geojson_props(sc: &Scenario, mc: &McResult) -> Vec<serde_json::Value> {
     let mut props = vec![
         json!({"name": "truth", "scenario": sc.name, "run": 0, "stroke": "#1f77b4"}),
         json!({"name": "SINS/DVL estimate", "scenario": sc.name, "run": 0, "stroke": "#ff7f0e"}),
     ];
-    if smoothed {
+    if geojson_smoothed(mc) {
         props.push(json!({"name": "SINS/DVL smoothed (RTS)", "scenario": sc.name, "run": 0, "stroke": "#d62728"}));
     }
-    let mut g = crate::report::track_csv::GeoJsonStream::in_memory("track.geojson", &props)?;
+    props
+}
+
+/// track.geojson's positions, line by line.
+fn track_geojson_positions<W: std::io::Write>(g: &mut crate::report::track_csv::GeoJsonStream<W>, sc: &Scenario, mc: &McResult) -> Result<()> {
+    let rows = &mc.run0.track;
     for r in rows {
         g.position(r[3].to_degrees(), r[2].to_degrees())?;
     }
@@ -645,20 +674,48 @@ fn track_geojson(sc: &Scenario, mc: &McResult) -> Result<String> {
     for r in rows {
         g.position(r[1].to_degrees(), r[0].to_degrees())?;
     }
-    if smoothed {
+    if geojson_smoothed(mc) {
         g.next_line()?;
         for (lat, lon) in smoothed_positions(sc, mc).into_iter().filter(|p| p.0.is_finite() && p.1.is_finite()) {
             g.position(lon.to_degrees(), lat.to_degrees())?;
         }
     }
-    g.into_text()
+    Ok(())
+}
+
+/// The files a streamed run ([`run_streamed`]) leaves out of its outcome, written into `dir`
+/// as they are printed (never all their text in memory): statistics.csv, a slice of epochs at a
+/// time, and track.geojson, the same bytes as the outcome's.
+#[cfg(feature = "cli")]
+pub(crate) fn write_streamed_files(dir: &Path, run: &SimulateRun) -> Result<()> {
+    if !run.streamed {
+        return Ok(());
+    }
+    let (mc, path) = (&run.mc, dir.join("statistics.csv"));
+    let mut w = csv::Writer::from_path(&path).map_err(|e| crate::error::Error::write(&path, e))?;
+    w.write_record(stats_table_of(&[], &[]).headers()).map_err(|e| crate::error::Error::write(&path, e))?;
+    const SLICE: usize = 4096;
+    for a in (0..mc.stats.len()).step_by(SLICE) {
+        let b = (a + SLICE).min(mc.stats.len());
+        stats_table_of(&mc.times[a..b], &mc.stats[a..b]).append_rows(&mut w, &path)?;
+    }
+    w.flush().map_err(|e| crate::error::Error::io("write", &path, e))?;
+    if !mc.run0.track.is_empty() {
+        write_track_geojson(&dir.join("track.geojson"), &run.scenario, mc)?;
+    }
+    Ok(())
 }
 
 fn stats_table(mc: &McResult) -> Table {
-    let col = |f: &dyn Fn(&closed_loop::EpochStats) -> f64| mc.stats.iter().map(f).collect::<Vec<f64>>();
+    stats_table_of(&mc.times, &mc.stats)
+}
+
+/// statistics.csv of the epochs at `times` with the statistics `stats`.
+fn stats_table_of(times: &[f64], stats: &[closed_loop::EpochStats]) -> Table {
+    let col = |f: &dyn Fn(&closed_loop::EpochStats) -> f64| stats.iter().map(f).collect::<Vec<f64>>();
     let f = Style::Fixed(6);
     Table::new("statistics")
-        .num("time_s", Style::Plain, mc.times.clone())
+        .num("time_s", Style::Plain, times.to_vec())
         .num("rms_north_m", f, col(&|s| s.rms_n()))
         .num("rms_east_m", f, col(&|s| s.rms_e()))
         .num("rms_horizontal_m", f, col(&|s| s.rms_h()))
@@ -700,15 +757,21 @@ pub(crate) fn plot(dir: &Path, run: &SimulateRun) -> Result<()> {
 
 #[cfg(feature = "cli")]
 fn plot_errors(path: &Path, sc: &Scenario, mc: &McResult, shaded: &[(f64, f64)], kind: FilterKind) -> Result<()> {
-    let t: Vec<f64> = mc.times.clone();
-    let en: Vec<f64> = mc.run0.epochs.iter().map(|e| e.err_n).collect();
-    let ee: Vec<f64> = mc.run0.epochs.iter().map(|e| e.err_e).collect();
-    let sn: Vec<f64> = mc.run0.epochs.iter().map(|e| e.var_n.sqrt()).collect();
-    let se: Vec<f64> = mc.run0.epochs.iter().map(|e| e.var_e.sqrt()).collect();
+    // At most MAX_DRAWN_POINTS epochs of each line, evenly spaced with the first and the last
+    // (the shading is of every epoch): the figure does not grow with the mission.
+    let drawn = Thinned::of(0..mc.run0.epochs.len().min(mc.times.len()), MAX_DRAWN_POINTS, |_| false);
+    let e = &mc.run0.epochs;
+    let of_epochs = |f: &dyn Fn(&closed_loop::EpochOut) -> f64| drawn.iter().map(|&i| f(&e[i])).collect::<Vec<f64>>();
+    let of_stats = |f: &dyn Fn(&closed_loop::EpochStats) -> f64| drawn.iter().map(|&i| mc.stats.get(i).map_or(f64::NAN, f)).collect::<Vec<f64>>();
+    let t: Vec<f64> = drawn.iter().map(|&i| mc.times[i]).collect();
+    let en = of_epochs(&|e| e.err_n);
+    let ee = of_epochs(&|e| e.err_e);
+    let sn = of_epochs(&|e| e.var_n.sqrt());
+    let se = of_epochs(&|e| e.var_e.sqrt());
     let msn: Vec<f64> = sn.iter().map(|v| -v).collect();
     let mse: Vec<f64> = se.iter().map(|v| -v).collect();
-    let rms: Vec<f64> = mc.stats.iter().map(|s| s.rms_h()).collect();
-    let sig: Vec<f64> = mc.stats.iter().map(|s| s.sigma_h()).collect();
+    let rms = of_stats(&|s| s.rms_h());
+    let sig = of_stats(&|s| s.sigma_h());
     let mut curves = vec![
         Curve { label: "run 0 north error", x: &t, y: &en, color: PALETTE[0], dashed: false },
         Curve { label: "±σ north", x: &t, y: &sn, color: LIGHT[0], dashed: true },
@@ -739,16 +802,13 @@ fn plot_track(path: &Path, sc: &Scenario, mc: &McResult) -> Result<()> {
     let rm = earth.meridian_radius(lat0);
     let rn = earth.transverse_radius(lat0) * lat0.cos();
     let xy = |lat: f64, lon: f64| ((lon - lon0) * rn, (lat - lat0) * rm);
-    let mut truth = vec![(0.0, 0.0)];
-    let mut est = vec![(0.0, 0.0)];
-    for &[lat_est, lon_est, lat_true, lon_true, _] in rows {
-        truth.push(xy(lat_true, lon_true));
-        est.push(xy(lat_est, lon_est));
-    }
+    // At most MAX_DRAWN_POINTS points a line (evenly spaced, with the first and the last).
+    let truth = Thinned::of(std::iter::once((0.0, 0.0)).chain(rows.iter().map(|r| xy(r[2], r[3]))), MAX_DRAWN_POINTS, |_| false);
+    let est = Thinned::of(std::iter::once((0.0, 0.0)).chain(rows.iter().map(|r| xy(r[0], r[1]))), MAX_DRAWN_POINTS, |_| false);
     let mut series: Vec<crate::report::plot::TrackSeries> = vec![("true", &truth[..], PALETTE[0]), ("estimated", &est[..], PALETTE[1])];
     // With --smooth, run 0's smoothed track (from its first smoothed epoch).
     let smoothed: Vec<(f64, f64)> = if mc.smoothed.is_some() && mc.run0.smoothed.len() == rows.len() {
-        smoothed_positions(sc, mc).into_iter().filter(|p| p.0.is_finite() && p.1.is_finite()).map(|(a, b)| xy(a, b)).collect()
+        Thinned::of(smoothed_positions(sc, mc).into_iter().filter(|p| p.0.is_finite() && p.1.is_finite()).map(|(a, b)| xy(a, b)), MAX_DRAWN_POINTS, |_| false)
     } else {
         Vec::new()
     };

@@ -1923,12 +1923,14 @@ pub fn monte_carlo_streamed(
         }
         Ok(Part { stats, counts, first, monitor, aids, sm_stats, calibration })
     };
-    let mut stats = vec![EpochStats::default(); sc.output_epochs()];
+    // The first chunk's per-epoch sums become the study's (0 + x = x, so taking them equals
+    // adding them to zeros) and the later chunks' are added to them: one copy fewer in memory.
+    let mut stats: Option<Vec<EpochStats>> = None;
     let mut counts = Counts::default();
     let mut run0 = None;
     let mut monitor = NisTally::new(sc.epochs);
     let mut all_aids = Vec::new();
-    let mut smoothed = smooth.map(|_| vec![EpochStats::default(); sc.output_epochs()]);
+    let mut smoothed: Option<Vec<EpochStats>> = None;
     let mut calibration: Vec<CalibrationStats> = Vec::new();
     let decode = |c: usize, words: &[u64]| {
         let p = Part::decode(words, sc.epochs).map_err(|e| crate::error::Error::invalid("shard", format!("chunk {c} of the Monte Carlo: {e}")))?;
@@ -1951,11 +1953,17 @@ pub fn monte_carlo_streamed(
         progress(want as u64);
         Ok(p)
     };
-    plan.fold(n_chunks, decode, compute, Part::encode, |p| {
-        if let Some(sm) = &mut smoothed {
-            for (x, y) in sm.iter_mut().zip(&p.sm_stats) {
-                x.merge(y);
+    let add = |into: &mut Option<Vec<EpochStats>>, part: Vec<EpochStats>| match into {
+        None => *into = Some(part),
+        Some(sums) => {
+            for (a, b) in sums.iter_mut().zip(&part) {
+                a.merge(b);
             }
+        }
+    };
+    plan.fold(n_chunks, decode, compute, Part::encode, |p| {
+        if smooth.is_some() {
+            add(&mut smoothed, p.sm_stats);
         }
         monitor.merge(&p.monitor);
         all_aids.extend(p.aids);
@@ -1963,15 +1971,15 @@ pub fn monte_carlo_streamed(
         for (a, b) in calibration.iter_mut().zip(&p.calibration) {
             a.merge(b);
         }
-        for (a, b) in stats.iter_mut().zip(&p.stats) {
-            a.merge(b);
-        }
+        add(&mut stats, p.stats);
         counts.add(&p.counts);
         if p.first.is_some() {
             run0 = p.first;
         }
         Ok(())
     })?;
+    let stats = stats.unwrap_or_else(|| vec![EpochStats::default(); sc.output_epochs()]);
+    let smoothed = smooth.map(|_| smoothed.unwrap_or_else(|| vec![EpochStats::default(); sc.output_epochs()]));
     let run0 = match (plan, run0) {
         (ChunkPlan::Shard { .. }, _) => return Ok(None),
         (_, Some(r)) => r,
