@@ -295,7 +295,6 @@ fn tmp(name: &str) -> PathBuf {
 #[test]
 fn bad_time_offset_keys_exit_2_naming_the_key() {
     let base = std::fs::read_to_string(root().join("scenarios/time-offset.toml")).unwrap();
-    let beams = "[dvl.beams]\nangle = \"30 deg\"\nsigma = \"0.01 m/s\"\nper_beam = true\n\n[depth_sensor]";
     for (i, (text, key)) in [
         // A σ in a unit that is not a time.
         // (The deserialiser names the line and the unit problem, as for every quantity.)
@@ -308,8 +307,6 @@ fn bad_time_offset_keys_exit_2_naming_the_key() {
         (base.replace(", \"time_offset\"]", "]"), "filter.time_offset"),
         // An unknown key in the table.
         (base.replace("sigma = \"0.5 s\"", "sigma = \"0.5 s\"\nrandom_walk = \"1 s\""), "random_walk"),
-        // With the per-beam update.
-        (base.replace("[depth_sensor]", beams), "time_offset"),
         // The simulated clock offset out of range.
         (base.replace("clock_offset = \"0.3 s\"", "clock_offset = \"9 s\""), "dvl.clock_offset"),
     ]

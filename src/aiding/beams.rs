@@ -393,6 +393,36 @@ pub struct BeamMeasurement {
     pub h: DMatrix<f64>,
     /// Noise covariance σ_b² I + σ_U² a aᵀ (k × k), (m/s)².
     pub r: DMatrix<f64>,
+    /// The columns of the misalignment block δm = m − m̂ (k × 3; module docs, "Calibration
+    /// states"), whether or not the layout has the block.
+    pub h_mis: DMatrix<f64>,
+    /// The column of the clock-offset block δτ = δt − δt̂ (k; module docs, "Calibration
+    /// states"); zero without a [`BeamClock`].
+    pub h_tau: DVector<f64>,
+}
+
+/// The clock of a per-beam prediction (module docs, "Calibration states"): the estimated
+/// DVL–IMU clock offset δt̂ and the head velocity's rate ā in body axes over which the
+/// prediction is moved back to the time the ping describes, v̂_h − δt̂ ā.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BeamClock {
+    /// The estimate δt̂, s (crate::aiding::dvl, "Clock offset").
+    pub offset: f64,
+    /// ā, body axes, m/s² (the engine's interval-mean rate of the head velocity).
+    pub rate: Vector3<f64>,
+}
+
+/// J_l(θ), the left Jacobian of SO(3): d/dε exp([(θ + ε e)×]) = [(J_l(θ) e)×] exp([θ×])
+/// (series below 1e-4 rad).
+fn left_jacobian(theta: &Vector3<f64>) -> Matrix3<f64> {
+    let a = theta.norm();
+    let k = skew(theta);
+    let (b, c) = if a < 1e-4 {
+        (0.5 - a * a / 24.0, 1.0 / 6.0 - a * a / 120.0)
+    } else {
+        ((1.0 - a.cos()) / (a * a), (a - a.sin()) / (a * a * a))
+    };
+    Matrix3::identity() + b * k + c * k * k
 }
 
 /// The predicted beam velocities u_i^b · v̂′ of the computed state `nav` for every beam
@@ -405,9 +435,33 @@ pub fn predicted_beams(
     w_ib_b: &Vector3<f64>,
     lever: &Vector3<f64>,
 ) -> Vec<f64> {
-    let v = predicted_head_velocity(earth, nav, w_ib_b, lever);
+    let v = predicted_dvl_velocity(earth, nav, corr, w_ib_b, lever, None).0;
     let vp = apply_dvl_errors(&v, corr.dvl_offset, corr.drift_angle, corr.scale);
     dirs_b.iter().map(|u| u.dot(&vp)).collect()
+}
+
+/// The predicted velocity in DVL axes before the seed's errors, ŵ^d = exp(−[m̂×]) (v̂_h − δt̂ ā)
+/// (module docs, "Calibration states"), and exp(−[m̂×]) (None while m̂ = 0: then ŵ^d is the
+/// body-frame head velocity as it was before the block, to the bit).
+fn predicted_dvl_velocity(
+    earth: &dyn EarthModel,
+    nav: &NavState,
+    corr: &Corrections,
+    w_ib_b: &Vector3<f64>,
+    lever: &Vector3<f64>,
+    clock: Option<BeamClock>,
+) -> (Vector3<f64>, Option<Matrix3<f64>>) {
+    let v = predicted_head_velocity(earth, nav, w_ib_b, lever);
+    let v = match clock {
+        Some(c) => v - c.offset * c.rate,
+        None => v,
+    };
+    if corr.dvl_misalignment == Vector3::zeros() {
+        (v, None)
+    } else {
+        let r = crate::ins::rot_exp(&(-corr.dvl_misalignment));
+        (r * v, Some(r))
+    }
 }
 
 fn predicted_head_velocity(earth: &dyn EarthModel, nav: &NavState, w_ib_b: &Vector3<f64>, lever: &Vector3<f64>) -> Vector3<f64> {
@@ -429,12 +483,15 @@ pub fn beam_innovation(
     lever: &Vector3<f64>,
     sigma: f64,
     vertical: Vertical,
+    clock: Option<BeamClock>,
 ) -> Option<BeamMeasurement> {
     let k = beams.len();
     if k == 0 || (k == 1 && vertical == Vertical::Eliminate) {
         return None;
     }
-    let v = predicted_head_velocity(earth, nav, w_ib_b, lever);
+    // ŵ^d: the head velocity moved back by δt̂ and turned into the DVL axes by m̂ (module
+    // docs, "Calibration states"); the seed's errors act on it.
+    let (v, rot) = predicted_dvl_velocity(earth, nav, corr, w_ib_b, lever, clock);
     let (off, drift, scale) = (corr.dvl_offset, corr.drift_angle, corr.scale);
     let vp = apply_dvl_errors(&v, off, drift, scale);
     // The Jacobian J of v ↦ v′ at v: horizontal part in polar form.
@@ -468,12 +525,30 @@ pub fn beam_innovation(
     let dvp_ddrift = Vector3::new(ground * cd, -ground * sd, 0.0);
     let dvp_dscale = Vector3::new(speed * sd, speed * cd, v.z);
     let up = c_nb * Vector3::z();
+    // δm enters exp(−[(m̂ + δm)×]) = (I − [(J_l(−m̂) δm)×]) exp(−[m̂×]) to first order.
+    let jl = left_jacobian(&(-corr.dvl_misalignment));
     let mut z = DVector::zeros(k);
     let mut h = DMatrix::zeros(k, 13);
+    let mut h_mis = DMatrix::zeros(k, 3);
+    let mut h_tau = DVector::zeros(k);
     let mut a = DVector::zeros(k);
     for (i, (u, m)) in beams.iter().enumerate() {
         z[i] = u.dot(&vp) - m;
-        let g = j.transpose() * u;
+        // g_i = Jᵀ u_i in DVL axes; pulled back to the body axes through exp(−[m̂×]).
+        let g_d = j.transpose() * u;
+        // H_i[δm] = −g_iᵀ [ŵ^d×] J_l(−m̂), i.e. the row J_lᵀ (ŵ^d × g_i).
+        let row = jl.transpose() * v.cross(&g_d);
+        for c in 0..3 {
+            h_mis[(i, c)] = row[c];
+        }
+        let g = match rot {
+            Some(r) => r.transpose() * g_d,
+            None => g_d,
+        };
+        // H_i[δτ] = +g_iᵀ exp(−[m̂×]) ā.
+        if let Some(c) = clock {
+            h_tau[i] = g.dot(&c.rate);
+        }
         let gn = c_nb.transpose() * g;
         h[(i, idx::VE)] = gn.x;
         h[(i, idx::VN)] = gn.y;
@@ -489,7 +564,7 @@ pub fn beam_innovation(
     match vertical {
         Vertical::Inflate(sigma_u) => {
             let r = DMatrix::identity(k, k) * (sigma * sigma) + &a * a.transpose() * (sigma_u * sigma_u);
-            Some(BeamMeasurement { z, h, r })
+            Some(BeamMeasurement { z, h, r, h_mis, h_tau })
         }
         Vertical::Eliminate => {
             // Q: the first k − 1 columns of the Householder reflection I − 2wwᵀ/wᵀw,
@@ -500,7 +575,8 @@ pub fn beam_innovation(
             w[k - 1] += n[k - 1].signum();
             let refl = DMatrix::identity(k, k) - &w * w.transpose() * (2.0 / w.norm_squared());
             let q = refl.columns(0, k - 1).into_owned();
-            Some(BeamMeasurement { z: q.transpose() * z, h: q.transpose() * h, r: DMatrix::identity(k - 1, k - 1) * (sigma * sigma) })
+            let qt = q.transpose();
+            Some(BeamMeasurement { z: &qt * z, h: &qt * h, r: DMatrix::identity(k - 1, k - 1) * (sigma * sigma), h_mis: &qt * h_mis, h_tau: &qt * h_tau })
         }
     }
 }
@@ -519,9 +595,10 @@ pub fn water_beam_innovation(
     lever: &Vector3<f64>,
     sigma: f64,
     vertical: Vertical,
+    clock: Option<BeamClock>,
 ) -> Option<BeamMeasurement> {
     let through_water = NavState { vel: nav.vel - Vector3::new(current.x, current.y, 0.0), ..*nav };
-    beam_innovation(earth, &through_water, beams, corr, w_ib_b, lever, sigma, vertical)
+    beam_innovation(earth, &through_water, beams, corr, w_ib_b, lever, sigma, vertical, clock)
 }
 
 /// The current columns (δc_E, δc_N) of a per-beam water-track measurement `m` (module docs,
@@ -585,12 +662,12 @@ mod tests {
             let meas = predicted_beams(&Wgs84, &truth, &dirs, &corr, &w, &lever);
             let beams: Vec<_> = dirs.iter().cloned().zip(meas.iter().cloned()).collect();
             for vertical in [Vertical::Inflate(0.0), Vertical::Eliminate] {
-            let m = beam_innovation(&Wgs84, &truth, &beams, &corr, &w, &lever, 0.01, vertical).unwrap();
+            let m = beam_innovation(&Wgs84, &truth, &beams, &corr, &w, &lever, 0.01, vertical, None).unwrap();
             assert!(m.z.norm() < 1e-12);
             assert_eq!(m.z.len(), if vertical == Vertical::Eliminate { 3 } else { 4 });
             let z = |x: &StateVector| {
                 let c = Corrections { dvl_offset: corr.dvl_offset - x[idx::DVL_OFFSET], drift_angle: corr.drift_angle - x[idx::DRIFT_ANGLE], scale: corr.scale - x[idx::SCALE], ..corr };
-                beam_innovation(&Wgs84, &perturbed(&truth, x), &beams, &c, &w, &lever, 0.01, vertical).unwrap().z
+                beam_innovation(&Wgs84, &perturbed(&truth, x), &beams, &c, &w, &lever, 0.01, vertical, None).unwrap().z
             };
             for jx in [idx::VE, idx::VN, idx::PHI_E, idx::PHI_N, idx::PHI_U, idx::DVL_OFFSET, idx::DRIFT_ANGLE, idx::SCALE] {
                 let step = 1e-6;
@@ -611,7 +688,7 @@ mod tests {
             // second order in the tilt and the corrections); inflated, it moves it.
             let mut up = truth;
             up.vel.z += 0.05;
-            let zi = |v| beam_innovation(&Wgs84, &up, &beams, &corr, &w, &lever, 0.01, v).unwrap().z.norm();
+            let zi = |v| beam_innovation(&Wgs84, &up, &beams, &corr, &w, &lever, 0.01, v, None).unwrap().z.norm();
             let (e, i) = (zi(Vertical::Eliminate), zi(Vertical::Inflate(0.0)));
             assert!(e < 1e-3 * i && i > 0.01, "eliminated {e}, inflated {i}");
         }

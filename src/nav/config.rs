@@ -540,8 +540,7 @@ impl NavConfig {
     }
 
     /// The layout of a named `filter.states` list against the sensor models: a listed block
-    /// needs a non-zero prior σ (its key named), and the per-beam update has no misalignment
-    /// columns.
+    /// needs a non-zero prior σ (its key named).
     fn validate_layout(&self) -> Result<()> {
         let l = &self.filter.layout;
         match (self.water_track.is_some(), l.current.is_some()) {
@@ -566,12 +565,6 @@ impl NavConfig {
             if listed && !(sigma > 0.0) {
                 invalid!(key, "the block `{block}` of `filter.states` estimates an error of prior σ `{key}`, which is 0: give it, or leave the block out (the error is then pinned to 0)");
             }
-        }
-        if l.dvl_misalignment.is_some() && self.beams.is_some() {
-            invalid!("filter.states", "the block `dvl_misalignment` is not built for per-beam DVL updates (`[dvl.beams]`)");
-        }
-        if l.time_offset.is_some() && self.beams.is_some() {
-            invalid!("filter.states", "the block `time_offset` is not built for per-beam DVL updates (`[dvl.beams]`): remove one of them");
         }
         Ok(())
     }

@@ -98,7 +98,7 @@
 //! damping loop of crate::strapdown (time constant `depth_sensor.loop_time_constant`) over the
 //! interval since the previous reading (capped at ten nominal intervals).
 
-use crate::aiding::beams::{beam_innovation, water_beam_innovation, MAX_BEAMS};
+use crate::aiding::beams::{beam_innovation, water_beam_innovation, BeamClock, MAX_BEAMS};
 use crate::aiding::{dvl::{body_velocity_rate, dvl_head_velocity, dvl_innovation, time_offset_h, water_innovation}, fix::fix_innovation, heading::heading_innovation, range::{range_innovation, Beacon}};
 use super::config::{EarthChoice, GateOptions, NavConfig};
 use super::model::{exact_discretisation, feedback, fej_transition, oc_transition, AccelStates, Corrections, FilterModel, Jacobians};
@@ -1247,30 +1247,11 @@ impl<E: EarthModel + Copy, const N: usize> Core<E, N> {
                     }
                     Some(v) => {
                         let nav = self.sd.nav_state();
-                        // Named layouts: the INS head velocity's change since the last ping made by
-                        // the mechanization alone (feedback jumps taken out), none after a gap of
-                        // more than MECH_GAP s (or at the first ping).
-                        let mech = self.blocks.layout.named.then(|| {
-                            let head = self.ins_head_velocity();
-                            let d = self.dvl_mech.filter(|&(_, t0)| tm - t0 > TIME_TOL && tm - t0 <= MECH_GAP).map(|(h0, t0)| (head - h0, tm - t0));
-                            self.dvl_mech = Some((head, tm));
-                            d
-                        }).flatten();
+                        let mech = self.mech_since_last_ping(tm);
                         let v = if self.blocks.layout.time_offset.is_some() {
                             // The ping extrapolated to its stamp by the estimated offset, and the
-                            // offset's H column (crate::aiding::dvl, "Clock offset"): the head
-                            // velocity's mean rate over the last ping interval from the
-                            // mechanization (not the last IMU pair's, whose noise correlates H with
-                            // z), the instantaneous rate without one.
-                            let c = if water { self.current } else { Vector2::zeros() };
-                            let a_b = match mech {
-                                Some((d, dt)) => {
-                                    // The water-relative velocity C_n^b (V − c) turns by ω_nb × C_n^b c more.
-                                    let turn = if water { body_velocity_rate(&self.earth, &nav, &self.last_force, &self.last_rate, &c) - body_velocity_rate(&self.earth, &nav, &self.last_force, &self.last_rate, &Vector2::zeros()) } else { Vector3::zeros() };
-                                    d / dt + turn
-                                }
-                                None => body_velocity_rate(&self.earth, &nav, &self.last_force, &self.last_rate, &c),
-                            };
+                            // offset's H column (crate::aiding::dvl, "Clock offset").
+                            let a_b = self.ping_rate(&nav, mech, water);
                             self.h_tau = Some(time_offset_h(&nav.c_bn, &a_b));
                             v + self.time_offset * a_b
                         } else {
@@ -1473,20 +1454,38 @@ impl<E: EarthModel + Copy, const N: usize> Core<E, N> {
                 _ => return (UpdateStatus::Failed, f64::NAN, nan2),
             }
         }
+        // The time-offset block: the head velocity's rate over the last ping interval, fixed for
+        // the ping (crate::aiding::beams, "Calibration states"); δt̂ is re-read at each pair.
+        let rate = if self.blocks.layout.time_offset.is_some() {
+            let nav = self.sd.nav_state();
+            let mech = self.mech_since_last_ping(e.t);
+            Some(self.ping_rate(&nav, mech, water))
+        } else {
+            None
+        };
         let measure = |c: &Self| {
             let nav = c.sd.nav_state();
+            let clock = rate.map(|rate| BeamClock { offset: c.time_offset, rate });
             if water {
-                water_beam_innovation(&c.earth, &nav, &locked, &c.corr, &c.current, &c.last_rate, &c.lever, sigma, vertical)
+                water_beam_innovation(&c.earth, &nav, &locked, &c.corr, &c.current, &c.last_rate, &c.lever, sigma, vertical, clock)
             } else {
-                beam_innovation(&c.earth, &nav, &locked, &c.corr, &c.last_rate, &c.lever, sigma, vertical)
+                beam_innovation(&c.earth, &nav, &locked, &c.corr, &c.last_rate, &c.lever, sigma, vertical, clock)
             }
         };
-        // H over the engine's N states: the 13 seed columns, and in water track the current's.
+        // H over the engine's N states: the 13 seed columns, in water track the current's, and
+        // the misalignment's and the time offset's when the layout has them.
+        let (mis_col, tau_col) = (self.blocks.layout.dvl_misalignment, self.blocks.layout.time_offset);
         let full = |m: &crate::aiding::beams::BeamMeasurement| {
             let mut h = DMatrix::zeros(m.z.len(), N);
             h.view_mut((0, 0), (m.z.len(), 13)).copy_from(&m.h);
             if let Some(c) = cur_col {
                 h.view_mut((0, c), (m.z.len(), 2)).copy_from(&crate::aiding::beams::current_columns(m));
+            }
+            if let Some(c) = mis_col {
+                h.view_mut((0, c), (m.z.len(), 3)).copy_from(&m.h_mis);
+            }
+            if let Some(c) = tau_col {
+                h.view_mut((0, c), (m.z.len(), 1)).copy_from(&m.h_tau);
             }
             h
         };
@@ -1549,6 +1548,34 @@ impl<E: EarthModel + Copy, const N: usize> Core<E, N> {
             self.feed_back();
         }
         (status, nis, innovation)
+    }
+
+    /// Named layouts: the INS head velocity's change since the last DVL ping (whole or per-beam)
+    /// made by the mechanization alone (feedback jumps taken out) and that interval, none after
+    /// a gap of more than MECH_GAP s (or at the first ping); the reference moves to this ping.
+    fn mech_since_last_ping(&mut self, tm: f64) -> Option<(Vector3<f64>, f64)> {
+        self.blocks.layout.named.then(|| {
+            let head = self.ins_head_velocity();
+            let d = self.dvl_mech.filter(|&(_, t0)| tm - t0 > TIME_TOL && tm - t0 <= MECH_GAP).map(|(h0, t0)| (head - h0, tm - t0));
+            self.dvl_mech = Some((head, tm));
+            d
+        }).flatten()
+    }
+
+    /// The body-frame head velocity rate ā of the time-offset block (crate::aiding::dvl, "Clock
+    /// offset"): the mean rate over the last ping interval `mech` from the mechanization (not
+    /// the last IMU pair's, whose noise correlates H with z), the instantaneous rate without
+    /// one; `water`: of the velocity through the water.
+    fn ping_rate(&self, nav: &NavState, mech: Option<(Vector3<f64>, f64)>, water: bool) -> Vector3<f64> {
+        let c = if water { self.current } else { Vector2::zeros() };
+        match mech {
+            Some((d, dt)) => {
+                // The water-relative velocity C_n^b (V − c) turns by ω_nb × C_n^b c more.
+                let turn = if water { body_velocity_rate(&self.earth, nav, &self.last_force, &self.last_rate, &c) - body_velocity_rate(&self.earth, nav, &self.last_force, &self.last_rate, &Vector2::zeros()) } else { Vector3::zeros() };
+                d / dt + turn
+            }
+            None => body_velocity_rate(&self.earth, nav, &self.last_force, &self.last_rate, &c),
+        }
     }
 
     /// The INS velocity of the DVL head in body axes, C_n^b V + ω_eb^b × l (ω_eb^b = ω_ib^b −
