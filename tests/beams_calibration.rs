@@ -221,6 +221,8 @@ fn assert_per_beam(runs: &[RunResult]) {
 /// ([`diagnostic_per_beam_scale`]; the whole-velocity update of the same runs: 45.2, mean
 /// +0.00): the per-beam DVL-error columns are at the INS velocity, not at the held velocity of
 /// the whole-velocity update (docs/calibration.md, "The DVL scale bias") — not this block's.
+/// (The yaw's mean e/σ, −0.52, is the seeds': the whole-velocity update of the same runs has
+/// −0.69, the per-beam runs with the scale pinned and exact −0.52; the diagnostic prints both.)
 #[test]
 fn per_beam_misalignment_is_estimated_within_its_sigma() {
     let mut sc = per_beam_only("scenarios/calibration.toml", "calibration-beams").with_imu_rate(20.0).unwrap();
@@ -261,10 +263,11 @@ fn per_beam_time_offset_is_estimated_within_its_sigma() {
     assert!(avg >= lo && avg <= hi, "NEES {avg}");
 }
 
-/// Diagnostic (`--ignored`): the DVL scale of [`per_beam_misalignment_is_estimated_within_its_sigma`]'s
-/// runs with the misalignment block left out (the truth without a misalignment), and with the
-/// whole-velocity updates (no `[dvl.beams]`): whether the per-beam scale estimate is
-/// inconsistent on its own, independently of the misalignment columns.
+/// Diagnostic (`--ignored`): the DVL scale (and yaw misalignment) of
+/// [`per_beam_misalignment_is_estimated_within_its_sigma`]'s runs with the misalignment block
+/// left out (the truth without a misalignment), and with the whole-velocity updates (no
+/// `[dvl.beams]`): whether the per-beam scale estimate is inconsistent on its own,
+/// independently of the misalignment columns; and the yaw with the scale pinned and exact.
 #[test]
 #[ignore]
 fn diagnostic_per_beam_scale() {
@@ -287,10 +290,22 @@ fn diagnostic_per_beam_scale() {
             }
             let rs = runs(&sc, 32);
             println!("{label}, misalignment block {with_mis}:");
-            let z = normalised(&rs, "dvl_scale");
-            let s2: f64 = z.iter().map(|(v, _)| v * v).sum();
-            let mean = z.iter().map(|x| x.0).sum::<f64>() / z.len() as f64;
-            println!("  dvl_scale Σ(e/σ)² {s2:.1}, mean e/σ {mean:+.2}");
+            let names: &[&str] = if with_mis { &["dvl_scale", "dvl_misalignment_z"] } else { &["dvl_scale"] };
+            for name in names {
+                let z = normalised(&rs, name);
+                let s2: f64 = z.iter().map(|(v, _)| v * v).sum();
+                let mean = z.iter().map(|x| x.0).sum::<f64>() / z.len() as f64;
+                println!("  {name} Σ(e/σ)² {s2:.1}, mean e/σ {mean:+.2}");
+            }
         }
     }
+    // The yaw misalignment with the DVL scale pinned (and no scale error in the truth).
+    let mut sc = beams.clone();
+    sc.filter.layout = StateLayout::from_names(&["nav", "gyro_bias", "dvl_offset", "dvl_drift_angle", "accel_bias", "dvl_misalignment", "gyro_bias_constant", "accel_bias_constant"]).unwrap();
+    sc.filter.states = sc.filter.layout.size;
+    sc.dvl.scale_sigma = 0.0;
+    let z = normalised(&runs(&sc, 32), "dvl_misalignment_z");
+    let s2: f64 = z.iter().map(|(v, _)| v * v).sum();
+    let mean = z.iter().map(|x| x.0).sum::<f64>() / z.len() as f64;
+    println!("per-beam, scale pinned and exact: dvl_misalignment_z Σ(e/σ)² {s2:.1}, mean e/σ {mean:+.2}");
 }

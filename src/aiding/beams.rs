@@ -109,6 +109,57 @@
 //! `water_beam_jacobian_matches_finite_differences` (tests/beams.rs) differentiates the
 //! prediction along every state, the current's included.
 //!
+//! ## Calibration states
+//! With the blocks `dvl_misalignment` and `time_offset` in `filter.states` (crate::nav::layout)
+//! the prediction carries the engine's estimates of the mounting misalignment m̂ and of the
+//! DVL–IMU clock offset δt̂, which the whole-velocity update applies to the measured velocity
+//! (crate::aiding::dvl, "Clock offset"; crate::nav::layout, "The DVL mounting"), forwards:
+//!
+//!   ŵ = v̂_h − δt̂ ā,   ŵ^d = exp(−[m̂×]) ŵ,   v̂′ = E(ŵ^d),   m̂_i = u_i^b · v̂′,
+//!
+//! with v̂_h = Ĉ_n^b v̂^n + ω_eb^b × l the predicted head velocity above, E the seed's errors of
+//! "The measurement model" (now at ŵ^d: V, Δ′, G and J are those of ŵ^d), and ā the head
+//! velocity's rate in body axes that the whole-velocity update uses — its mean over the last
+//! ping interval from the mechanization, the instantaneous rate from the navigation equations at
+//! the first ping and after a 30 s gap (crate::aiding::dvl, "Clock offset"), held for the ping
+//! ([`BeamClock`]; without the block there is no clock and ŵ = v̂_h). The truth's beams are
+//! m_i = u_i^b · E(exp(−[m×]) v_h(t − δt)) + n_i (crate::sim::sensors: the beams are fixed to
+//! the head; a late DVL reports the truth of t − δt), and the states are the residuals
+//! δm = m − m̂ and δτ = δt − δt̂ (fed back as m̂ += δm̂, δt̂ += δτ̂). To first order, with
+//! v_h(t − δt) ≈ v_h(t) − δt a_b and J_l the left Jacobian of SO(3),
+//!
+//!   exp(−[(m̂ + δm)×]) w = ŵ^d + [ŵ^d×] J_l(−m̂) δm,   v_h(t − δt̂ − δτ) = ŵ − δτ ā,
+//!
+//!   J_l(θ) = I + (1 − cos|θ|)/|θ|² [θ×] + (|θ| − sin|θ|)/|θ|³ [θ×]²,
+//!
+//! and since z_i = m̂_i − m_i takes the measured side with a minus,
+//!
+//!   H_i\[δm\] = −g_iᵀ [ŵ^d×] J_l(−m̂),   H_i\[δτ\] = +g_iᵀ exp(−[m̂×]) ā,
+//!
+//! g_i = Jᵀ u_i^b (in DVL axes). The seed columns change only by the rotation: g_i is pulled
+//! back to the body axes, g_i^b = exp(−[m̂×])ᵀ g_i, in the velocity, attitude and vertical rows
+//! (the same rows, bit for bit, while m̂ = 0). These are the whole-velocity rows projected on
+//! the beam: there the engine resolves v_head + [v_head×] δm − δτ ā (to first order), and
+//! z = V_SINS − C_b^n v gives H_δm = −(C_b^n [v_head×])_{E,N}, H_δτ = +(C_b^n ā)_{E,N}; here
+//! the same three-vector Jacobians, [ŵ^d×] and −ā, with the same minus, are projected on the
+//! beam direction pulled back through the seed's errors, g_i, instead of resolved by C_b^n. What
+//! differs is second order: the whole-velocity H takes J_l = I (its relative error |m̂|/2, 0.4 %
+//! at 0.5°) and neglects the seed's errors and the misalignment acting on δt̂ ā, which the
+//! forward model carries; both neglect ā's own error (δt̂ times the INS velocity-rate error) and
+//! ā's lag of half a ping interval. With the vertical eliminated the columns are projected by
+//! Qᵀ with the rest of H (Q depends on the prediction only). All columns are at the predicted
+//! velocity: the per-beam update has no held velocity for its DVL-error columns
+//! (docs/calibration.md, "The DVL scale bias"), which leaves its DVL scale estimate biased (mean
+//! e/σ −0.73 over 32 runs, with or without the misalignment block; tests/beams_calibration.rs,
+//! `diagnostic_per_beam_scale`); the misalignment and the clock offset are not
+//! (`per_beam_misalignment_is_estimated_within_its_sigma`,
+//! `per_beam_time_offset_is_estimated_within_its_sigma`). Observability is that of the
+//! whole-velocity update: δm_z through the turns, δm_x, δm_y through the vertical velocity
+//! (climbs and dives), δτ through the accelerations. The test
+//! `calibration_columns_match_finite_differences_of_the_beam_model` differentiates a nonlinear
+//! beam model of the truth (a curved velocity in time, exp(−[m×]), the errors forwards) in m and
+//! δt, at m̂ = 0 and m̂ ≈ 0.5°.
+//!
 //! ## When per-beam updates apply
 //! With `min_beams_for_3d` (default 3) or more beams locked the DVL's own velocity (a 3- or
 //! 4-beam solution) is used as before; with at least one but fewer, and `per_beam = true`

@@ -60,7 +60,8 @@
 //! at constant speed — and, for a vehicle that flies along its own x-axis without sideslip, a
 //! steady turn, in which v_b is constant — carries no information about it; speed changes do
 //! (and turns, when the velocity has a sideways component: a current in water track, a lever
-//! arm, sideslip). The per-beam update has no column for it and refuses the block.
+//! arm, sideslip). The per-beam update has its own column, the same three-vector projected on
+//! each beam (crate::aiding::beams, "Calibration states").
 
 use crate::earth::EarthModel;
 use crate::ins::corrections::Corrections;

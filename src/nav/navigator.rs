@@ -92,6 +92,9 @@
 //! through the water, with H's current columns −H\[δV_E, δV_N\] (crate::aiding::beams, "Water
 //! track") and the water track's σ per beam; ν is then formed with the full covariance (the
 //! current block included).
+//! With the blocks `dvl_misalignment` and `time_offset` the prediction carries m̂ and δt̂ and H
+//! their columns (crate::aiding::beams, "Calibration states"); the rate ā is that of the
+//! whole-velocity update, over the interval since the last ping of either kind.
 //!
 //! ## Depth
 //! The 13-state model has no vertical states: depth readings drive the second-order vertical
