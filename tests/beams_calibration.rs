@@ -8,7 +8,8 @@
 //!     run, `min_beams_for_3d = 4`: three beams, two components with the vertical
 //!     eliminated): scenarios/calibration.toml's 0.5° yaw misalignment and
 //!     scenarios/time-offset.toml's 0.3 s clock offset estimated within their σ (Σ(e/σ)² in
-//!     the 99 % χ² interval, binomial 1σ/2σ counts), the position NEES in its χ² interval.
+//!     the 99 % χ² interval, binomial 1σ/2σ counts), the position NEES in its χ² interval;
+//!     and both blocks at once (the clock-offset scenario with a yaw misalignment added).
 
 use auvnav::aiding::beams::{apply_dvl_errors, beam_innovation, BeamClock, BeamsSpec, Vertical};
 use auvnav::earth::Wgs84;
@@ -258,6 +259,29 @@ fn per_beam_time_offset_is_estimated_within_its_sigma() {
     check("time_offset", &z, 0.5, true);
     let sigma = z.iter().map(|x| x.1).sum::<f64>() / z.len() as f64;
     assert!(sigma < 0.1, "σ {sigma}");
+    let (avg, inside, lo, hi) = nees(&with, 60);
+    println!("position NEES {avg:.3} (2 expected; one epoch's 99 % interval {lo:.3} … {hi:.3}), {:.1} % of the epochs inside", 100.0 * inside);
+    assert!(avg >= lo && avg <= hi, "NEES {avg}");
+}
+
+/// (b) Both blocks at once: scenarios/time-offset.toml (0.3 s late, speed changes, three
+/// turns) with a 0.5° yaw misalignment in the truth and the block `dvl_misalignment`
+/// (prior 0.5°) added to the layout, every ping a per-beam update, 32 runs. The clock offset and
+/// the yaw misalignment are each within their σ (Σz² in the 99 % χ²(32) interval, binomial
+/// 1σ/2σ counts); the position NEES averaged after the first minute inside its interval.
+#[test]
+fn per_beam_misalignment_and_time_offset_together() {
+    let text = std::fs::read_to_string(root().join("scenarios/time-offset.toml"))
+        .unwrap()
+        .replace("clock_offset = \"0.3 s\"", "clock_offset = \"0.3 s\"\nmisalignment = [\"0 deg\", \"0 deg\", \"0.5 deg\"]")
+        .replace("\"dvl_scale\", \"time_offset\"]", "\"dvl_scale\", \"time_offset\", \"dvl_misalignment\"]\n\n[filter.calibration]\ndvl_misalignment = \"0.5 deg\"")
+        .replace("[depth_sensor]", "[dvl.beams]\nangle = \"30 deg\"\nsigma = \"0.01 m/s\"\nmin_beams_for_3d = 4\n[[dvl.beams.outage]]\nbeams = [4]\nstart = \"0 s\"\nend = \"100000 s\"\n\n[depth_sensor]");
+    let sc = Scenario::from_str(&text, "time-offset-misalignment-beams").unwrap();
+    assert!(sc.filter.layout.dvl_misalignment.is_some() && sc.filter.layout.time_offset.is_some());
+    let with = runs(&sc, 32);
+    assert_per_beam(&with);
+    check("time_offset", &normalised(&with, "time_offset"), 0.5, true);
+    check("dvl_misalignment_z", &normalised(&with, "dvl_misalignment_z"), 0.5, true);
     let (avg, inside, lo, hi) = nees(&with, 60);
     println!("position NEES {avg:.3} (2 expected; one epoch's 99 % interval {lo:.3} … {hi:.3}), {:.1} % of the epochs inside", 100.0 * inside);
     assert!(avg >= lo && avg <= hi, "NEES {avg}");
