@@ -574,6 +574,18 @@ pub struct RunOptions {
     pub nis_window: Option<usize>,
 }
 
+impl RunOptions {
+    /// The navigator's update records so far, each given to [`RunOptions::record_sink`] as it
+    /// is taken.
+    fn take_records<'a>(&'a self, nav: &'a mut Navigator) -> impl Iterator<Item = UpdateRecord> + 'a {
+        nav.take_records().inspect(move |r| {
+            if let Some(k) = &self.record_sink {
+                (k.0)(r);
+            }
+        })
+    }
+}
+
 /// What one closed-loop run produced.
 #[derive(Debug, Clone)]
 pub struct RunResult {
@@ -897,10 +909,7 @@ pub fn run_once(sc: &Scenario, truth: &dyn TruthSource, kind: FilterKind, seed: 
             _ => 0,
         };
         let mut status = Status::Dropout;
-        for r in nav.take_records() {
-            if let Some(k) = &opt.record_sink {
-                (k.0)(&r);
-            }
+        for r in opt.take_records(&mut nav) {
             if matches!(r.aid, Aid::Fix | Aid::Range | Aid::Heading) {
                 aids.record(&r);
                 continue;
@@ -952,10 +961,7 @@ pub fn run_once(sc: &Scenario, truth: &dyn TruthSource, kind: FilterKind, seed: 
         if aids.any() {
             aids.emit(sc, earth, t, &rec.nav);
             aids.flush(&mut nav, t, true)?;
-            for r in nav.take_records() {
-            if let Some(k) = &opt.record_sink {
-                (k.0)(&r);
-            }
+            for r in opt.take_records(&mut nav) {
                 if matches!(r.aid, Aid::Fix | Aid::Range | Aid::Heading) {
                     aids.record(&r);
                 }
@@ -1020,10 +1026,7 @@ pub fn run_once(sc: &Scenario, truth: &dyn TruthSource, kind: FilterKind, seed: 
         }
     }
     counts.depth_updates = nav.counts().depth_updated;
-    for r in nav.take_records() {
-            if let Some(k) = &opt.record_sink {
-                (k.0)(&r);
-            }
+    for r in opt.take_records(&mut nav) {
         if matches!(r.aid, Aid::Fix | Aid::Range | Aid::Heading) {
             aids.record(&r);
         }
