@@ -112,6 +112,124 @@ fn structure_of_the_seed_step() {
     eprintln!("nnz(A) = {}, nnz(Φ) = {}, nnz(H) = {}", nonzeros(&a), nonzeros(&phi), nonzeros(&h));
     assert!(nonzeros(&phi) < N * N, "Φ is dense: nothing to skip");
     assert!(nonzeros(&h) < M * N);
+    // math::blocked's row blocks of four, as counted in docs/performance.md: Φ's 24 (block, k)
+    // pairs and I − K H's 31 (H observes 6 columns).
+    use auvnav::math::blocked::{Blocks, Rows};
+    let blocks = Blocks::<N>::from_fn(|i, k| phi[(i, k)] != 0.0);
+    let observed: Vec<usize> = (0..N).filter(|&k| (0..M).any(|m| h[(m, k)] != 0.0)).collect();
+    let ikh = Blocks::<N>::from_fn(|i, k| observed.contains(&k) || i == k);
+    eprintln!("(block, k) pairs: Φ {}, I − K H {}; H observes {:?}", blocks.count(), ikh.count(), observed);
+    assert_eq!((nonzeros(&phi), blocks.count(), Rows::<N>::from_fn(|i, k| phi[(i, k)] != 0.0).count()), (70, 24, 70));
+    assert_eq!((observed.len(), ikh.count()), (6, 31));
+}
+
+/// The filter step over random structures (math::blocked caches Φ's structure between calls
+/// and I − K H's by H's observed columns): random Φ = I + (a random sparse coupling), random
+/// SPD P, a random 2×13 H with random zeros, random SPD R, a diagonal or full symmetric Q; three
+/// steps with Φ's pattern and H's changing between them (a denser pattern after a sparser one
+/// must rebuild the cache, a sparser one may keep it). Oracle: the dense formulas (`Dense`),
+/// bit for bit up to the sign of exact zeros (stronger than the 1e-12 relative a reordering
+/// would allow, which is also asserted so that a failure says how far apart they are).
+mod random_steps {
+    use super::{Dense, M, N};
+    use auvnav::filters::{Conventional, Joseph, KalmanFilter};
+    use nalgebra::{SMatrix, SVector};
+    use proptest::prelude::*;
+
+    fn bits<const R: usize, const C: usize>(m: &SMatrix<f64, R, C>) -> Vec<u64> {
+        m.iter().map(|v| if *v == 0.0 { 0 } else { v.to_bits() }).collect()
+    }
+
+    fn close<const R: usize, const C: usize>(a: &SMatrix<f64, R, C>, b: &SMatrix<f64, R, C>) -> bool {
+        let scale = b.amax().max(f64::MIN_POSITIVE);
+        (a - b).amax() <= 1e-12 * scale
+    }
+
+    /// A value of magnitude 1e-6…1 from u ∈ [−1, 1], zero when `keep` < `sparsity`.
+    fn entry(u: f64, keep: f64, sparsity: f64) -> f64 {
+        if keep < sparsity {
+            0.0
+        } else {
+            u.signum() * 10f64.powf(6.0 * u.abs() - 6.0)
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(200))]
+
+        #[test]
+        fn blocked_filter_steps_equal_the_dense_formulas(
+            vals in prop::collection::vec(-1.0f64..1.0, 3 * 169),
+            keep in prop::collection::vec(0.0f64..1.0, 3 * 169 + 3 * 26),
+            sparsity in prop::collection::vec(0.0f64..1.0, 6),
+            l in prop::collection::vec(-1.0f64..1.0, 169),
+            hv in prop::collection::vec(-1.0f64..1.0, 3 * 26),
+            full_q in any::<bool>(),
+            joseph in any::<bool>(),
+        ) {
+            // P₀ = L Lᵀ + 1e-6 I: symmetric positive definite.
+            let lm = SMatrix::<f64, N, N>::from_fn(|i, j| if j <= i { l[i * N + j] } else { 0.0 });
+            let p0 = lm * lm.transpose() + SMatrix::<f64, N, N>::identity() * 1e-6;
+            let r = SMatrix::<f64, M, M>::new(2e-3, 1e-4, 1e-4, 3e-3);
+            let mut f: Box<dyn KalmanFilter<f64, N, M>> =
+                if joseph { Box::new(Joseph::new(SVector::zeros(), p0)) } else { Box::new(Conventional::new(SVector::zeros(), p0)) };
+            let mut d = Dense { x: SVector::from_fn(|i, _| 0.01 * i as f64), p: p0 };
+            f.set_state(&d.x);
+            for step in 0..3 {
+                let phi = SMatrix::<f64, N, N>::identity()
+                    + SMatrix::<f64, N, N>::from_fn(|i, j| 0.1 * entry(vals[step * 169 + i * N + j], keep[step * 169 + i * N + j], sparsity[step]));
+                let qd = SMatrix::<f64, N, N>::from_fn(|i, j| if i == j { 1e-8 * (1.0 + i as f64) } else { 0.0 });
+                let q = if full_q { qd + lm.column(step) * lm.column(step).transpose() * 1e-9 } else { qd };
+                let h = SMatrix::<f64, M, N>::from_fn(|m, j| {
+                    let k = step * 26 + m * N + j;
+                    entry(hv[k], keep[3 * 169 + k], sparsity[3 + step])
+                });
+                let z = SVector::<f64, M>::new(0.004 * (step as f64 + 1.0), -0.003);
+                f.predict(&phi, &q);
+                d.predict(&phi, &q);
+                prop_assert!(close(&f.covariance(), &d.p), "predict {}", step);
+                prop_assert_eq!(bits(&f.covariance()), bits(&d.p), "predict {}", step);
+                prop_assert_eq!(bits(&f.state()), bits(&d.x), "predict state {}", step);
+                // A singular S (H all zeros, R kept) cannot occur: R is SPD.
+                f.update(&z, &h, &r).unwrap();
+                d.update(joseph, &z, &h, &r);
+                prop_assert!(close(&f.covariance(), &d.p), "update {}", step);
+                prop_assert_eq!(bits(&f.covariance()), bits(&d.p), "update {}", step);
+                prop_assert_eq!(bits(&f.state()), bits(&d.x), "update state {}", step);
+            }
+        }
+    }
+
+    /// The seed's Φ pattern, then a Φ with a non-zero where the seed's has a structural zero
+    /// (the cached plan must be rebuilt), then the seed's again, on one filter.
+    #[test]
+    fn a_denser_phi_after_the_seeds_rebuilds_the_cached_structure() {
+        use auvnav::math::discretize::Discretisation;
+        use auvnav::paper::params::builtin;
+        use auvnav::paper::seed::{NoiseScale, SeedModel};
+        let model = SeedModel::new(builtin("printed").unwrap());
+        let one = NoiseScale::ONE;
+        let p0 = SMatrix::<f64, N, N>::from_diagonal(&model.p0_diag(&one));
+        let r = model.r(&one);
+        let mut f = Conventional::<f64, N>::new(SVector::zeros(), p0);
+        let mut d = Dense { x: SVector::zeros(), p: p0 };
+        for k in 1..=6 {
+            let (mut phi, q) = model.discretise(k, &one, Discretisation::Seed);
+            if k % 3 == 2 {
+                phi[(12, 0)] = 1e-3;
+                phi[(1, 12)] = -2e-3;
+            }
+            let h = model.measurement_matrix(k as f64 * model.step);
+            let z = SVector::<f64, M>::new(0.004, -0.003);
+            KalmanFilter::<f64, N, M>::predict(&mut f, &phi, &q);
+            d.predict(&phi, &q);
+            assert_eq!(bits(&KalmanFilter::<f64, N, M>::covariance(&f)), bits(&d.p), "predict {k}");
+            KalmanFilter::<f64, N, M>::update(&mut f, &z, &h, &r).unwrap();
+            d.update(false, &z, &h, &r);
+            assert_eq!(bits(&KalmanFilter::<f64, N, M>::covariance(&f)), bits(&d.p), "update {k}");
+            assert_eq!(bits(&KalmanFilter::<f64, N, M>::state(&f)), bits(&d.x), "state {k}");
+        }
+    }
 }
 
 mod products {

@@ -8,11 +8,15 @@
 //!   and a positive semi-definite term, symmetric by construction and second-order insensitive
 //!   to errors in K.
 //!
-//! The products skip the exact zeros of Φ, H and I − K H (crate::math::structured) and equal
-//! the dense expressions above bit for bit; the dense forms stay in the tests as the oracle.
+//! The products skip the exact zeros of Φ, H and I − K H and equal the dense expressions above
+//! bit for bit; the dense forms stay in the tests as the oracle. For N ≤ 32 (the seed's 13
+//! states) Φ P Φᵀ, Φ x and (I − K H) P run over row blocks of four with Φ's structure cached
+//! between steps (crate::math::blocked), compiled with AVX when the CPU has it (the same IEEE
+//! operations, so the same bits); otherwise, and for P Hᵀ and K H, crate::math::structured.
 
 use super::{normalised_innovation, FilterError, Innovation, KalmanFilter};
 use crate::math::real::Real;
+use crate::math::blocked::{congruence_planned, mul_blocks, mul_rows_t, Blocks, Plan, Rows, MAX_N};
 use crate::math::structured::{congruence, left_mul_sparse, mul_sparse, mul_sparse_t};
 use nalgebra::{SMatrix, SVector};
 
@@ -26,14 +30,48 @@ enum Form {
 struct Covariance<T: Real, const N: usize> {
     x: SVector<T, N>,
     p: SMatrix<T, N, N>,
+    /// Φ's zero structure, kept from the last predict (math::blocked).
+    phi_plan: Plan<T, N>,
+    /// I − K H's structure for the columns H observes (`ikh_key`: their bit mask, 0 = none yet):
+    /// column k of I − K H is e_k where H's column k is zero.
+    ikh_key: u64,
+    ikh_blocks: Blocks<N>,
+    ikh_rows: Rows<N>,
 }
 
 impl<T: Real, const N: usize> Covariance<T, N> {
+    fn new(x: SVector<T, N>, p: SMatrix<T, N, N>) -> Self {
+        Covariance { x, p, phi_plan: Plan::default(), ikh_key: 0, ikh_blocks: Blocks::empty(), ikh_rows: Rows::empty() }
+    }
+
     fn predict(&mut self, phi: &SMatrix<T, N, N>, q: &SMatrix<T, N, N>) {
+        if N <= MAX_N {
+            #[cfg(target_arch = "x86_64")]
+            if std::arch::is_x86_feature_detected!("avx") {
+                // SAFETY: the CPU has AVX.
+                return unsafe { self.predict_avx(phi, q) };
+            }
+            return self.predict_blocked(phi, q);
+        }
         self.x = phi * self.x;
         // Φ P Φᵀ skipping the zeros of Φ, bit for bit `phi * p * phi.transpose()`
         // (math::structured); Q is added whole (a diagonal Q costs 169 additions).
         self.p = congruence(phi, &self.p) + q;
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx")]
+    fn predict_avx(&mut self, phi: &SMatrix<T, N, N>, q: &SMatrix<T, N, N>) {
+        self.predict_blocked(phi, q)
+    }
+
+    /// x = Φ x, P = Φ P Φᵀ + Q over Φ's cached structure (math::blocked), bit for bit
+    /// `phi * x` and `phi * p * phi.transpose() + q`.
+    #[inline(always)]
+    fn predict_blocked(&mut self, phi: &SMatrix<T, N, N>, q: &SMatrix<T, N, N>) {
+        self.phi_plan.prepare(phi);
+        self.x = mul_blocks(phi, &self.phi_plan.blocks, &self.x);
+        self.p = congruence_planned(phi, &self.phi_plan, &self.p) + q;
     }
 
     fn update<const M: usize>(
@@ -43,6 +81,14 @@ impl<T: Real, const N: usize> Covariance<T, N> {
         h: &SMatrix<T, M, N>,
         r: &SMatrix<T, M, M>,
     ) -> Result<Innovation<T, N, M>, FilterError> {
+        if N <= MAX_N {
+            #[cfg(target_arch = "x86_64")]
+            if std::arch::is_x86_feature_detected!("avx") {
+                // SAFETY: the CPU has AVX.
+                return unsafe { self.update_avx(form, z, h, r) };
+            }
+            return self.update_blocked(form, z, h, r);
+        }
         let nu = z - h * self.x;
         let pht = mul_sparse_t(&self.p, h);
         let s = h * pht + r;
@@ -55,6 +101,73 @@ impl<T: Real, const N: usize> Covariance<T, N> {
         self.p = match form {
             Form::Conventional => left_mul_sparse(&ikh, &self.p),
             Form::Joseph => congruence(&ikh, &self.p) + k * r * k.transpose(),
+        };
+        Ok(Innovation { nu, s, nis, gain: k })
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx")]
+    fn update_avx<const M: usize>(
+        &mut self,
+        form: Form,
+        z: &SVector<T, M>,
+        h: &SMatrix<T, M, N>,
+        r: &SMatrix<T, M, M>,
+    ) -> Result<Innovation<T, N, M>, FilterError> {
+        self.update_blocked(form, z, h, r)
+    }
+
+    /// The update over I − K H's structure (math::blocked), bit for bit the dense formulas.
+    #[inline(always)]
+    fn update_blocked<const M: usize>(
+        &mut self,
+        form: Form,
+        z: &SVector<T, M>,
+        h: &SMatrix<T, M, N>,
+        r: &SMatrix<T, M, M>,
+    ) -> Result<Innovation<T, N, M>, FilterError> {
+        let nu = z - h * self.x;
+        let pht = mul_sparse_t(&self.p, h);
+        let s = h * pht + r;
+        let (s_inv, nis) = normalised_innovation(&nu, &s)?;
+        let k = pht * s_inv;
+        self.x += k * nu;
+        // Column k of I − K H is e_k unless H's column k has a non-zero (NaN counts), so
+        // {k : H[:, k] ≠ 0} ∪ {the row itself} is a superset of its non-zeros by rows and by
+        // row blocks; cached by that column mask. The observed columns are formed as
+        // `identity() - mul_sparse(&k, h)` forms them: e_k − Σ_{m: H_mk ≠ 0} K[:, m] H_mk,
+        // summed in increasing m from zero.
+        let mut key = 1u64 << 63;
+        let mut ikh = SMatrix::<T, N, N>::identity();
+        for c in 0..N {
+            let mut acc = [T::zero(); N];
+            let mut seen = false;
+            for m in 0..M {
+                let hm = h[(m, c)];
+                if hm != T::zero() {
+                    seen = true;
+                    for i in 0..N {
+                        acc[i] += k[(i, m)] * hm;
+                    }
+                }
+            }
+            if seen {
+                key |= 1 << c;
+                let col = &mut ikh.as_mut_slice()[c * N..c * N + N];
+                for i in 0..N {
+                    col[i] -= acc[i];
+                }
+            }
+        }
+        if key != self.ikh_key {
+            let observed = |k: usize| key >> k & 1 == 1;
+            self.ikh_blocks = Blocks::from_fn(|i, k| observed(k) || i == k);
+            self.ikh_rows = Rows::from_fn(|j, k| observed(k) || j == k);
+            self.ikh_key = key;
+        }
+        self.p = match form {
+            Form::Conventional => mul_blocks(&ikh, &self.ikh_blocks, &self.p),
+            Form::Joseph => mul_rows_t(&mul_blocks(&ikh, &self.ikh_blocks, &self.p), &self.ikh_rows, &ikh) + k * r * k.transpose(),
         };
         Ok(Innovation { nu, s, nis, gain: k })
     }
@@ -71,7 +184,7 @@ macro_rules! covariance_filter {
         impl<T: Real, const N: usize> $name<T, N> {
             /// A filter at x₀, P₀.
             pub fn new(x0: SVector<T, N>, p0: SMatrix<T, N, N>) -> Self {
-                $name { inner: Covariance { x: x0, p: p0 } }
+                $name { inner: Covariance::new(x0, p0) }
             }
         }
 

@@ -4,6 +4,7 @@
 pub mod discretize;
 pub mod normal_lanes;
 pub mod real;
+pub mod blocked;
 pub mod structured;
 pub mod units;
 pub mod words;
