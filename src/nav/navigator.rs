@@ -1796,6 +1796,9 @@ struct Aligning {
     early: Vec<Pending>,
     /// The in-motion alignment's accumulator ([`Start::InMotion`]); None: at rest.
     oba: Option<Box<crate::ins::oba::InMotionAligner>>,
+    /// The position the in-motion start hands over at instead of the dead-reckoned one
+    /// ([`Navigator::set_in_motion_position`]): latitude, longitude (rad), height (m).
+    hand_over: Option<(f64, f64, f64)>,
 }
 
 enum Inner {
@@ -1929,6 +1932,7 @@ impl Navigator {
             counts: AidCounts::default(),
             early: Vec::new(),
             oba: None,
+            hand_over: None,
         })))
     }
 
@@ -2129,7 +2133,8 @@ impl Navigator {
         let mut cfg = self.cfg.clone();
         cfg.initial.heading = sol.sigma_heading;
         cfg.initial.tilt = sol.sigma_tilt;
-        let nav = NavState { lat: sol.lat, lon: sol.lon, h: sol.h, vel: sol.vel, c_bn: sol.c_bn };
+        let (lat, lon, h) = a.hand_over.unwrap_or((sol.lat, sol.lon, sol.h));
+        let nav = NavState { lat, lon, h, vel: sol.vel, c_bn: sol.c_bn };
         let mut inner = Self::core(&cfg, a.t_last, &nav, o.last_rate(), a.counts)?;
         with_core!(&mut inner, c => {
             for p in &a.early {
@@ -2139,6 +2144,27 @@ impl Navigator {
         }, _a => {});
         self.in_motion = Some(sol);
         Ok(inner)
+    }
+
+    /// During an in-motion alignment ([`Start::InMotion`]): start the navigation at the
+    /// window's end from this position (latitude, longitude in rad, height in m) instead of
+    /// the one the alignment dead-reckons over the window; attitude, velocity and their σ stay
+    /// the alignment's. For a simulation, which knows the truth at the window's end
+    /// (`auvnav simulate` starts from it plus the drawn `[initial] position` error). An error
+    /// for another start, once the navigation has started, or for a position that is not
+    /// finite or beyond a pole.
+    pub fn set_in_motion_position(&mut self, lat: f64, lon: f64, h: f64) -> Result<(), NavError> {
+        let Inner::Aligning(a) = &mut self.inner else {
+            return Err(NavError::Alignment("set_in_motion_position: the navigation has already started".into()));
+        };
+        if a.oba.is_none() {
+            return Err(NavError::Alignment("set_in_motion_position: only for an in-motion start (Start::InMotion)".into()));
+        }
+        if !(lat.abs() <= std::f64::consts::FRAC_PI_2 && lon.is_finite() && h.is_finite()) {
+            return Err(NavError::NonFinite { what: "in-motion hand-over position", t: a.t_last, field: "lat/lon/h" });
+        }
+        a.hand_over = Some((lat, lon, h));
+        Ok(())
     }
 
     /// What the in-motion alignment found ([`Start::InMotion`]), once the navigation has

@@ -177,6 +177,7 @@ pub const RANGES: &[Range] = &[
     r!("initial.velocity", Velocity, 0.0, 50.0, "m/s"),
     r!("initial.attitude", Angle, 0.0, 90.0 * DEG, "deg"),
     r!("initial.heading", Angle, 0.0, 180.0 * DEG, "deg"),
+    r!("initial.alignment", Time, 0.0, open, DAY, "s"),
     // [filter]
     n!("filter.gate", Number, 0.0, 1e6),
     n!("filter.gate_probability", Number, 0.0, open, 1.0),

@@ -300,6 +300,21 @@ impl SimulateRun {
             "DVL pings {} = {} updates + {} rejected + {} without bottom lock + {} dropouts (all runs)",
             c.pings, c.updates, c.rejected, c.no_bottom_lock, c.dropouts
         );
+        if let Some(m) = sc_in_motion(mc) {
+            let _ = writeln!(
+                text,
+                "in-motion start: {} of the pings (those of the first {} s) used by the alignment, {} unused (all runs); run 0 heading {:.3}° ± {:.3}° (true {:.3}°); over runs RMS heading error {:.3}°, its σ {:.3}° (RMS), mean (error/σ)² {:.2} (1 if consistent)",
+                c.alignment,
+                m.0,
+                c.unused,
+                m.1,
+                m.2,
+                m.3,
+                m.4,
+                m.5,
+                m.6
+            );
+        }
         if c.water_updates > 0 {
             let _ = writeln!(text, "of the updates, {} water-track pings (all runs; summary.json `current`: the estimated current against the simulated one)", c.water_updates);
         }
@@ -363,6 +378,15 @@ impl SimulateRun {
     }
 }
 
+/// The in-motion start's figures for the text (window, run 0's heading, σ and true heading,
+/// the RMS error, RMS σ and mean normalised error² over runs; degrees), if the run had one.
+fn sc_in_motion(mc: &McResult) -> Option<(f64, f64, f64, f64, f64, f64, f64)> {
+    let (o, a) = (mc.run0.in_motion?, mc.alignment?);
+    let deg = 180.0 / std::f64::consts::PI;
+    let s = &o.solution;
+    Some((s.window, s.heading * deg, s.sigma_heading * deg, o.true_heading.rem_euclid(2.0 * std::f64::consts::PI) * deg, a.rms_error() * deg, a.rms_sigma() * deg, a.mean_z2()))
+}
+
 /// summary.json.
 pub(crate) fn summarise(sc: &Scenario, mc: &McResult, distance: f64, kind: FilterKind, seed: u64) -> serde_json::Value {
     let last = mc.stats.last().copied().unwrap_or_default();
@@ -424,6 +448,45 @@ pub(crate) fn summarise(sc: &Scenario, mc: &McResult, distance: f64, kind: Filte
         "depth_sensor": sc.depth,
         "initial_sigma": sc.initial,
     });
+    // An in-motion start (only for scenarios with one, so the other summaries are unchanged):
+    // run 0's alignment as `process` reports it, against the truth, and the heading errors over
+    // the runs against the alignments' own σ.
+    if let (Some(m), Some(obj)) = (&sc.in_motion, v.as_object_mut()) {
+        let deg = 180.0 / std::f64::consts::PI;
+        let run0 = mc.run0.in_motion.map(|o| {
+            let a = &o.solution;
+            json!({
+                "heading_deg": num(a.heading * deg), "sigma_heading_deg": num(a.sigma_heading * deg),
+                "sigma_tilt_deg": num(a.sigma_tilt * deg), "window_s": a.window, "dvl_pings": a.pings,
+                "residual_rms_mps": num(a.residual_rms),
+                "true_heading_deg": num(o.true_heading.rem_euclid(2.0 * std::f64::consts::PI) * deg),
+                "heading_error_deg": num(o.heading_error * deg),
+            })
+        });
+        let over = mc.alignment.map(|a| {
+            json!({
+                "runs": a.n,
+                "rms_heading_error_deg": num(a.rms_error() * deg),
+                "rms_sigma_heading_deg": num(a.rms_sigma() * deg),
+                "mean_normalised_error2": num(a.mean_z2()),
+                "mean_normalised_error2_is": "mean over runs of (heading error / the alignment's σ)²: 1 for a consistent σ, within 1 ± 2√(2/runs) (χ²(runs)/runs)",
+                "within_2sigma": a.within_2sigma,
+            })
+        });
+        obj.insert("in_motion_alignment".into(), json!({
+            "window_s": m.window,
+            "predicted_sigma_heading_deg": num(m.predicted_sigma * deg),
+            "run0": run0,
+            "over_runs": over,
+            "dvl_alignment": c.alignment,
+            "outputs_start_s": ((m.epochs / sc.output_every + 1) * sc.output_every) as f64 * sc.dvl.interval,
+            "note": "the IMU samples and bottom-track pings of the window go to the navigator's in-motion alignment (crate::ins::oba); the filter starts at the window's end from its attitude and σ, the last ping's velocity, and the true position plus the drawn initial position error; the statistics and nav.csv start at the first DVL epoch after the window; initial_sigma's tilt and heading are the alignment's (per run)",
+        }));
+        if let Some(i) = obj.get_mut("initial_sigma").and_then(|x| x.as_object_mut()) {
+            i.insert("tilt".into(), serde_json::Value::Null);
+            i.insert("heading".into(), serde_json::Value::Null);
+        }
+    }
     // The output interval, only when it decimates (so the other summaries are unchanged): the
     // per-epoch statistics and the time averages above are over the output epochs.
     if let (true, Some(obj)) = (sc.output_every > 1, v.as_object_mut()) {

@@ -439,8 +439,9 @@ pub struct NavRow {
 }
 
 /// Counts of one run or summed over runs. Every ping is counted once:
-/// pings = updates + rejected + no_bottom_lock + dropouts + unused (failed updates are counted
-/// among the rejected).
+/// pings = updates + rejected + no_bottom_lock + dropouts + unused + alignment (failed updates
+/// are counted among the rejected; inside an in-motion alignment's window a ping is used by the
+/// alignment, or has no bottom lock, is a dropout, or is unused, as the navigator counts it).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
 pub struct Counts {
     /// DVL pings, all outcomes.
@@ -473,6 +474,14 @@ pub struct Counts {
     pub beam_dropped: u64,
     /// Water-track pings that updated the filter (counted among the updates too).
     pub water_updates: u64,
+    /// Pings the in-motion alignment used ([`Scenario::in_motion`]; not written when 0, so
+    /// the other summaries are unchanged).
+    #[serde(skip_serializing_if = "is_zero")]
+    pub alignment: u64,
+}
+
+fn is_zero(v: &u64) -> bool {
+    *v == 0
 }
 
 impl Counts {
@@ -491,6 +500,7 @@ impl Counts {
         self.beam_updates += o.beam_updates;
         self.water_updates += o.water_updates;
         self.beam_dropped += o.beam_dropped;
+        self.alignment += o.alignment;
     }
 }
 
@@ -626,6 +636,70 @@ pub struct RunResult {
     /// With the state block `current` (water track): the current estimate against the
     /// simulated current at every output epoch; else empty.
     pub current: Vec<CurrentOut>,
+    /// With an in-motion start ([`Scenario::in_motion`]): what the alignment found, against
+    /// the truth at the window's end.
+    pub in_motion: Option<InMotionOut>,
+}
+
+/// An in-motion alignment of one run against the truth ([`RunResult::in_motion`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct InMotionOut {
+    /// The alignment's solution (what `process` reports).
+    pub solution: crate::ins::oba::InMotionSolution,
+    /// The true heading at the solution's time, rad.
+    pub true_heading: f64,
+    /// The heading error (solution − truth), wrapped to (−π, π], rad.
+    pub heading_error: f64,
+}
+
+/// The in-motion alignments' heading errors over the runs of a Monte Carlo
+/// ([`McResult::alignment`]): sums, merged in chunk order.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct AlignmentStats {
+    /// Runs.
+    pub n: u64,
+    /// Σ heading error², rad².
+    pub sum_err2: f64,
+    /// Σ (heading error / the alignment's σ)².
+    pub sum_z2: f64,
+    /// Σ the alignment's σ², rad².
+    pub sum_sigma2: f64,
+    /// Runs whose heading error was within 2σ.
+    pub within_2sigma: u64,
+}
+
+impl AlignmentStats {
+    fn add(&mut self, o: &InMotionOut) {
+        let (e, s) = (o.heading_error, o.solution.sigma_heading);
+        self.n += 1;
+        self.sum_err2 += e * e;
+        self.sum_z2 += (e / s).powi(2);
+        self.sum_sigma2 += s * s;
+        self.within_2sigma += u64::from(e.abs() <= 2.0 * s);
+    }
+
+    fn merge(&mut self, o: &AlignmentStats) {
+        self.n += o.n;
+        self.sum_err2 += o.sum_err2;
+        self.sum_z2 += o.sum_z2;
+        self.sum_sigma2 += o.sum_sigma2;
+        self.within_2sigma += o.within_2sigma;
+    }
+
+    /// RMS heading error, rad.
+    pub fn rms_error(&self) -> f64 {
+        (self.sum_err2 / self.n as f64).sqrt()
+    }
+
+    /// RMS of the alignments' own σ, rad.
+    pub fn rms_sigma(&self) -> f64 {
+        (self.sum_sigma2 / self.n as f64).sqrt()
+    }
+
+    /// Mean of (error/σ)²: χ²(n)/n for a consistent σ (mean 1, σ √(2/n)).
+    pub fn mean_z2(&self) -> f64 {
+        self.sum_z2 / self.n as f64
+    }
 }
 
 /// One window of a run's DVL-update NIS sequence ([`RunOptions::nis_window`]).
@@ -802,7 +876,16 @@ pub fn run_once(sc: &Scenario, truth: &dyn TruthSource, kind: FilterKind, seed: 
     let mut cfg = nav_config(sc, kind, opt.free_inertial);
     // P₀'s position σ (m) converted to radians at the true start, as the seed's model does.
     cfg.p0_latitude = Some(r0.nav.lat);
-    let mut nav = Navigator::new(&cfg, Start::Given { t: 0.0, nav: nav0 })?;
+    // An in-motion start (Scenario::in_motion): the navigator's own in-motion alignment over
+    // the first window (what `process` runs); the filter starts at its end, from the truth
+    // there plus the drawn position error (the drawn velocity and attitude errors are not used:
+    // the alignment's own errors are the run's).
+    let first = sc.first_epoch();
+    let mut nav = match sc.in_motion {
+        None => Navigator::new(&cfg, Start::Given { t: 0.0, nav: nav0 })?,
+        Some(m) => Navigator::new(&cfg, Start::InMotion { lat: r0.nav.lat, lon: r0.nav.lon, depth: -r0.nav.h, window: m.window })?,
+    };
+    let mut true_heading_at_start = f64::NAN;
     let mut aids = AidSources::new(sc, earth, seed, run, r0.nav.lat, r0.nav.lon);
     let dvl_min_depth = sc.gps.as_ref().map(|g| g.dvl_min_depth);
     if let Some(s) = opt.smooth {
@@ -868,6 +951,7 @@ pub fn run_once(sc: &Scenario, truth: &dyn TruthSource, kind: FilterKind, seed: 
         if outlier {
             counts.outliers_injected += 1;
         }
+        let before = nav.counts();
         match ping {
             Ping::NoBottomLock => nav.dvl(&DvlEvent { t, velocity: None, covariance: None })?,
             Ping::Dropout => nav.tick(t)?,
@@ -887,6 +971,33 @@ pub fn run_once(sc: &Scenario, truth: &dyn TruthSource, kind: FilterKind, seed: 
                     nav.dvl(&DvlEvent { t, velocity: None, covariance: None })?
                 }
             }
+        }
+        if k <= first {
+            // Inside the in-motion alignment's window: counted as the navigator counted it.
+            let after = nav.counts();
+            if after.dvl_alignment > before.dvl_alignment {
+                counts.alignment += 1;
+            } else if after.dvl_no_lock > before.dvl_no_lock {
+                counts.no_bottom_lock += 1;
+            } else if after.ticks > before.ticks {
+                counts.dropouts += 1;
+            } else {
+                counts.unused += 1;
+            }
+            for r in nav.take_records() {
+                if let Some(k) = &opt.record_sink {
+                    (k.0)(&r);
+                }
+            }
+            if k == first {
+                // The window's end: the filter starts here from the truth plus the drawn
+                // position error.
+                let lat = rec.nav.lat + dn / (earth.meridian_radius(rec.nav.lat) + rec.nav.h);
+                let lon = rec.nav.lon + de / ((earth.transverse_radius(rec.nav.lat) + rec.nav.h) * rec.nav.lat.cos());
+                nav.set_in_motion_position(lat, lon, rec.nav.h)?;
+                true_heading_at_start = rec.heading;
+            }
+            continue;
         }
         let mut nis = f64::NAN;
         let mut beam_nis = f64::NAN;
@@ -1073,7 +1184,13 @@ pub fn run_once(sc: &Scenario, truth: &dyn TruthSource, kind: FilterKind, seed: 
             })
             .collect()
     });
+    let in_motion = nav.in_motion_alignment().map(|sol| {
+        let e = sol.heading - true_heading_at_start;
+        let heading_error = e - (2.0 * std::f64::consts::PI) * (e / (2.0 * std::f64::consts::PI)).round();
+        InMotionOut { solution: *sol, true_heading: true_heading_at_start, heading_error }
+    });
     Ok(RunResult {
+        in_motion,
         calibration_truth,
         current: current_out,
         truth_distance: cursor.record().distance,
@@ -1273,6 +1390,9 @@ pub struct McResult {
     /// Each estimated calibration's statistics over runs, at the end of the runs (a named
     /// `filter.states` layout; else empty), in the order of [`RunResult::calibration`].
     pub calibration: Vec<CalibrationStats>,
+    /// With an in-motion start ([`Scenario::in_motion`]): the alignments' heading errors over
+    /// the runs.
+    pub alignment: Option<AlignmentStats>,
 }
 
 /// One estimated calibration over the runs of a Monte Carlo, at the end of each run: sums,
@@ -1744,6 +1864,9 @@ struct Part {
     aids: Vec<RunAids>,
     sm_stats: Vec<EpochStats>,
     calibration: Vec<CalibrationStats>,
+    /// With an in-motion start: the alignments' sums (encoded only then, so that the other
+    /// scenarios' shards are unchanged).
+    alignment: Option<AlignmentStats>,
 }
 
 impl Part {
@@ -1781,10 +1904,16 @@ impl Part {
             w.u64(c.within[0]);
             w.u64(c.within[1]);
         }
+        if let Some(a) = &self.alignment {
+            w.u64(a.n);
+            w.f64s(&[a.sum_err2, a.sum_z2, a.sum_sigma2]);
+            w.u64(a.within_2sigma);
+            w.u64(self.counts.alignment);
+        }
         w.words
     }
 
-    fn decode(words: &[u64], epochs: usize) -> std::result::Result<Part, WordError> {
+    fn decode(words: &[u64], epochs: usize, in_motion: bool) -> std::result::Result<Part, WordError> {
         let mut r = WordReader::new(words);
         let mut both = [Vec::new(), Vec::new()];
         for stats in &mut both {
@@ -1813,7 +1942,7 @@ impl Part {
             }
         }
         let c: [u64; 14] = r.counts("counts")?;
-        let counts = Counts {
+        let mut counts = Counts {
             pings: c[0],
             updates: c[1],
             rejected: c[2],
@@ -1828,6 +1957,7 @@ impl Part {
             beam_updates: c[11],
             water_updates: c[12],
             beam_dropped: c[13],
+            alignment: 0,
         };
         let monitor = NisTally::decode(&mut r, epochs)?;
         let aids = decode_aids(&mut r, words.len(), epochs)?;
@@ -1840,9 +1970,18 @@ impl Part {
             let within = [r.u64("calibration within")?, r.u64("calibration within")?];
             calibration.push(CalibrationStats { name: "", unit: "", n, sum_est: e[0], sum_est2: e[1], n_truth, sum_truth: t[0], sum_err2: t[1], sum_var: t[2], sum_z2: t[3], within });
         }
+        let alignment = if in_motion {
+            let n = r.u64("alignment n")?;
+            let v = r.f64s(3, "alignment sums")?;
+            let within_2sigma = r.u64("alignment within")?;
+            counts.alignment = r.u64("alignment pings")?;
+            Some(AlignmentStats { n, sum_err2: v[0], sum_z2: v[1], sum_sigma2: v[2], within_2sigma })
+        } else {
+            None
+        };
         r.finish()?;
         let [stats, sm_stats] = both;
-        Ok(Part { stats, counts, first: None, monitor, aids, sm_stats, calibration })
+        Ok(Part { stats, counts, first: None, monitor, aids, sm_stats, calibration, alignment })
     }
 }
 
@@ -1895,6 +2034,7 @@ pub fn monte_carlo_streamed(
         let mut aids = Vec::new();
         let mut sm_stats = vec![EpochStats::default(); if smooth.is_some() { sc.output_epochs() } else { 0 }];
         let mut calibration: Vec<CalibrationStats> = Vec::new();
+        let mut alignment = sc.in_motion.map(|_| AlignmentStats::default());
         for r in c * CHUNK..((c + 1) * CHUNK).min(runs) {
             let (row_sink, record_sink) = if r == 0 { (rows.clone(), records.clone()) } else { (None, None) };
             let opt = RunOptions { keep_rows: r == 0, row_sink, record_sink, smooth, nis_window, ..Default::default() };
@@ -1906,6 +2046,9 @@ pub fn monte_carlo_streamed(
                 s.add(e);
             }
             counts.add(&res.counts);
+            if let (Some(a), Some(o)) = (&mut alignment, &res.in_motion) {
+                a.add(o);
+            }
             monitor.add_run(&res, test);
             if let Some(cal) = &res.calibration {
                 calibration.resize(cal.len(), CalibrationStats::default());
@@ -1921,7 +2064,7 @@ pub fn monte_carlo_streamed(
             }
             progress(1);
         }
-        Ok(Part { stats, counts, first, monitor, aids, sm_stats, calibration })
+        Ok(Part { stats, counts, first, monitor, aids, sm_stats, calibration, alignment })
     };
     let mut stats = vec![EpochStats::default(); sc.output_epochs()];
     let mut counts = Counts::default();
@@ -1930,8 +2073,9 @@ pub fn monte_carlo_streamed(
     let mut all_aids = Vec::new();
     let mut smoothed = smooth.map(|_| vec![EpochStats::default(); sc.output_epochs()]);
     let mut calibration: Vec<CalibrationStats> = Vec::new();
+    let mut alignment = sc.in_motion.map(|_| AlignmentStats::default());
     let decode = |c: usize, words: &[u64]| {
-        let p = Part::decode(words, sc.epochs).map_err(|e| crate::error::Error::invalid("shard", format!("chunk {c} of the Monte Carlo: {e}")))?;
+        let p = Part::decode(words, sc.epochs, sc.in_motion.is_some()).map_err(|e| crate::error::Error::invalid("shard", format!("chunk {c} of the Monte Carlo: {e}")))?;
         let want = ((c + 1) * CHUNK).min(runs) - c * CHUNK;
         let want_aids = if with_aids { want } else { 0 };
         if p.monitor.runs != want as u64 || p.monitor.updates.len() != sc.epochs || p.aids.len() != want_aids || p.stats.len() != sc.output_epochs() {
@@ -1967,6 +2111,9 @@ pub fn monte_carlo_streamed(
             a.merge(b);
         }
         counts.add(&p.counts);
+        if let (Some(a), Some(b)) = (&mut alignment, &p.alignment) {
+            a.merge(b);
+        }
         if p.first.is_some() {
             run0 = p.first;
         }
@@ -1988,5 +2135,5 @@ pub fn monte_carlo_streamed(
     for (c, e) in calibration.iter_mut().zip(names) {
         (c.name, c.unit) = (e.name, e.unit);
     }
-    Ok(Some(McResult { times, stats, run0, counts, runs, monitor, aids, smoothed, calibration }))
+    Ok(Some(McResult { times, stats, run0, counts, runs, monitor, aids, smoothed, calibration, alignment }))
 }

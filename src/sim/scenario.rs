@@ -54,7 +54,7 @@ pub struct ScenarioFile {
     /// `[depth_sensor]` (default [`DepthModel::DEFAULT`]).
     pub depth_sensor: Option<DepthSpec>,
     /// `[initial]`.
-    pub initial: InitialSpec,
+    pub initial: ScenarioInitialSpec,
     #[serde(default)]
     /// `[filter]` (default: the defaults of every key).
     pub filter: FilterSpec,
@@ -76,6 +76,79 @@ pub struct ScenarioFile {
     /// `[current]`: the ocean current the water track measures against (needs
     /// `[dvl.water_track]`; default none).
     pub current: Option<CurrentSpec>,
+}
+
+/// The `[initial]` table of a scenario: the filter's initial 1σ errors (also the truth's
+/// spread), as a process configuration's [`InitialSpec`], and the in-motion start
+/// (`alignment_mode = "in-motion"`, `alignment = "120 s"`: [`InMotionStart`]), which a process
+/// configuration writes in `[start]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScenarioInitialSpec {
+    /// 1σ horizontal position error per axis.
+    pub position: Qty<crate::math::units::Length>,
+    /// 1σ horizontal velocity error per axis.
+    pub velocity: Qty<crate::math::units::Velocity>,
+    /// 1σ tilt (and heading, unless `heading` is given) error; required unless the start is
+    /// in motion (then refused: the alignment gives the attitude and its σ).
+    pub attitude: Option<Qty<crate::math::units::Angle>>,
+    /// 1σ heading error (default: `attitude`); refused with an in-motion start.
+    pub heading: Option<Qty<crate::math::units::Angle>>,
+    /// The in-motion alignment's window (with `alignment_mode = "in-motion"`).
+    pub alignment: Option<Qty<crate::math::units::Time>>,
+    /// `"in-motion"`: the filter starts at the end of the window from the in-motion DVL-aided
+    /// alignment (crate::ins::oba) of the run's own IMU and DVL samples over it.
+    pub alignment_mode: Option<String>,
+}
+
+/// An in-motion start of a scenario (`[initial] alignment_mode = "in-motion"`): the IMU
+/// samples and DVL pings of the first `window` seconds go to the in-motion alignment of the
+/// navigator (crate::nav::Start::InMotion, what `process` runs); the filter starts at the
+/// window's end with the alignment's attitude and σ, the last ping's velocity, and the true
+/// position plus the drawn `[initial] position` error (crate::sim::closed_loop).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct InMotionStart {
+    /// The window, s: a whole number of DVL intervals.
+    pub window: f64,
+    /// DVL epochs in the window: the outputs start at the first DVL epoch after it.
+    pub epochs: usize,
+    /// The heading σ the alignment predicts with a bottom-track ping at every DVL epoch of
+    /// the window (crate::ins::oba::heading_sigma), rad.
+    pub predicted_sigma: f64,
+}
+
+/// Fewest DVL intervals an in-motion alignment window may hold.
+pub const MIN_ALIGNMENT_PINGS: usize = 5;
+
+impl ScenarioInitialSpec {
+    /// The σ in SI, and whether the start is in motion (with its window, s); naming the
+    /// offending key. With an in-motion start the tilt and heading σ are 0 here: the filter
+    /// takes them from the alignment.
+    pub fn resolve(&self) -> Result<(Initial, Option<f64>)> {
+        let window = match (self.alignment_mode.as_deref(), self.alignment) {
+            (Some("in-motion"), Some(w)) => Some(w.si),
+            (Some("in-motion"), None) => invalid!("initial.alignment", "`initial.alignment_mode = \"in-motion\"` needs `initial.alignment`, the window (e.g. \"120 s\")"),
+            (Some("at-rest"), _) => invalid!("initial.alignment_mode", "`initial.alignment_mode = \"at-rest\"` is not simulated: a scenario's vehicle is under way; use \"in-motion\", or give `initial.attitude` (a start from the truth plus drawn errors)"),
+            (Some(m), _) => invalid!("initial.alignment_mode", "`initial.alignment_mode` must be \"in-motion\", got {m:?}"),
+            (None, Some(_)) => invalid!("initial.alignment", "`initial.alignment` (the window) needs `initial.alignment_mode = \"in-motion\"`"),
+            (None, None) => None,
+        };
+        let (tilt, heading) = match (window, self.attitude, self.heading) {
+            (Some(_), Some(_), _) => invalid!("initial.attitude", "`initial.attitude` is given with `initial.alignment_mode = \"in-motion\"`: the alignment finds the attitude and its σ; remove `initial.attitude`"),
+            (Some(_), None, Some(_)) => invalid!("initial.heading", "`initial.heading` is given with `initial.alignment_mode = \"in-motion\"`: the alignment finds the heading from nothing, and its σ; remove `initial.heading`"),
+            (Some(_), None, None) => (0.0, 0.0),
+            (None, None, _) => invalid!("initial.attitude", "`initial.attitude` (the initial tilt σ) is required, unless the start is in motion (`initial.alignment_mode = \"in-motion\"`)"),
+            (None, Some(a), h) => (a.si, h.map(|q| q.si).unwrap_or(a.si)),
+        };
+        let initial = Initial { position: self.position.si, velocity: self.velocity.si, tilt, heading };
+        initial.validate()?;
+        if let Some(w) = window {
+            if !(w > 0.0 && w.is_finite()) {
+                invalid!("initial.alignment", "`initial.alignment` must be a positive time, got {w} s");
+            }
+        }
+        Ok((initial, window))
+    }
 }
 
 /// The `[current]` table: the simulated current field (crate::sim::sensors::CurrentField),
@@ -200,6 +273,9 @@ pub struct Scenario {
     /// The simulated DVL's clock offset δt (`dvl.clock_offset`), s: a ping stamped t reports
     /// the velocity of t − δt (crate::aiding::dvl, "Clock offset"); 0 by default.
     pub dvl_clock_offset: f64,
+    /// An in-motion start (`[initial] alignment_mode = "in-motion"`); None: the filter starts
+    /// at t = 0 from the truth plus errors drawn from `initial`.
+    pub in_motion: Option<InMotionStart>,
 }
 
 /// DVL epochs in `interval` (and in `start`), which must be whole numbers: the simulation
@@ -260,6 +336,36 @@ fn check_ranges(rate: f64, dvl: &crate::aiding::dvl::DvlModel, profile: &crate::
     Ok(())
 }
 
+/// The in-motion start of a window of `window` s, checked against the mission (`epochs` DVL
+/// epochs, outputs every `output_every`) and the declared sensors: a whole number of DVL
+/// intervals, at least [`MIN_ALIGNMENT_PINGS`] of them, shorter than the mission with an output
+/// epoch after it, and a predicted heading σ (a bottom-track ping at every DVL epoch) within
+/// crate::ins::oba::MAX_IN_MOTION_HEADING_SIGMA, the navigator's limit.
+fn in_motion_start(window: f64, epochs: usize, output_every: usize, imu: &ImuModel, dvl: &DvlModel, traj: &TrajectorySpec, earth: &dyn crate::earth::EarthModel) -> Result<InMotionStart> {
+    let k = "initial.alignment";
+    let n = epochs_in(k, window, dvl.interval)?;
+    if n < MIN_ALIGNMENT_PINGS {
+        invalid!(k, "`{k}` ({window} s) holds {n} DVL intervals ({} s each): an in-motion alignment needs at least {MIN_ALIGNMENT_PINGS} pings", dvl.interval);
+    }
+    let after = epochs / output_every - n / output_every;
+    if n >= epochs || after == 0 {
+        invalid!(k, "`{k}` ({window} s) is not shorter than the mission ({:.0} s): the filter would start after its last output epoch", epochs as f64 * dvl.interval);
+    }
+    let times: Vec<f64> = (1..=n).map(|i| i as f64 * dvl.interval).collect();
+    let (lat, h) = (traj.latitude.si, -traj.depth.si);
+    let errors = crate::ins::oba::AlignmentErrors { imu: *imu, dvl_noise: dvl.noise_sigma };
+    let sigma = crate::ins::oba::heading_sigma(&times, window, lat, earth.gravity(lat, h), earth.rate(), &errors);
+    if !(sigma <= crate::ins::oba::MAX_IN_MOTION_HEADING_SIGMA) {
+        invalid!(
+            k,
+            "with the declared gyro (`[imu]`) an in-motion alignment over `{k}` = {window} s would find the heading only to {:.1}° (1σ), beyond the {:.0}° the navigator starts from (the heading comes from the Earth rate: crate::ins::oba); use a better gyro or a longer window, or start from `initial.attitude` without `initial.alignment_mode`",
+            sigma.to_degrees(),
+            crate::ins::oba::MAX_IN_MOTION_HEADING_SIGMA.to_degrees()
+        );
+    }
+    Ok(InMotionStart { window, epochs: n, predicted_sigma: sigma })
+}
+
 impl ScenarioFile {
     /// Validate the file and resolve its timing; `name` names the scenario.
     pub fn resolve(self, name: &str) -> Result<Scenario> {
@@ -294,8 +400,7 @@ impl ScenarioFile {
             Some(d) => d.model()?,
             None => DepthModel::DEFAULT,
         };
-        let initial = self.initial.si();
-        initial.validate()?;
+        let (initial, window) = self.initial.resolve()?;
         let filter = self.filter.resolve()?;
         // A named `filter.states` layout against the sensor models (crate::nav::layout).
         let mut check = crate::nav::NavConfig::new(self.earth, imu, dvl.clone(), depth, initial);
@@ -354,7 +459,12 @@ impl ScenarioFile {
         if !(dvl_clock_offset.abs() <= 5.0) {
             invalid!("dvl.clock_offset", "`dvl.clock_offset` must be a time between -5 s and 5 s, got {dvl_clock_offset} s");
         }
+        let in_motion = match window {
+            None => None,
+            Some(w) => Some(in_motion_start(w, epochs, output_every, &imu, &dvl, &self.trajectory, earth.as_ref())?),
+        };
         Ok(Scenario {
+            in_motion,
             dvl_clock_offset,
             output_every,
             name: name.to_string(),
@@ -426,9 +536,16 @@ impl Scenario {
         self.epochs as f64 * self.dvl.interval
     }
 
-    /// Output epochs: every [`Scenario::output_every`]-th DVL epoch.
+    /// Output epochs: every [`Scenario::output_every`]-th DVL epoch (after the in-motion
+    /// alignment's window, if any: [`Scenario::first_epoch`]).
     pub fn output_epochs(&self) -> usize {
-        self.epochs / self.output_every
+        self.epochs / self.output_every - self.first_epoch() / self.output_every
+    }
+
+    /// DVL epochs before the filter starts: the in-motion alignment's window (0 without it).
+    /// The outputs are of epochs k > this (1-based).
+    pub fn first_epoch(&self) -> usize {
+        self.in_motion.map_or(0, |m| m.epochs)
     }
 
     /// IMU samples of the simulated duration.
