@@ -1,7 +1,7 @@
 //! Physical ranges of every key (issue 9, item 4), through the binary.
 //!
 //! The test holds complete files — scenarios that use every table and key of a scenario
-//! (segments and each preset, `[dvl.beams]`, `[usbl]`, `[gps]`, `[beacons]`, `[mounting]`, both
+//! (segments and each preset, the in-motion start, `[dvl.beams]`, `[usbl]`, `[gps]`, `[beacons]`, `[mounting]`, both
 //! adaptive filters' tuning) and process configurations that use every key of `process logs`
 //! (both start modes, every `[aiding]` key) — each checked to run (exit 0 or 3: navigated, its
 //! verdict aside). It then walks every numeric leaf of each file, every element of every array
@@ -298,6 +298,10 @@ fn every_scenario_key_refuses_absurd_values_by_name() {
     let dir = tmp("scenario");
     let mut docs = vec![("segments", segments()), ("seed-gps", seed_gps())];
     docs.extend(presets().into_iter().map(|(n, d)| (n, d)));
+    // The in-motion start's keys (`[initial] alignment`, `alignment_mode`).
+    let in_motion = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios/in-motion.toml")).unwrap().replacen("rate = \"100 Hz\"", "rate = \"20 Hz\"", 1);
+    assert!(in_motion.contains("alignment_mode = \"in-motion\"") && in_motion.contains("rate = \"20 Hz\""));
+    docs.push(("in-motion", in_motion));
     let run = simulate(&dir);
     let mut total = 0;
     for (name, doc) in &docs {

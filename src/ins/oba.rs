@@ -47,8 +47,11 @@
 //! vertical and the body-frame IMU and DVL readings stay the same but for the Earth-rate
 //! terms. Manoeuvres add no heading information with IMU and DVL alone; what turns do is
 //! modulate the horizontal gyro biases (a body-fixed bias swings round in the navigation
-//! frame and partly averages out), which makes the error smaller than the σ below, never
-//! larger. A MEMS gyro whose bias is not small against Ω cos L (≈ 13 °/h at 30°) cannot find
+//! frame and partly averages out), which makes that part of the error smaller than the σ
+//! below. But a turn swings round the body-fixed accelerometer bias and the DVL's scale,
+//! offset and drift-angle errors too, which the σ leaves out (on a straight leg they look
+//! like the tilt and the offset the fit removes): a 90° turn inside a 120 s window made the
+//! error ≈ 1.45 σ in simulation (docs/calibration.md, "Turns inside the window"). A MEMS gyro whose bias is not small against Ω cos L (≈ 13 °/h at 30°) cannot find
 //! North this way: its σ says so, and the navigator refuses to start with it
 //! ([`MAX_IN_MOTION_HEADING_SIGMA`]); give a heading (a compass, `start.heading`) instead.
 //!
