@@ -56,7 +56,9 @@
 //! known to the linearisation's accuracy: the first accepted ping ties it (gain ≈ 1), and from
 //! the second on σ_V is at the DVL noise again. A ping's own noise in those columns is
 //! harmless for one ping (its correlation with z matters for the DVL scale averaged over
-//! hours). Rates for the time offset: crate::aiding::dvl, "Clock offset".
+//! hours). The switch is [`attitude_linearisation_velocity`] (tests/dvl_linearisation.rs: in
+//! isolation against the block's largest eigenvalue, and a water-track ping after an outage).
+//! Rates for the time offset: crate::aiding::dvl, "Clock offset".
 //!
 //! ## Ranges
 //! A beacon range is a scalar measurement (crate::aiding::range). The filters are built for
@@ -117,6 +119,22 @@ use std::collections::VecDeque;
 
 /// Times closer than this are the same instant, s.
 const TIME_TOL: f64 = 1e-9;
+
+/// The velocity a DVL ping's attitude columns (φ_E, φ_N, φ_U) are linearised at, in a named
+/// layout (module docs, "DVL linearisation points"): the INS velocity `ins_vel` (through the
+/// water for water track) while the INS velocity is tied to the DVL, the ping's own velocity
+/// resolved in the navigation frame `ping_vel` while it is not, i.e. when the larger σ of P's
+/// horizontal velocity block `p_vel` (E, N; m²/s²) before the update exceeds 0.1 m/s (the first
+/// ping after an outage).
+pub fn attitude_linearisation_velocity(p_vel: &Matrix2<f64>, ins_vel: &Vector3<f64>, ping_vel: &Vector3<f64>) -> Vector3<f64> {
+    let (a, b, d) = (p_vel[(0, 0)], p_vel[(0, 1)], p_vel[(1, 1)]);
+    let sigma_v = (0.5 * (a + d) + (0.25 * (a - d) * (a - d) + b * b).sqrt()).sqrt();
+    if sigma_v <= RETIE_VEL_SIGMA {
+        *ins_vel
+    } else {
+        *ping_vel
+    }
+}
 
 /// The largest horizontal velocity correction, m/s, fed back since the last propagation for
 /// which that propagation applies the FEJ or OC modification of Φ (a DVL update corrects mm/s;
@@ -776,6 +794,9 @@ struct Core<E: EarthModel + Copy, const N: usize> {
     blocks: BlockModel,
     /// ω_ib^b at the linearisation point (the scale-factor blocks' A).
     lin_w: Vector3<f64>,
+    /// The velocity the last DVL ping's attitude columns were taken at (named layouts;
+    /// [`Navigator::attitude_linearisation`]).
+    att_lin: Option<Vector3<f64>>,
     /// The DVL misalignment's H columns of the update being formed.
     h_mis: Option<SMatrix<f64, 2, 3>>,
     /// The update being formed is a water-track ping's: the current columns are −I.
@@ -884,6 +905,7 @@ impl<E: EarthModel + Copy, const N: usize> Core<E, N> {
             ext,
             blocks,
             lin_w: first_rate,
+            att_lin: None,
             h_mis: None,
             h_cur: false,
             current: Vector2::zeros(),
@@ -1311,14 +1333,10 @@ impl<E: EarthModel + Copy, const N: usize> Core<E, N> {
                             // linearisation points"; docs/calibration.md, "The DVL–IMU clock
                             // offset".
                             let p = self.filter.covariance();
-                            let (a, b, d) = (p[(idx::VE, idx::VE)], p[(idx::VE, idx::VN)], p[(idx::VN, idx::VN)]);
-                            let sigma_v = (0.5 * (a + d) + (0.25 * (a - d) * (a - d) + b * b).sqrt()).sqrt();
-                            let v_att = if sigma_v <= RETIE_VEL_SIGMA {
-                                let c = if water { self.current } else { Vector2::zeros() };
-                                nav.vel - Vector3::new(c.x, c.y, 0.0)
-                            } else {
-                                nav.c_bn * vb
-                            };
+                            let p_vel = Matrix2::new(p[(idx::VE, idx::VE)], p[(idx::VE, idx::VN)], p[(idx::VN, idx::VE)], p[(idx::VN, idx::VN)]);
+                            let c = if water { self.current } else { Vector2::zeros() };
+                            let v_att = attitude_linearisation_velocity(&p_vel, &(nav.vel - Vector3::new(c.x, c.y, 0.0)), &(nav.c_bn * vb));
+                            self.att_lin = Some(v_att);
                             let at_att = dvl_innovation(&self.earth, &NavState { vel: v_att, ..nav }, &v, &self.corr, &self.last_rate, &self.lever).1;
                             h13 = dvl_innovation(&self.earth, &post, &v, &self.corr, &self.last_rate, &self.lever).1;
                             for c in [idx::PHI_E, idx::PHI_N, idx::PHI_U] {
@@ -2495,6 +2513,14 @@ impl Navigator {
     #[doc(hidden)]
     pub fn set_linearisation(&mut self, l: Option<Linearisation>) {
         with_core!(&mut self.inner, c => c.oracle = l, _a => {})
+    }
+
+    /// Diagnostic: the velocity the last DVL ping's attitude columns were linearised at (a
+    /// named layout: [`attitude_linearisation_velocity`]); None before any such ping, for the
+    /// count layouts, and during an alignment.
+    #[doc(hidden)]
+    pub fn attitude_linearisation(&self) -> Option<Vector3<f64>> {
+        with_core!(&self.inner, c => c.att_lin, _a => None)
     }
 
     /// Diagnostic: the specific force in the navigation frame the truth implies at `nav`.
