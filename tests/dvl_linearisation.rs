@@ -71,7 +71,7 @@ fn water_track_after_an_outage_takes_the_ping_velocity() {
     let dt = sc.dt;
     let per_second = (1.0 / dt).round() as usize;
     let mut j = 0usize;
-    let mut second = |nav: &mut Navigator, j: &mut usize| {
+    let second = |nav: &mut Navigator, j: &mut usize| {
         for _ in 0..per_second {
             *j += 1;
             let s = nav.solution().unwrap().nav;
