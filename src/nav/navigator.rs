@@ -56,7 +56,9 @@
 //! known to the linearisation's accuracy: the first accepted ping ties it (gain ≈ 1), and from
 //! the second on σ_V is at the DVL noise again. A ping's own noise in those columns is
 //! harmless for one ping (its correlation with z matters for the DVL scale averaged over
-//! hours). Rates for the time offset: crate::aiding::dvl, "Clock offset".
+//! hours). The switch is [`attitude_linearisation_velocity`] (tests/dvl_linearisation.rs: in
+//! isolation against the block's largest eigenvalue, and a water-track ping after an outage).
+//! Rates for the time offset: crate::aiding::dvl, "Clock offset".
 //!
 //! ## Ranges
 //! A beacon range is a scalar measurement (crate::aiding::range). The filters are built for
@@ -120,6 +122,22 @@ use std::collections::VecDeque;
 
 /// Times closer than this are the same instant, s.
 const TIME_TOL: f64 = 1e-9;
+
+/// The velocity a DVL ping's attitude columns (φ_E, φ_N, φ_U) are linearised at, in a named
+/// layout (module docs, "DVL linearisation points"): the INS velocity `ins_vel` (through the
+/// water for water track) while the INS velocity is tied to the DVL, the ping's own velocity
+/// resolved in the navigation frame `ping_vel` while it is not, i.e. when the larger σ of P's
+/// horizontal velocity block `p_vel` (E, N; m²/s²) before the update exceeds 0.1 m/s (the first
+/// ping after an outage).
+pub fn attitude_linearisation_velocity(p_vel: &Matrix2<f64>, ins_vel: &Vector3<f64>, ping_vel: &Vector3<f64>) -> Vector3<f64> {
+    let (a, b, d) = (p_vel[(0, 0)], p_vel[(0, 1)], p_vel[(1, 1)]);
+    let sigma_v = (0.5 * (a + d) + (0.25 * (a - d) * (a - d) + b * b).sqrt()).sqrt();
+    if sigma_v <= RETIE_VEL_SIGMA {
+        *ins_vel
+    } else {
+        *ping_vel
+    }
+}
 
 /// The largest horizontal velocity correction, m/s, fed back since the last propagation for
 /// which that propagation applies the FEJ or OC modification of Φ (a DVL update corrects mm/s;
@@ -779,6 +797,9 @@ struct Core<E: EarthModel + Copy, const N: usize> {
     blocks: BlockModel,
     /// ω_ib^b at the linearisation point (the scale-factor blocks' A).
     lin_w: Vector3<f64>,
+    /// The velocity the last DVL ping's attitude columns were taken at (named layouts;
+    /// [`Navigator::attitude_linearisation`]).
+    att_lin: Option<Vector3<f64>>,
     /// The DVL misalignment's H columns of the update being formed.
     h_mis: Option<SMatrix<f64, 2, 3>>,
     /// The update being formed is a water-track ping's: the current columns are −I.
@@ -887,6 +908,7 @@ impl<E: EarthModel + Copy, const N: usize> Core<E, N> {
             ext,
             blocks,
             lin_w: first_rate,
+            att_lin: None,
             h_mis: None,
             h_cur: false,
             current: Vector2::zeros(),
@@ -1295,14 +1317,10 @@ impl<E: EarthModel + Copy, const N: usize> Core<E, N> {
                             // linearisation points"; docs/calibration.md, "The DVL–IMU clock
                             // offset".
                             let p = self.filter.covariance();
-                            let (a, b, d) = (p[(idx::VE, idx::VE)], p[(idx::VE, idx::VN)], p[(idx::VN, idx::VN)]);
-                            let sigma_v = (0.5 * (a + d) + (0.25 * (a - d) * (a - d) + b * b).sqrt()).sqrt();
-                            let v_att = if sigma_v <= RETIE_VEL_SIGMA {
-                                let c = if water { self.current } else { Vector2::zeros() };
-                                nav.vel - Vector3::new(c.x, c.y, 0.0)
-                            } else {
-                                nav.c_bn * vb
-                            };
+                            let p_vel = Matrix2::new(p[(idx::VE, idx::VE)], p[(idx::VE, idx::VN)], p[(idx::VN, idx::VE)], p[(idx::VN, idx::VN)]);
+                            let c = if water { self.current } else { Vector2::zeros() };
+                            let v_att = attitude_linearisation_velocity(&p_vel, &(nav.vel - Vector3::new(c.x, c.y, 0.0)), &(nav.c_bn * vb));
+                            self.att_lin = Some(v_att);
                             let at_att = dvl_innovation(&self.earth, &NavState { vel: v_att, ..nav }, &v, &self.corr, &self.last_rate, &self.lever).1;
                             h13 = dvl_innovation(&self.earth, &post, &v, &self.corr, &self.last_rate, &self.lever).1;
                             for c in [idx::PHI_E, idx::PHI_N, idx::PHI_U] {
@@ -1826,6 +1844,9 @@ struct Aligning {
     early: Vec<Pending>,
     /// The in-motion alignment's accumulator ([`Start::InMotion`]); None: at rest.
     oba: Option<Box<crate::ins::oba::InMotionAligner>>,
+    /// The position the in-motion start hands over at instead of the dead-reckoned one
+    /// ([`Navigator::set_in_motion_position`]): latitude, longitude (rad), height (m).
+    hand_over: Option<(f64, f64, f64)>,
 }
 
 enum Inner {
@@ -1959,6 +1980,7 @@ impl Navigator {
             counts: AidCounts::default(),
             early: Vec::new(),
             oba: None,
+            hand_over: None,
         })))
     }
 
@@ -2159,7 +2181,8 @@ impl Navigator {
         let mut cfg = self.cfg.clone();
         cfg.initial.heading = sol.sigma_heading;
         cfg.initial.tilt = sol.sigma_tilt;
-        let nav = NavState { lat: sol.lat, lon: sol.lon, h: sol.h, vel: sol.vel, c_bn: sol.c_bn };
+        let (lat, lon, h) = a.hand_over.unwrap_or((sol.lat, sol.lon, sol.h));
+        let nav = NavState { lat, lon, h, vel: sol.vel, c_bn: sol.c_bn };
         let mut inner = Self::core(&cfg, a.t_last, &nav, o.last_rate(), a.counts)?;
         with_core!(&mut inner, c => {
             for p in &a.early {
@@ -2169,6 +2192,27 @@ impl Navigator {
         }, _a => {});
         self.in_motion = Some(sol);
         Ok(inner)
+    }
+
+    /// During an in-motion alignment ([`Start::InMotion`]): start the navigation at the
+    /// window's end from this position (latitude, longitude in rad, height in m) instead of
+    /// the one the alignment dead-reckons over the window; attitude, velocity and their σ stay
+    /// the alignment's. For a simulation, which knows the truth at the window's end
+    /// (`auvnav simulate` starts from it plus the drawn `[initial] position` error). An error
+    /// for another start, once the navigation has started, or for a position that is not
+    /// finite or beyond a pole.
+    pub fn set_in_motion_position(&mut self, lat: f64, lon: f64, h: f64) -> Result<(), NavError> {
+        let Inner::Aligning(a) = &mut self.inner else {
+            return Err(NavError::Alignment("set_in_motion_position: the navigation has already started".into()));
+        };
+        if a.oba.is_none() {
+            return Err(NavError::Alignment("set_in_motion_position: only for an in-motion start (Start::InMotion)".into()));
+        }
+        if !(lat.abs() <= std::f64::consts::FRAC_PI_2 && lon.is_finite() && h.is_finite()) {
+            return Err(NavError::NonFinite { what: "in-motion hand-over position", t: a.t_last, field: "lat/lon/h" });
+        }
+        a.hand_over = Some((lat, lon, h));
+        Ok(())
     }
 
     /// What the in-motion alignment found ([`Start::InMotion`]), once the navigation has
@@ -2499,6 +2543,14 @@ impl Navigator {
     #[doc(hidden)]
     pub fn set_linearisation(&mut self, l: Option<Linearisation>) {
         with_core!(&mut self.inner, c => c.oracle = l, _a => {})
+    }
+
+    /// Diagnostic: the velocity the last DVL ping's attitude columns were linearised at (a
+    /// named layout: [`attitude_linearisation_velocity`]); None before any such ping, for the
+    /// count layouts, and during an alignment.
+    #[doc(hidden)]
+    pub fn attitude_linearisation(&self) -> Option<Vector3<f64>> {
+        with_core!(&self.inner, c => c.att_lin, _a => None)
     }
 
     /// Diagnostic: the specific force in the navigation frame the truth implies at `nav`.
