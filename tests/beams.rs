@@ -296,12 +296,12 @@ fn water_beam_jacobian_matches_finite_differences() {
         // Three beams of four: the case the per-beam water track is for.
         let locked: Vec<(Vector3<f64>, f64)> = dirs.iter().take(3).map(|u| (*u, u.dot(&vp))).collect();
         for vertical in [Vertical::Inflate(0.0), Vertical::Eliminate] {
-            let m = water_beam_innovation(&Wgs84, &truth, &locked, &corr, &cur, &w, &lever, 0.01, vertical, None).unwrap();
+            let m = water_beam_innovation(&Wgs84, &truth, &locked, &corr, &cur, &w, &lever, 0.01, vertical, None, None).unwrap();
             assert!(m.z.norm() < 1e-12, "{}", m.z);
             let hc = current_columns(&m);
             let z = |x: &[f64; 13], dc: Vector2<f64>| {
                 let c = Corrections { dvl_offset: corr.dvl_offset - x[idx::DVL_OFFSET], drift_angle: corr.drift_angle - x[idx::DRIFT_ANGLE], scale: corr.scale - x[idx::SCALE], ..corr };
-                water_beam_innovation(&Wgs84, &perturbed(&truth, x), &locked, &c, &(cur + dc), &w, &lever, 0.01, vertical, None).unwrap().z
+                water_beam_innovation(&Wgs84, &perturbed(&truth, x), &locked, &c, &(cur + dc), &w, &lever, 0.01, vertical, None, None).unwrap().z
             };
             let step = 1e-6;
             for jx in [idx::VE, idx::VN, idx::PHI_E, idx::PHI_N, idx::PHI_U, idx::DVL_OFFSET, idx::DRIFT_ANGLE, idx::SCALE] {

@@ -77,7 +77,10 @@ fn calibration_columns_match_finite_differences_of_the_beam_model() {
         let clock = Some(BeamClock { offset: dt_hat, rate: a });
         let locked = |m: Vec<f64>| -> Vec<(Vector3<f64>, f64)> { dirs.iter().take(3).cloned().zip(m.into_iter()).collect() };
         for vertical in [Vertical::Inflate(0.0), Vertical::Eliminate] {
-            let z = |nav: &NavState, m: Vector3<f64>, dt: f64| beam_innovation(&Wgs84, nav, &locked(meas(m, dt)), &corr, &w, &lever, 0.01, vertical, clock).unwrap();
+            // The DVL-error columns at the prediction's own velocity v_h − δt̂ ā (the linearisation
+            // point the differences are taken at; the navigator passes its held velocity).
+            let held = Some(v_h - dt_hat * a);
+            let z = |nav: &NavState, m: Vector3<f64>, dt: f64| beam_innovation(&Wgs84, nav, &locked(meas(m, dt)), &corr, &w, &lever, 0.01, vertical, clock, held).unwrap();
             let at = z(&nav, m_hat, dt_hat);
             assert!(at.z.norm() < 1e-12, "the prediction is the truth's at m = m̂, δt = δt̂: {}", at.z);
             let close = |fd: f64, h: f64, what: &str| {
@@ -103,9 +106,9 @@ fn calibration_columns_match_finite_differences_of_the_beam_model() {
             for jx in [idx::VE, idx::VN, idx::PHI_E, idx::PHI_N, idx::PHI_U] {
                 let mut x = [0.0; 13];
                 x[jx] = step;
-                let zp = beam_innovation(&Wgs84, &perturbed(&nav, &x), &fixed, &corr, &w, &lever, 0.01, vertical, clock).unwrap().z;
+                let zp = beam_innovation(&Wgs84, &perturbed(&nav, &x), &fixed, &corr, &w, &lever, 0.01, vertical, clock, None).unwrap().z;
                 x[jx] = -step;
-                let zm = beam_innovation(&Wgs84, &perturbed(&nav, &x), &fixed, &corr, &w, &lever, 0.01, vertical, clock).unwrap().z;
+                let zm = beam_innovation(&Wgs84, &perturbed(&nav, &x), &fixed, &corr, &w, &lever, 0.01, vertical, clock, None).unwrap().z;
                 let fd = (zp - zm) / (2.0 * step);
                 for i in 0..at.z.len() {
                     // The attitude's FD has the φ-convention's own second-order terms (≈1e-8).
@@ -114,7 +117,7 @@ fn calibration_columns_match_finite_differences_of_the_beam_model() {
             }
         }
         // Without a clock the δτ column is zero and the prediction is not moved.
-        let none = beam_innovation(&Wgs84, &nav, &locked(meas(m_hat, 0.0)), &corr, &w, &lever, 0.01, Vertical::Eliminate, None).unwrap();
+        let none = beam_innovation(&Wgs84, &nav, &locked(meas(m_hat, 0.0)), &corr, &w, &lever, 0.01, Vertical::Eliminate, None, None).unwrap();
         assert!(none.h_tau.iter().all(|&x| x == 0.0) && none.z.norm() < 1e-12);
     }
     assert!(checked >= 3 * 2 * 4 * 2, "{checked}");
@@ -216,12 +219,11 @@ fn assert_per_beam(runs: &[RunResult]) {
 /// The yaw misalignment is estimated within its σ (Σ(e/σ)² inside the 99 % χ²(32) interval,
 /// the 1σ and 2σ counts inside their binomial 99 % intervals); pitch and roll (truth 0, seen
 /// only in the dive) stay within theirs; the position NEES averaged over the epochs after the
-/// first minute is inside the 99 % interval of one epoch's mean. The DVL scale is printed, not
-/// asserted: the per-beam update's scale estimate is biased (mean e/σ −0.73, Σ(e/σ)² 61.5 above
-/// the interval's 56.3) with or without the misalignment block and its truth
-/// ([`diagnostic_per_beam_scale`]; the whole-velocity update of the same runs: 45.2, mean
-/// +0.00): the per-beam DVL-error columns are at the INS velocity, not at the held velocity of
-/// the whole-velocity update (docs/calibration.md, "The DVL scale bias") — not this block's.
+/// first minute is inside the 99 % interval of one epoch's mean. The DVL scale's Σ(e/σ)² is
+/// inside the 99 % χ²(32) interval (43.6, mean e/σ −0.03): it was not (61.5, −0.73; the
+/// whole-velocity update of the same runs 45.2, +0.00) while the per-beam DVL-error columns were
+/// at the INS velocity instead of the held velocity of the whole-velocity update
+/// (crate::aiding::beams, "The held velocity"; docs/calibration.md, "The DVL scale bias").
 /// (The yaw's mean e/σ, −0.52, is the seeds': the whole-velocity update of the same runs has
 /// −0.69, the per-beam runs with the scale pinned and exact −0.52; the diagnostic prints both.)
 #[test]
@@ -235,7 +237,9 @@ fn per_beam_misalignment_is_estimated_within_its_sigma() {
     let scale = normalised(&with, "dvl_scale");
     let s2: f64 = scale.iter().map(|(v, _)| v * v).sum();
     let mean = scale.iter().map(|x| x.0).sum::<f64>() / scale.len() as f64;
-    println!("dvl_scale (not asserted, see above): Σ(e/σ)² {s2:.1}, mean e/σ {mean:+.2}");
+    let (c_lo, c_hi) = (chi2_quantile(0.005, scale.len()), chi2_quantile(0.995, scale.len()));
+    println!("dvl_scale: Σ(e/σ)² {s2:.1} (99 %: {c_lo:.1} … {c_hi:.1}), mean e/σ {mean:+.2}");
+    assert!(s2 >= c_lo && s2 <= c_hi, "dvl_scale: Σ(e/σ)² {s2:.1}");
     for axis in ["dvl_misalignment_x", "dvl_misalignment_y"] {
         check(axis, &normalised(&with, axis), prior, false);
     }

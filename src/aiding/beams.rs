@@ -147,18 +147,36 @@
 //! at 0.5°) and neglects the seed's errors and the misalignment acting on δt̂ ā, which the
 //! forward model carries; both neglect ā's own error (δt̂ times the INS velocity-rate error) and
 //! ā's lag of half a ping interval. With the vertical eliminated the columns are projected by
-//! Qᵀ with the rest of H (Q depends on the prediction only). All columns are at the predicted
-//! velocity: the per-beam update has no held velocity for its DVL-error columns
-//! (docs/calibration.md, "The DVL scale bias"), which leaves its DVL scale estimate biased (mean
-//! e/σ −0.73 over 32 runs, with or without the misalignment block; tests/beams_calibration.rs,
-//! `diagnostic_per_beam_scale`); the misalignment and the clock offset are not
-//! (`per_beam_misalignment_is_estimated_within_its_sigma`,
-//! `per_beam_time_offset_is_estimated_within_its_sigma`). Observability is that of the
+//! Qᵀ with the rest of H (Q depends on the prediction only). The columns are at the predicted
+//! velocity, except the seed's DVL-error columns in the named layouts ("The held velocity"
+//! below). Observability is that of the
 //! whole-velocity update: δm_z through the turns, δm_x, δm_y through the vertical velocity
 //! (climbs and dives), δτ through the accelerations. The test
 //! `calibration_columns_match_finite_differences_of_the_beam_model` differentiates a nonlinear
 //! beam model of the truth (a curved velocity in time, exp(−[m×]), the errors forwards) in m and
 //! δt, at m̂ = 0 and m̂ ≈ 0.5°.
+//!
+//! ## The held velocity
+//! In the named layouts the columns δV_d, δΔ and δK (V, Δ′, G and v_z in "The measurement
+//! model") are evaluated at the navigator's held body-frame head velocity, turned into the DVL
+//! axes by exp(−[m̂×]), not at the prediction ŵ^d; J, g_i and so the velocity, attitude,
+//! misalignment and clock columns stay at the prediction. At the prediction the δK column
+//! moves with the INS velocity's ping-to-ping fluctuation, which after feedback is the DVL
+//! noise of the previous pings, and z is correlated with that same fluctuation: each ping
+//! pushed δK̂ the same way (docs/calibration.md, "The DVL scale bias"; over 32 runs in which
+//! every ping is a per-beam update Σ(e/σ)² 61.5, mean e/σ −0.73, above the 99 % χ²(32)
+//! interval 15.1 … 56.3). The held velocity is the whole-velocity update's
+//! (crate::nav::navigator, "DVL linearisation points": re-taken when the 30-ping running mean
+//! moves by 2 cm/s; one state for both kinds of ping, restarted at a switch between bottom and
+//! water track), fed here by the INS's head velocity v̂_h (through the water, C_n^b (v̂^n − ĉ)
+//! + ω_eb^b × l, in water track) since a per-beam ping has no velocity of its own; a
+//! whole-velocity ping feeds it its measured velocity. The mean over 30 pings and the 2 cm/s
+//! hold take out the fluctuation (the same runs: 43.6, −0.03; the whole-velocity update 45.2,
+//! +0.00; tests/beams_calibration.rs, `per_beam_misalignment_is_estimated_within_its_sigma`,
+//! which asserts it, and `diagnostic_per_beam_scale`). [`beam_innovation`] takes the held
+//! velocity as an argument (None: at the prediction, the count layouts and the oracle's
+//! linearisation); the finite-difference tests pass the prediction's own velocity, at which
+//! the columns are the derivatives.
 //!
 //! ## When per-beam updates apply
 //! With `min_beams_for_3d` (default 3) or more beams locked the DVL's own velocity (a 3- or
@@ -522,8 +540,10 @@ fn predicted_head_velocity(earth: &dyn EarthModel, nav: &NavState, w_ib_b: &Vect
 }
 
 /// The per-beam measurement (module docs) of the locked beams `beams` ((direction in the body
-/// frame, measured velocity m/s)), beam σ `sigma`, the vertical treated as `vertical`. None
-/// without a component (no beam; one beam with the vertical eliminated).
+/// frame, measured velocity m/s)), beam σ `sigma`, the vertical treated as `vertical`. `held`:
+/// the held body-frame head velocity at which the columns δV_d, δΔ, δK are evaluated (module
+/// docs, "The held velocity"; turned into the DVL axes by exp(−[m̂×])), None: at the
+/// prediction ŵ^d. None without a component (no beam; one beam with the vertical eliminated).
 #[allow(clippy::too_many_arguments)]
 pub fn beam_innovation(
     earth: &dyn EarthModel,
@@ -535,6 +555,7 @@ pub fn beam_innovation(
     sigma: f64,
     vertical: Vertical,
     clock: Option<BeamClock>,
+    held: Option<Vector3<f64>>,
 ) -> Option<BeamMeasurement> {
     let k = beams.len();
     if k == 0 || (k == 1 && vertical == Vertical::Eliminate) {
@@ -572,9 +593,22 @@ pub fn beam_innovation(
     let dv_dphi = -(c_nb * skew(&nav.vel)) - skew(lever) * c_nb * skew(&w_ie);
     // The DVL states enter as the difference true − estimated: the measurement carries the
     // true errors, the prediction the estimated ones, so ∂z/∂x = −∂v′/∂(error).
+    // These three at the held velocity when given (module docs, "The held velocity").
+    let (speed, sd, cd, ground, vz) = match held {
+        Some(hv) => {
+            let hv = match rot {
+                Some(r) => r * hv,
+                None => hv,
+            };
+            let s = hv.x.hypot(hv.y);
+            let (sd, cd) = (hv.x.atan2(hv.y) + drift).sin_cos();
+            (s, sd, cd, (1.0 + scale) * s + off, hv.z)
+        }
+        None => (speed, sd, cd, ground, v.z),
+    };
     let dvp_doff = Vector3::new(sd, cd, 0.0);
     let dvp_ddrift = Vector3::new(ground * cd, -ground * sd, 0.0);
-    let dvp_dscale = Vector3::new(speed * sd, speed * cd, v.z);
+    let dvp_dscale = Vector3::new(speed * sd, speed * cd, vz);
     let up = c_nb * Vector3::z();
     // δm enters exp(−[(m̂ + δm)×]) = (I − [(J_l(−m̂) δm)×]) exp(−[m̂×]) to first order.
     let jl = left_jacobian(&(-corr.dvl_misalignment));
@@ -634,7 +668,7 @@ pub fn beam_innovation(
 
 /// The per-beam water-track measurement (module docs, "Water track"): [`beam_innovation`] at
 /// the velocity through the water v̂^n − ĉ, `current` the estimated ocean current ĉ (east,
-/// north, m/s). Its H has the 13 seed columns; the current columns are [`current_columns`].
+/// north, m/s), `held` the held head velocity through the water. Its H has the 13 seed columns; the current columns are [`current_columns`].
 #[allow(clippy::too_many_arguments)]
 pub fn water_beam_innovation(
     earth: &dyn EarthModel,
@@ -647,9 +681,10 @@ pub fn water_beam_innovation(
     sigma: f64,
     vertical: Vertical,
     clock: Option<BeamClock>,
+    held: Option<Vector3<f64>>,
 ) -> Option<BeamMeasurement> {
     let through_water = NavState { vel: nav.vel - Vector3::new(current.x, current.y, 0.0), ..*nav };
-    beam_innovation(earth, &through_water, beams, corr, w_ib_b, lever, sigma, vertical, clock)
+    beam_innovation(earth, &through_water, beams, corr, w_ib_b, lever, sigma, vertical, clock, held)
 }
 
 /// The current columns (δc_E, δc_N) of a per-beam water-track measurement `m` (module docs,
@@ -713,12 +748,14 @@ mod tests {
             let meas = predicted_beams(&Wgs84, &truth, &dirs, &corr, &w, &lever);
             let beams: Vec<_> = dirs.iter().cloned().zip(meas.iter().cloned()).collect();
             for vertical in [Vertical::Inflate(0.0), Vertical::Eliminate] {
-            let m = beam_innovation(&Wgs84, &truth, &beams, &corr, &w, &lever, 0.01, vertical, None).unwrap();
+            // The DVL-error columns at a given linearisation point: the prediction's own velocity.
+            let held = predicted_head_velocity(&Wgs84, &truth, &w, &lever);
+            let m = beam_innovation(&Wgs84, &truth, &beams, &corr, &w, &lever, 0.01, vertical, None, Some(held)).unwrap();
             assert!(m.z.norm() < 1e-12);
             assert_eq!(m.z.len(), if vertical == Vertical::Eliminate { 3 } else { 4 });
             let z = |x: &StateVector| {
                 let c = Corrections { dvl_offset: corr.dvl_offset - x[idx::DVL_OFFSET], drift_angle: corr.drift_angle - x[idx::DRIFT_ANGLE], scale: corr.scale - x[idx::SCALE], ..corr };
-                beam_innovation(&Wgs84, &perturbed(&truth, x), &beams, &c, &w, &lever, 0.01, vertical, None).unwrap().z
+                beam_innovation(&Wgs84, &perturbed(&truth, x), &beams, &c, &w, &lever, 0.01, vertical, None, None).unwrap().z
             };
             for jx in [idx::VE, idx::VN, idx::PHI_E, idx::PHI_N, idx::PHI_U, idx::DVL_OFFSET, idx::DRIFT_ANGLE, idx::SCALE] {
                 let step = 1e-6;
@@ -739,7 +776,7 @@ mod tests {
             // second order in the tilt and the corrections); inflated, it moves it.
             let mut up = truth;
             up.vel.z += 0.05;
-            let zi = |v| beam_innovation(&Wgs84, &up, &beams, &corr, &w, &lever, 0.01, v, None).unwrap().z.norm();
+            let zi = |v| beam_innovation(&Wgs84, &up, &beams, &corr, &w, &lever, 0.01, v, None, None).unwrap().z.norm();
             let (e, i) = (zi(Vertical::Eliminate), zi(Vertical::Inflate(0.0)));
             assert!(e < 1e-3 * i && i > 0.01, "eliminated {e}, inflated {i}");
         }

@@ -40,7 +40,9 @@
 //! A DVL ping's H is not taken at one velocity for all its columns. The DVL-error columns (δK,
 //! δΔ; the misalignment's) are at a held body-frame velocity, re-taken when the 30-ping running
 //! mean of the pings moves by 2 cm/s: at the INS velocity their gain would correlate with the
-//! ping's own noise (docs/calibration.md, "The DVL scale bias"). The attitude columns (φ_E,
+//! ping's own noise (docs/calibration.md, "The DVL scale bias"). A per-beam ping's δV_d, δΔ,
+//! δK columns are at the same held velocity, which it feeds with the INS head velocity
+//! (crate::aiding::beams, "The held velocity"). The attitude columns (φ_E,
 //! φ_N, φ_U) are at the INS velocity, as in the count layouts and as OC's null space assumes:
 //! at the held velocity, which lags each speed change by up to its size, φ_U's column no
 //! longer cancels the heading's effect on the INS velocity and the filter learns a heading the
@@ -795,7 +797,8 @@ struct Core<E: EarthModel + Copy, const N: usize> {
     /// σ of a water-track ping's velocity noise, m/s (`[dvl.water_track]`).
     water_noise: Option<f64>,
     /// Named layouts: the held body-frame DVL velocity at which H's DVL-error columns are
-    /// evaluated, and its 30 s running mean (docs/calibration.md, "The DVL scale bias").
+    /// evaluated, and its 30 s running mean (docs/calibration.md, "The DVL scale bias"), of
+    /// whole-velocity and per-beam pings alike (`held_dvl_velocity`).
     /// The flag is the track mode (water) they were taken in: a switch between bottom and
     /// water track starts them again (the water-relative velocity differs by the current).
     dvl_lin: Option<(Vector3<f64>, Vector3<f64>, bool)>,
@@ -1278,14 +1281,7 @@ impl<E: EarthModel + Copy, const N: usize> Core<E, N> {
                             // whose ping-to-ping noise correlates with z (docs/calibration.md,
                             // "The DVL scale bias"); the 13/16-state count layouts keep the seed's H.
                             let vb = dvl_head_velocity(&v, &self.corr);
-                            let (held, mean) = match self.dvl_lin {
-                                Some((h, m, w)) if w == water => {
-                                    let m = m + (vb - m) / 30.0;
-                                    (if (m - h).norm() > 0.02 { m } else { h }, m)
-                                }
-                                _ => (vb, vb),
-                            };
-                            self.dvl_lin = Some((held, mean, water));
+                            let held = self.held_dvl_velocity(vb, water);
                             let post = NavState { vel: nav.c_bn * held, ..nav };
                             // The attitude columns at the INS velocity (through the water for
                             // water track, V − ĉ: what C_b^n v_b resolves) while it is tied to the
@@ -1466,13 +1462,24 @@ impl<E: EarthModel + Copy, const N: usize> Core<E, N> {
         } else {
             None
         };
+        // Named layouts: the columns δV_d, δΔ, δK at the held velocity, fed by the INS's head
+        // velocity (through the water for water track), fixed for the ping (crate::aiding::beams,
+        // "The held velocity").
+        let held = if self.blocks.layout.named && self.oracle.is_none() {
+            let nav = self.sd.nav_state();
+            let c = if water { self.current } else { Vector2::zeros() };
+            let vb = self.ins_head_velocity() - nav.c_bn.transpose() * Vector3::new(c.x, c.y, 0.0);
+            Some(self.held_dvl_velocity(vb, water))
+        } else {
+            None
+        };
         let measure = |c: &Self| {
             let nav = c.sd.nav_state();
             let clock = rate.map(|rate| BeamClock { offset: c.time_offset, rate });
             if water {
-                water_beam_innovation(&c.earth, &nav, &locked, &c.corr, &c.current, &c.last_rate, &c.lever, sigma, vertical, clock)
+                water_beam_innovation(&c.earth, &nav, &locked, &c.corr, &c.current, &c.last_rate, &c.lever, sigma, vertical, clock, held)
             } else {
-                beam_innovation(&c.earth, &nav, &locked, &c.corr, &c.last_rate, &c.lever, sigma, vertical, clock)
+                beam_innovation(&c.earth, &nav, &locked, &c.corr, &c.last_rate, &c.lever, sigma, vertical, clock, held)
             }
         };
         // H over the engine's N states: the 13 seed columns, in water track the current's, and
@@ -1551,6 +1558,24 @@ impl<E: EarthModel + Copy, const N: usize> Core<E, N> {
             self.feed_back();
         }
         (status, nis, innovation)
+    }
+
+    /// Named layouts: the held body-frame DVL velocity at which H's DVL-error columns are
+    /// evaluated (module docs, "DVL linearisation points"), after this ping's head velocity
+    /// `vb` (body axes; through the water for `water`) has moved its 30-ping running mean: the
+    /// mean when it has moved 2 cm/s from the held velocity, else the held one. Shared by the
+    /// whole-velocity pings (`vb` the measured velocity) and the per-beam ones (the INS's,
+    /// crate::aiding::beams, "The held velocity").
+    fn held_dvl_velocity(&mut self, vb: Vector3<f64>, water: bool) -> Vector3<f64> {
+        let (held, mean) = match self.dvl_lin {
+            Some((h, m, w)) if w == water => {
+                let m = m + (vb - m) / 30.0;
+                (if (m - h).norm() > 0.02 { m } else { h }, m)
+            }
+            _ => (vb, vb),
+        };
+        self.dvl_lin = Some((held, mean, water));
+        held
     }
 
     /// Named layouts: the INS head velocity's change since the last DVL ping (whole or per-beam)
