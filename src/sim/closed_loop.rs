@@ -996,11 +996,8 @@ pub fn run_once(sc: &Scenario, truth: &dyn TruthSource, kind: FilterKind, seed: 
             } else {
                 counts.unused += 1;
             }
-            for r in nav.take_records() {
-                if let Some(k) = &opt.record_sink {
-                    (k.0)(&r);
-                }
-            }
+            // The window's records go to the record sink only (none is an epoch's).
+            opt.take_records(&mut nav).for_each(drop);
             if k == first {
                 // The window's end: the filter starts here from the truth plus the drawn
                 // position error.
