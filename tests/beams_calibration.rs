@@ -11,6 +11,9 @@
 //!     the 99 % χ² interval, binomial 1σ/2σ counts), the position NEES in its χ² interval;
 //!     and both blocks at once (the clock-offset scenario with a yaw misalignment added).
 
+mod common;
+
+use common::binomial_interval;
 use auvnav::aiding::beams::{apply_dvl_errors, beam_innovation, BeamClock, BeamsSpec, Vertical};
 use auvnav::earth::Wgs84;
 use auvnav::filters::{chi2_quantile, FilterKind};
@@ -147,25 +150,6 @@ fn normalised(runs: &[RunResult], name: &str) -> Vec<(f64, f64)> {
         .collect()
 }
 
-/// Two-sided 99 % interval of a Binomial(n, p) count.
-fn binomial_interval(n: u64, p: f64) -> (u64, u64) {
-    let mut pmf = vec![0.0f64; n as usize + 1];
-    pmf[0] = (1.0 - p).powi(n as i32);
-    for k in 1..=n as usize {
-        pmf[k] = pmf[k - 1] * (n as f64 - k as f64 + 1.0) / k as f64 * p / (1.0 - p);
-    }
-    let (mut lo, mut below) = (0usize, 0.0);
-    while below + pmf[lo] <= 0.005 {
-        below += pmf[lo];
-        lo += 1;
-    }
-    let (mut hi, mut above) = (n as usize, 0.0);
-    while above + pmf[hi] <= 0.005 {
-        above += pmf[hi];
-        hi -= 1;
-    }
-    (lo as u64, hi as u64)
-}
 
 /// Σz², the counts within 1σ and 2σ, their intervals and the χ² interval, printed; asserted
 /// when `strict` (else only Σz² below the χ² interval's top and the 2σ count: a state whose

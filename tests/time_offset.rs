@@ -7,6 +7,9 @@
 //! (c) the refusals (exit 2 naming the key), and the estimate in `process` and `simulate`'s
 //!     summary.json.
 
+mod common;
+
+use common::binomial_interval;
 use auvnav::aiding::dvl::{body_velocity_rate, time_offset_h};
 use auvnav::earth::Wgs84;
 use auvnav::filters::{chi2_quantile, FilterKind};
@@ -142,26 +145,6 @@ fn interval_mean_rate_makes_no_bias_of_its_own() {
     assert!(wrong.abs() > 3.0 * b.abs().max(1e-4), "{wrong} vs {b}");
 }
 
-/// Two-sided 99 % acceptance interval of k ~ Binomial(n, p): the smallest and largest k with
-/// P(X < k_lo) ≤ 0.005 and P(X > k_hi) ≤ 0.005.
-fn binomial_interval(n: u64, p: f64) -> (u64, u64) {
-    let mut pmf = vec![0.0f64; n as usize + 1];
-    pmf[0] = (1.0 - p).powi(n as i32);
-    for k in 1..=n as usize {
-        pmf[k] = pmf[k - 1] * (n as f64 - k as f64 + 1.0) / k as f64 * p / (1.0 - p);
-    }
-    let (mut lo, mut below) = (0usize, 0.0);
-    while below + pmf[lo] <= 0.005 {
-        below += pmf[lo];
-        lo += 1;
-    }
-    let (mut hi, mut above) = (n as usize, 0.0);
-    while above + pmf[hi] <= 0.005 {
-        above += pmf[hi];
-        hi -= 1;
-    }
-    (lo as u64, hi as u64)
-}
 
 fn runs(sc: &Scenario, count: u64) -> Vec<RunResult> {
     let tr = truth(sc);

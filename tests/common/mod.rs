@@ -1,4 +1,4 @@
-//! Helpers shared by the tests that run `process logs` on the example logs.
+//! Helpers shared by the tests: the example logs of `process logs`, and statistical intervals.
 #![allow(dead_code)]
 
 use std::collections::HashMap;
@@ -19,4 +19,25 @@ pub fn table(p: &Path) -> Vec<HashMap<String, String>> {
 /// A numeric field of a row.
 pub fn f(m: &HashMap<String, String>, k: &str) -> f64 {
     m[k].parse().unwrap()
+}
+
+/// Two-sided 99 % acceptance interval of k ~ Binomial(n, p): the smallest and largest k with
+/// P(X < k_lo) ≤ 0.005 and P(X > k_hi) ≤ 0.005.
+pub fn binomial_interval(n: u64, p: f64) -> (u64, u64) {
+    let mut pmf = vec![0.0f64; n as usize + 1];
+    pmf[0] = (1.0 - p).powi(n as i32);
+    for k in 1..=n as usize {
+        pmf[k] = pmf[k - 1] * (n as f64 - k as f64 + 1.0) / k as f64 * p / (1.0 - p);
+    }
+    let (mut lo, mut below) = (0usize, 0.0);
+    while below + pmf[lo] <= 0.005 {
+        below += pmf[lo];
+        lo += 1;
+    }
+    let (mut hi, mut above) = (n as usize, 0.0);
+    while above + pmf[hi] <= 0.005 {
+        above += pmf[hi];
+        hi -= 1;
+    }
+    (lo as u64, hi as u64)
 }
