@@ -36,7 +36,7 @@ fn truth(heading: f64, lat: f64, seconds: f64, manoeuvres: bool, every: usize) -
 }
 
 fn perfect_errors() -> AlignmentErrors {
-    AlignmentErrors { imu: ImuModel::PERFECT, dvl_noise: 0.0 }
+    AlignmentErrors::white(&ImuModel::PERFECT, 0.0)
 }
 
 fn wrap(a: f64) -> f64 {
@@ -112,6 +112,115 @@ fn the_dvl_lever_arm_and_pings_between_imu_samples_are_handled() {
     assert!(wrap(sol.heading - last.heading).abs() < 1e-5, "{:e}", wrap(sol.heading - last.heading));
 }
 
+/// An exact run (the generator's increments and velocities) with imposed IMU errors — gyro
+/// bias `bg` (rad/s), accelerometer bias `ba` (m/s²), scale factors `sg`, `sa` per axis — and
+/// the DVL's velocity changed by `dvl(v)`: the heading error at 120 s and the solution's σ
+/// with `errors`.
+fn imposed(manoeuvres: bool, bg: Vector3<f64>, ba: Vector3<f64>, sg: Vector3<f64>, sa: Vector3<f64>, dvl: &dyn Fn(&Vector3<f64>) -> Vector3<f64>, errors: &AlignmentErrors) -> (f64, f64) {
+    let tr = truth(40.0, 30.0, 120.0, manoeuvres, 100);
+    let r0 = &tr.records[0];
+    let mut a = InMotionAligner::new(r0.nav.lat, r0.nav.lon, r0.nav.h, Vector3::zeros());
+    for (j, s) in tr.imu.iter().enumerate() {
+        let dth = (s.dtheta + bg * DT).component_mul(&(Vector3::repeat(1.0) + sg));
+        let dv = (s.dv + ba * DT).component_mul(&(Vector3::repeat(1.0) + sa));
+        a.imu((j + 1) as f64 * DT, DT, &dth, &dv);
+        if (j + 1) % tr.record_every == 0 {
+            let r = &tr.records[(j + 1) / tr.record_every];
+            let v = r.nav.c_bn.transpose() * r.nav.vel;
+            a.dvl(r.t, &(v + dvl(&v)));
+        }
+    }
+    let sol = a.solve(&Wgs84, errors).unwrap();
+    (wrap(sol.heading - tr.records.last().unwrap().heading), sol.sigma_heading)
+}
+
+#[test]
+fn body_fixed_errors_move_the_heading_as_the_sigma_says() {
+    // Oracle: the fit itself on exact data with one error imposed at a time (no linearisation,
+    // no shadow integrator): for each error source declared alone with σ, imposing +σ on each
+    // of its axes in turn gives heading errors e_i (less the exact run's own model error), and
+    // Σ e_i² must equal the σ² the solution reports (the axes are independent there), to 2 %
+    // (the linearisation) and 2e-5 rad = 0.001° (what the σ leaves out: the SVD's rounding in
+    // the heading, ≈ 1e-6 rad, and a DVL error's path through β's transport rate, δv/(R Ω cos L)
+    // ≈ 2.5e-3 rad per m/s: 1.1e-5 rad for the 0.2° misalignment at 2 m/s on the straight run).
+    // With manoeuvres (a 60° turn in the window) and on a straight run.
+    let zero = Vector3::zeros();
+    let none = |_: &Vector3<f64>| Vector3::zeros();
+    for manoeuvres in [true, false] {
+        let (e0, _) = imposed(manoeuvres, zero, zero, zero, zero, &none, &perfect_errors());
+        let perfect = ImuModel::PERFECT;
+        let with = |f: &dyn Fn(&mut ImuModel)| {
+            let mut m = perfect;
+            f(&mut m);
+            AlignmentErrors::white(&m, 0.0)
+        };
+        let (gb, ab, gs, as_) = (0.01f64.to_radians() / 3600.0, 1e-4, 1e-4, 1e-4);
+        let axes = [Vector3::x(), Vector3::y(), Vector3::z()];
+        let cases: Vec<(&str, AlignmentErrors, Vec<(Vector3<f64>, Vector3<f64>, Vector3<f64>, Vector3<f64>)>)> = vec![
+            ("gyro bias 0.01 deg/h", with(&|m| m.gyro.bias = gb), axes.iter().map(|a| (a * gb, zero, zero, zero)).collect()),
+            ("accel bias 10 ug", with(&|m| m.accel.bias = ab), axes.iter().map(|a| (zero, a * ab, zero, zero)).collect()),
+            ("gyro scale 100 ppm", with(&|m| m.gyro.scale_factor = gs), axes.iter().map(|a| (zero, zero, a * gs, zero)).collect()),
+            ("accel scale 100 ppm", with(&|m| m.accel.scale_factor = as_), axes.iter().map(|a| (zero, zero, zero, a * as_)).collect()),
+        ];
+        for (name, errors, imposed_axes) in cases {
+            let e2: f64 = imposed_axes.iter().map(|(bg, ba, sg, sa)| (imposed(manoeuvres, *bg, *ba, *sg, *sa, &none, &errors).0 - e0).powi(2)).sum();
+            let (_, sigma) = imposed(manoeuvres, zero, zero, zero, zero, &none, &errors);
+            println!("manoeuvres {manoeuvres}, {name}: imposed √Σe² {:.5}°, σ {:.5}°", e2.sqrt().to_degrees(), sigma.to_degrees());
+            assert!((e2.sqrt() - sigma).abs() <= 0.02 * sigma + 2e-5, "{name}: {} vs σ {}", e2.sqrt(), sigma);
+        }
+        // The DVL's errors, each alone (constant: the correlation times infinite).
+        let (s, o, d, mis) = (0.002, 0.003, 0.1f64.to_radians(), 0.2f64.to_radians());
+        let base = AlignmentErrors::white(&perfect, 0.0);
+        let horiz = |v: &Vector3<f64>| Vector3::new(v.x, v.y, 0.0) / v.x.hypot(v.y);
+        let dvl_cases: Vec<(&str, AlignmentErrors, Vec<Box<dyn Fn(&Vector3<f64>) -> Vector3<f64>>>)> = vec![
+            ("DVL scale 0.2 %", base.with_dvl(s, 0.0, f64::INFINITY, 0.0, f64::INFINITY), vec![Box::new(move |v| s * v)]),
+            ("DVL offset 3 mm/s", base.with_dvl(0.0, o, f64::INFINITY, 0.0, f64::INFINITY), vec![Box::new(move |v| o * horiz(v))]),
+            ("DVL drift angle 0.1 deg", base.with_dvl(0.0, 0.0, f64::INFINITY, d, f64::INFINITY), vec![Box::new(move |v| d * Vector3::new(v.y, -v.x, 0.0))]),
+            ("DVL misalignment 0.2 deg", base.with_misalignment(mis), axes.iter().map(|a| { let a = *a; Box::new(move |v: &Vector3<f64>| mis * a.cross(v)) as Box<dyn Fn(&Vector3<f64>) -> Vector3<f64>> }).collect()),
+        ];
+        for (name, errors, fs) in dvl_cases {
+            let e2: f64 = fs.iter().map(|f| (imposed(manoeuvres, zero, zero, zero, zero, f.as_ref(), &errors).0 - e0).powi(2)).sum();
+            let (_, sigma) = imposed(manoeuvres, zero, zero, zero, zero, &none, &errors);
+            println!("manoeuvres {manoeuvres}, {name}: imposed √Σe² {:.5}°, σ {:.5}°", e2.sqrt().to_degrees(), sigma.to_degrees());
+            assert!((e2.sqrt() - sigma).abs() <= 0.02 * sigma + 2e-5, "{name}: {} vs σ {}", e2.sqrt(), sigma);
+        }
+    }
+}
+
+#[test]
+fn dvl_white_noise_moves_the_heading_as_the_sigma_says() {
+    // Oracle: a Monte Carlo of the DVL's white noise alone on one exact trajectory (200
+    // draws): the RMS heading error against the RMS of the σ (5 % Monte Carlo precision; the
+    // bound is 3 of it), straight and with a 60° turn in the window.
+    use rand_distr::StandardNormal;
+    let sig = 0.01;
+    let errors = AlignmentErrors::white(&ImuModel::PERFECT, sig);
+    for manoeuvres in [false, true] {
+        let tr = truth(40.0, 30.0, 120.0, manoeuvres, 100);
+        let r0 = &tr.records[0];
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        let (mut e2, mut s2) = (0.0, 0.0);
+        const DRAWS: usize = 200;
+        for _ in 0..DRAWS {
+            let mut a = InMotionAligner::new(r0.nav.lat, r0.nav.lon, r0.nav.h, Vector3::zeros());
+            for (j, s) in tr.imu.iter().enumerate() {
+                a.imu((j + 1) as f64 * DT, DT, &s.dtheta, &s.dv);
+                if (j + 1) % tr.record_every == 0 {
+                    let r = &tr.records[(j + 1) / tr.record_every];
+                    let n = Vector3::from_fn(|_, _| sig * rng.sample::<f64, _>(StandardNormal));
+                    a.dvl(r.t, &(r.nav.c_bn.transpose() * r.nav.vel + n));
+                }
+            }
+            let sol = a.solve(&Wgs84, &errors).unwrap();
+            e2 += wrap(sol.heading - tr.records.last().unwrap().heading).powi(2);
+            s2 += sol.sigma_heading.powi(2);
+        }
+        let ratio = (e2 / s2).sqrt();
+        println!("DVL white noise, manoeuvres {manoeuvres}: RMS error / RMS σ {ratio:.3} ({DRAWS} draws, σ {:.4}°)", (s2 / DRAWS as f64).sqrt().to_degrees());
+        assert!((ratio - 1.0).abs() < 0.15, "manoeuvres {manoeuvres}: RMS error / RMS σ {ratio}");
+    }
+}
+
 /// One noisy run of `grade` from a random heading; the solutions at the `checks` window
 /// lengths (s).
 fn noisy_run(imu: &ImuModel, dvl: &DvlModel, seed: u64, checks: &[f64], manoeuvres: bool) -> (f64, Vec<(InMotionSolution, f64)>) {
@@ -124,7 +233,7 @@ fn noisy_run(imu: &ImuModel, dvl: &DvlModel, seed: u64, checks: &[f64], manoeuvr
     let mut dsim = DvlSim::new(dvl, &mut rng);
     let r0 = &tr.records[0];
     let mut a = InMotionAligner::new(r0.nav.lat, r0.nav.lon, r0.nav.h, Vector3::from(dvl.lever_arm));
-    let errors = AlignmentErrors { imu: *imu, dvl_noise: dvl.noise_sigma };
+    let errors = AlignmentErrors::white(imu, dvl.noise_sigma).with_dvl(dvl.scale_sigma, dvl.offset_sigma, dvl.offset_time, dvl.drift_sigma, dvl.drift_time);
     let mut out = Vec::new();
     let mut ci = 0;
     for (j, s) in tr.imu.iter().enumerate() {
@@ -204,6 +313,23 @@ fn monte_carlo_heading_error_against_its_sigma_per_grade() {
         if name == "navigation-grade" {
             assert!(median <= 60.0 && median1 <= 120.0, "{name}: median convergence {median} s, {median1} s");
         }
+    }
+    // With manoeuvres in the window (a speed change, a 60° turn from 20 s, a depth change): the
+    // turn swings the body-fixed errors round (accelerometer bias, the DVL's scale factor,
+    // offset and drift angle), and the σ propagates them through the fit; the same checks.
+    let imu = grade("navigation-grade").unwrap();
+    let checks = [60.0, 120.0, 300.0];
+    let results: Vec<_> = (0..32u64).map(|k| noisy_run(&imu, &dvl, 2000 + k, &checks, true)).collect();
+    for (i, w) in checks.iter().enumerate() {
+        let errs: Vec<(f64, f64)> = results.iter().map(|(_, s)| (s[i].1, s[i].0.sigma_heading)).collect();
+        let within = errs.iter().filter(|(e, s)| e.abs() <= 2.0 * s).count();
+        let z2 = errs.iter().map(|(e, s)| (e / s).powi(2)).sum::<f64>() / 32.0;
+        let rms = (errs.iter().map(|(e, _)| e * e).sum::<f64>() / 32.0).sqrt();
+        let sig = errs.iter().map(|(_, s)| s).sum::<f64>() / 32.0;
+        println!("navigation-grade, manoeuvres | {w:.0} | {:.3} | {:.3} | {within}/32 | {:.2} |", rms.to_degrees(), sig.to_degrees(), z2.sqrt());
+        assert!(within >= 28, "manoeuvres {w} s: {within}/32 within 2σ");
+        let (lo, hi) = (auvnav::filters::chi2_quantile(0.005, 32) / 32.0, auvnav::filters::chi2_quantile(0.995, 32) / 32.0);
+        assert!((lo..=hi).contains(&z2), "manoeuvres {w} s: mean (error/σ)² {z2} outside {lo} … {hi}");
     }
 }
 

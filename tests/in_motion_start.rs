@@ -9,6 +9,9 @@
 //!   alignment's own σ, every |error| within 4σ; the horizontal position NEES afterwards (2
 //!   d.o.f., summed over the 32 runs) inside the 99 % χ²(64) interval at five checkpoints
 //!   and on average;
+//! - with the first turn inside the window (96 random headings): the same heading check, the
+//!   σ carrying the body-fixed errors the turn swings round (crate::ins::oba, "The σ of the
+//!   errors through the fit");
 //! - every ping counted once (the window's as used by the alignment), the outputs start at
 //!   the first DVL epoch after the window;
 //! - bad combinations are refused naming the key.
@@ -36,6 +39,41 @@ fn at_heading(deg: f64) -> Scenario {
 
 fn wrap(a: f64) -> f64 {
     (a + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI) - std::f64::consts::PI
+}
+
+#[test]
+fn a_turn_inside_the_window_is_in_the_heading_sigma() {
+    // 96 random headings (the first 32 those of the test below) with the first turn (90° at 3°/s) starting at 50 s, inside the
+    // 120 s window: the turn swings the body-fixed errors round (the accelerometer bias, the
+    // DVL's scale factor, offset and drift angle), and the σ must carry them (it did not
+    // before session 12: mean (error/σ)² 2.10). Oracle: the trajectory's own heading.
+    const TURN_RUNS: usize = 96;
+    let mut rng = ChaCha8Rng::seed_from_u64(SEED);
+    let headings: Vec<f64> = (0..TURN_RUNS).map(|_| rng.gen_range(0.0..360.0)).collect();
+    let (mut z2, mut zmax, mut sig2) = (0.0, 0.0f64, 0.0);
+    for (r, &h0) in headings.iter().enumerate() {
+        let t = text();
+        assert!(t.contains("duration = \"200 s\""));
+        let t = t.replacen("heading = \"237 deg\"", &format!("heading = \"{h0} deg\""), 1).replacen("duration = \"200 s\"", "duration = \"50 s\"", 1);
+        let sc = Scenario::from_str(&t, "in-motion, turn in the window").unwrap();
+        let m = sc.in_motion.expect("an in-motion start");
+        let truth = closed_loop::truth(&sc);
+        let res = closed_loop::run_once(&sc, &truth, sc.filter.kind, SEED, r as u64, &RunOptions::default()).unwrap();
+        let o = res.in_motion.expect("the alignment's solution");
+        let e = wrap(o.solution.heading - sc.profile.kinematics(m.window).heading);
+        let s = o.solution.sigma_heading;
+        println!("run {r:2}: aligned error {:+.3}° (σ {:.3}°, {:+.2}σ)", e.to_degrees(), s.to_degrees(), e / s);
+        z2 += (e / s).powi(2);
+        zmax = zmax.max((e / s).abs());
+        sig2 += s * s;
+    }
+    let n = TURN_RUNS as f64;
+    let (lo, hi) = (chi2_quantile(0.005, TURN_RUNS) / n, chi2_quantile(0.995, TURN_RUNS) / n);
+    println!("turn in the window, {TURN_RUNS} runs: RMS σ {:.3}°, mean (error/σ)² {:.3} (99 % interval {lo:.3} … {hi:.3}), max |error|/σ {zmax:.2}", (sig2 / n).sqrt().to_degrees(), z2 / n);
+    assert!((lo..=hi).contains(&(z2 / n)), "mean (error/σ)² {} outside {lo} … {hi}", z2 / n);
+    // The largest of 96 |error|/σ: beyond this with probability 0.001 (4.41σ).
+    let zlim = chi2_quantile(1.0 - 0.001 / n, 1).sqrt();
+    assert!(zmax < zlim, "a heading error of {zmax:.2}σ (limit {zlim:.2})");
 }
 
 #[test]

@@ -46,34 +46,64 @@
 //! gyrocompassing — being under way does not change that: rotate the whole run about the
 //! vertical and the body-frame IMU and DVL readings stay the same but for the Earth-rate
 //! terms. Manoeuvres add no heading information with IMU and DVL alone; what turns do is
-//! modulate the horizontal gyro biases (a body-fixed bias swings round in the navigation
-//! frame and partly averages out), which makes that part of the error smaller than the σ
-//! below. But a turn swings round the body-fixed accelerometer bias and the DVL's scale,
-//! offset and drift-angle errors too, which the σ leaves out (on a straight leg they look
-//! like the tilt and the offset the fit removes): a 90° turn inside a 120 s window made the
-//! error ≈ 1.45 σ in simulation (docs/calibration.md, "Turns inside the window"). A MEMS gyro whose bias is not small against Ω cos L (≈ 13 °/h at 30°) cannot find
-//! North this way: its σ says so, and the navigator refuses to start with it
-//! ([`MAX_IN_MOTION_HEADING_SIGMA`]); give a heading (a compass, `start.heading`) instead.
+//! swing every body-fixed error round in the navigation frame: a horizontal gyro bias partly
+//! averages out, while an accelerometer bias and the DVL's scale, offset, drift-angle and
+//! misalignment errors — which on a straight leg look like the tilt and the offset the fit
+//! removes — bend α, and the fit takes part of the bend as the heading signal (a 90° turn
+//! inside a 120 s window: an accelerometer bias of 10 µg along the vehicle's axis moves the
+//! heading ≈ 0.18°). So the solution's σ is computed from the window's own motion. A MEMS
+//! gyro whose bias is not small against Ω cos L (≈ 13 °/h at 30°) cannot find North this way:
+//! its σ says so, and the navigator refuses to start with it ([`MAX_IN_MOTION_HEADING_SIGMA`]);
+//! give a heading (a compass, `start.heading`) instead.
 //!
-//! The heading σ ([`heading_sigma`]) is the small-error propagation of the declared IMU and
-//! DVL errors through the fit, not a residual statistic (the errors are time-correlated and
-//! the residuals hide the part of them that looks like a heading):
-//! - a horizontal gyro error ε (bias b_g, Markov σ m_g, per axis) adds g ε t²/2 to α, the
-//!   same shape as the signal: δψ = ε/(Ω cos L);
-//! - angle random walk N_g: the heading is the coefficient of t²/2 in the horizontal
-//!   residual once a constant (the offset) and a term in t (the tilt, g t) are fitted too;
-//!   with d̃_k the part of t_k²/2 orthogonal to {1, t_k} over the nodes, the integrated
-//!   Wiener process y(t) = ∫₀ᵗ W has Cov(y(s), y(t)) = s²(3t − s)/6 (s ≤ t), and the
-//!   equivalent rate error is σ² = N_g² Σ_jk d̃_j d̃_k Cov(y_j, y_k) / (Σ d̃_k²)²;
-//! - an accelerometer bias b_a (bias, Markov σ): b_a tan L / g (as gyrocompassing);
-//! - the vertical gyro error over the window turns the heading handed over at its end:
-//!   ε T (conservative: the fit takes some of it);
-//! - accelerometer velocity random walk N_a (a Wiener process in α, Cov = min(s, t)):
-//!   N_a √(Σ_jk d̃_j d̃_k min(t_j, t_k)) / Σ d̃_k² / (g Ω cos L);
-//! - DVL white noise σ_v per ping: σ_v / √(Σ d̃_k²) / (g Ω cos L).
+//! ## The σ of the errors through the fit
+//! The solution's heading σ ([`InMotionAligner::solve`]) is the small-error propagation of the
+//! declared IMU and DVL errors through the fit, not a residual statistic (the errors are
+//! time-correlated and the residuals hide the part of them that looks like a heading):
+//! - **the fit's gradient**: with M = M₀ exp([θ×]) about the solution M₀ = C_n0^r and
+//!   F = M₀ᵀ B (symmetric at the optimum), a change δB of B = Σ α̃_k β̃_kᵀ moves the optimum to
+//!   θ = −(tr F · I − F)⁻¹ w(M₀ᵀ δB), w(X) = (X₂₃ − X₃₂, X₃₁ − X₁₃, X₁₂ − X₂₁) (the second-order
+//!   expansion of tr(Mᵀ B)); the hand-over heading of C_n^n0ᵀ exp(−[θ×]) M₀ᵀ C_b^r is
+//!   differentiated in θ. This gives G = ∂ψ/∂B in closed form, and the gradient in each α_k,
+//!   g_k = G β̃_k (Σ β̃_k = 0). (Finite differences of the SVD solution would not do: its
+//!   heading is reproducible only to ≈ 1e-6 rad.)
+//! - **IMU body-fixed errors** (bias and Markov σ, treated as constant over the window; scale
+//!   factors), per axis: twelve shadow integrators run beside the real one, each with one of
+//!   them perturbed by a small step; the change of α and of the gyro attitude at the end,
+//!   through G and the hand-over, is the sensitivity; × σ, in quadrature.
+//! - **DVL errors**, as the simulation draws them (crate::sim::sensors): a change δv_k of the
+//!   ping's velocity moves α_k by C_b^r δv_k, so δψ = Σ_k a_k e(t_k) with a_k = g_k · C_b^r u_k
+//!   for an error e(t) along u_k: white noise σ_v² Σ_k |g_k|²; the scale factor (u = v, on
+//!   all three axes) and a misalignment (u = e_i × v) constant, σ² (Σ a_k)²; the offset along
+//!   the horizontal velocity and the drift angle (u = (v_y, −v_x, 0)), first-order
+//!   Gauss–Markov, σ² Σ_jk a_j a_k exp(−|t_j − t_k|/τ) (a recursion over the nodes).
+//! - **IMU white noises**, invariant under turns (isotropic), in closed form over the nodes:
+//!   - angle random walk N_g: the heading is the coefficient of t²/2 in the horizontal
+//!     residual once a constant (the offset) and a term in t (the tilt, g t) are fitted too;
+//!     with d̃_k the part of t_k²/2 orthogonal to {1, t_k} over the nodes, the integrated
+//!     Wiener process y(t) = ∫₀ᵗ W has Cov(y(s), y(t)) = s²(3t − s)/6 (s ≤ t), and the
+//!     equivalent rate error is σ² = N_g² Σ_jk d̃_j d̃_k Cov(y_j, y_k) / (Σ d̃_k²)²; plus the
+//!     heading's own walk over the window, N_g² T;
+//!   - accelerometer velocity random walk N_a (a Wiener process in α, Cov = min(s, t)):
+//!     N_a √(Σ_jk d̃_j d̃_k min(t_j, t_k)) / Σ d̃_k² / (g Ω cos L).
 //!
-//! These add in quadrature. The Monte Carlo in tests/alignment_motion.rs checks that the
-//! true heading error lies within 2σ in ≈ 95 % of runs for each grade (docs/calibration.md).
+//! What it leaves out: a DVL error's path through β (the transport rate computed from the
+//! DVL's velocity, δv/(R Ω cos L) ≈ 2.5e-3 rad per m/s: 1e-5 rad for a few mm/s), and the
+//! Markov parts of the IMU errors varying within the window (treated as constant; their
+//! correlation times are ≥ 10 min for the shipped grades).
+//!
+//! [`heading_sigma`] is the same σ predicted before any data, for a straight leg (it decides
+//! whether a configuration can align at all): the white terms above, the DVL white noise as
+//! σ_v / √(Σ d̃_k²) / (g Ω cos L), and the body-fixed errors in their straight-leg forms —
+//! a horizontal gyro error ε (bias b_g, Markov σ m_g, per axis) adds g ε t²/2 to α, the
+//! same shape as the signal: δψ = ε/(Ω cos L); the vertical gyro error turns the heading
+//! handed over at the window's end, ε T; an accelerometer bias b_a, b_a tan L / g (as
+//! gyrocompassing; conservative: through the fit it is ≈ 0 on a straight leg).
+//!
+//! These add in quadrature. tests/alignment_motion.rs checks each body-fixed term against
+//! the fit on exact data with that error imposed, the DVL white noise against a Monte Carlo of
+//! it, and the whole σ by a Monte Carlo per grade (≈ 95 % within 2σ), straight and with
+//! manoeuvres; tests/in_motion_start.rs with a 90° turn inside the window (docs/calibration.md).
 //!
 //! References: Y. Wu, X. Pan, "Velocity/position integration formula part I: application to
 //! in-flight coarse alignment", IEEE Trans. AES 49(2), 2013; P. M. G. Silson, "Coarse
@@ -96,14 +126,25 @@ pub const MAX_IN_MOTION_HEADING_SIGMA: f64 = 10.0 * std::f64::consts::PI / 180.0
 /// Passes of the solution (the first with v^n = 0; module docs).
 const PASSES: usize = 3;
 
+/// Perturbed copies of the integrator, for the σ of the IMU's body-fixed errors (module docs,
+/// "The σ of body-fixed errors"): gyro bias x, y, z; accelerometer bias x, y, z; gyro scale
+/// factor x, y, z; accelerometer scale factor x, y, z.
+const SHADOWS: usize = 12;
+
+/// The perturbation of each shadow: gyro bias rad/s, accelerometer bias m/s², scale factors
+/// (dimensionless). Small enough for the fit to respond linearly (a heading change ≤ 2e-4
+/// rad), large against its rounding (≈ 1e-15 rad).
+const SHADOW_STEP: [f64; 4] = [1e-8, 1e-5, 1e-6, 1e-6];
+
 /// One DVL ping in the window: its time, the gyro attitude C_b^r and the integrated
-/// specific force there, and the body-frame velocity (lever arm removed).
+/// specific force there, the body-frame velocity (lever arm removed) and the DVL's own.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Node {
     t: f64,
     c: Matrix3<f64>,
     i_f: Vector3<f64>,
     v: Vector3<f64>,
+    v_dvl: Vector3<f64>,
 }
 
 /// The integrator state at an IMU sample's end.
@@ -123,6 +164,37 @@ pub struct AlignmentErrors {
     pub imu: ImuModel,
     /// DVL white noise per ping and axis, m/s.
     pub dvl_noise: f64,
+    /// σ of the DVL's scale-factor error (dimensionless; on all three axes).
+    pub dvl_scale: f64,
+    /// σ of the DVL's velocity offset along the horizontal velocity, m/s.
+    pub dvl_offset: f64,
+    /// Correlation time of the offset (a first-order Gauss–Markov process), s.
+    pub dvl_offset_time: f64,
+    /// σ of the DVL's drift angle (a turn of the horizontal velocity about the body z), rad.
+    pub dvl_drift: f64,
+    /// Correlation time of the drift angle, s.
+    pub dvl_drift_time: f64,
+    /// σ per axis of an unknown DVL misalignment, rad (0 when it is not declared).
+    pub dvl_misalignment: f64,
+}
+
+impl AlignmentErrors {
+    /// The same with the DVL's body-fixed errors: σ of its scale factor, of its offset along
+    /// the horizontal velocity (m/s, Gauss–Markov with correlation time `offset_time` s) and
+    /// of its drift angle (rad, correlation time `drift_time` s).
+    pub fn with_dvl(self, scale: f64, offset: f64, offset_time: f64, drift: f64, drift_time: f64) -> AlignmentErrors {
+        AlignmentErrors { dvl_scale: scale, dvl_offset: offset, dvl_offset_time: offset_time, dvl_drift: drift, dvl_drift_time: drift_time, ..self }
+    }
+
+    /// Errors of an IMU and a DVL with white noise only.
+    pub fn white(imu: &ImuModel, dvl_noise: f64) -> AlignmentErrors {
+        AlignmentErrors { imu: *imu, dvl_noise, dvl_scale: 0.0, dvl_offset: 0.0, dvl_offset_time: f64::INFINITY, dvl_drift: 0.0, dvl_drift_time: f64::INFINITY, dvl_misalignment: 0.0 }
+    }
+
+    /// The same with an unknown DVL misalignment of σ `sigma` per axis, rad.
+    pub fn with_misalignment(self, sigma: f64) -> AlignmentErrors {
+        AlignmentErrors { dvl_misalignment: sigma, ..self }
+    }
 }
 
 /// The accumulator of an in-motion alignment (module docs): feed IMU samples
@@ -140,6 +212,43 @@ pub struct InMotionAligner {
     /// Pings later than the last IMU sample, waiting for it.
     waiting: Vec<(f64, Vector3<f64>)>,
     nodes: Vec<Node>,
+    /// The shadows' (previous, current) marks (empty before the first sample).
+    shadows: Vec<[Mark; 2]>,
+    /// The shadows' C_b^r and integrated specific force at every node.
+    shadow_nodes: Vec<[(Matrix3<f64>, Vector3<f64>); SHADOWS]>,
+}
+
+/// One sample's step of the integrator from `last` (module docs).
+fn advance(last: &Mark, t: f64, dt: f64, dtheta: &Vector3<f64>, dv: &Vector3<f64>) -> Mark {
+    let c = last.c * rot_exp(dtheta);
+    let i_f = last.i_f + last.c * (dv + 0.5 * dtheta.cross(dv));
+    Mark { t, c, i_f, w: dtheta / dt }
+}
+
+/// C_b^r and the integrated specific force at the fraction `s` of the sample from `p` to `c`.
+fn interpolate(p: &Mark, c: &Mark, s: f64) -> (Matrix3<f64>, Vector3<f64>) {
+    // Within one sample the rate is constant (C = C_p exp(s Δθ)) and the force nearly so.
+    let dtheta = c.w * (c.t - p.t);
+    (p.c * rot_exp(&(s * dtheta)), p.i_f + s * (c.i_f - p.i_f))
+}
+
+/// Shadow `j`'s increments (see [`SHADOWS`]).
+fn perturbed(j: usize, dt: f64, dtheta: &Vector3<f64>, dv: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
+    let (mut a, mut b) = (*dtheta, *dv);
+    let (kind, axis) = (j / 3, j % 3);
+    let step = SHADOW_STEP[kind];
+    match kind {
+        0 => a[axis] += step * dt,
+        1 => b[axis] += step * dt,
+        2 => a[axis] *= 1.0 + step,
+        _ => b[axis] *= 1.0 + step,
+    }
+    (a, b)
+}
+
+/// An angle difference wrapped to [−π, π).
+fn wrap(a: f64) -> f64 {
+    (a + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI) - std::f64::consts::PI
 }
 
 /// An in-motion alignment's result, at the time of the last IMU sample fed.
@@ -175,24 +284,29 @@ impl InMotionAligner {
     /// An alignment starting at the given position (rad, rad, m up), the DVL's lever arm from
     /// the IMU `lever` (body frame, m).
     pub fn new(lat: f64, lon: f64, h: f64, lever: Vector3<f64>) -> InMotionAligner {
-        InMotionAligner { lat, lon, h, lever, t_start: None, prev: None, cur: None, waiting: Vec::new(), nodes: Vec::new() }
+        InMotionAligner { lat, lon, h, lever, t_start: None, prev: None, cur: None, waiting: Vec::new(), nodes: Vec::new(), shadows: Vec::new(), shadow_nodes: Vec::new() }
     }
 
     /// One IMU sample ending at `t`, of interval `dt`, increments Δθ (rad), Δv (m/s). The
     /// caller keeps time order.
     pub fn imu(&mut self, t: f64, dt: f64, dtheta: &Vector3<f64>, dv: &Vector3<f64>) {
+        let start = |w: Vector3<f64>| Mark { t: t - dt, c: Matrix3::identity(), i_f: Vector3::zeros(), w };
         let last = match self.cur {
             Some(m) => m,
             None => {
                 self.t_start = Some(t - dt);
-                Mark { t: t - dt, c: Matrix3::identity(), i_f: Vector3::zeros(), w: dtheta / dt }
+                self.shadows = (0..SHADOWS).map(|j| [start(perturbed(j, dt, dtheta, dv).0 / dt); 2]).collect();
+                start(dtheta / dt)
             }
         };
-        let c = last.c * rot_exp(dtheta);
-        let i_f = last.i_f + last.c * (dv + 0.5 * dtheta.cross(dv));
-        let mark = Mark { t, c, i_f, w: dtheta / dt };
+        let mark = advance(&last, t, dt, dtheta, dv);
         self.prev = Some(Mark { w: mark.w, ..last });
         self.cur = Some(mark);
+        for (j, sh) in self.shadows.iter_mut().enumerate() {
+            let (a, b) = perturbed(j, dt, dtheta, dv);
+            let m = advance(&sh[1], t, dt, &a, &b);
+            *sh = [Mark { w: m.w, ..sh[1] }, m];
+        }
         // Pings within this sample: interpolate between its two ends.
         let mut k = 0;
         while k < self.waiting.len() {
@@ -237,12 +351,14 @@ impl InMotionAligner {
         let (Some(p), Some(c)) = (self.prev, self.cur) else { return };
         let span = c.t - p.t;
         let s = if span > 0.0 { ((t - p.t) / span).clamp(0.0, 1.0) } else { 1.0 };
-        // Within one sample the rate is constant (C = C_p exp(s Δθ)) and the force nearly so.
-        let dtheta = c.w * span;
-        let cm = p.c * rot_exp(&(s * dtheta));
-        let i_f = p.i_f + s * (c.i_f - p.i_f);
+        let (cm, i_f) = interpolate(&p, &c, s);
         let v = v_dvl - c.w.cross(&self.lever);
-        self.nodes.push(Node { t, c: cm, i_f, v });
+        self.nodes.push(Node { t, c: cm, i_f, v, v_dvl });
+        let mut sh = [(Matrix3::zeros(), Vector3::zeros()); SHADOWS];
+        for (o, m) in sh.iter_mut().zip(&self.shadows) {
+            *o = interpolate(&m[0], &m[1], s);
+        }
+        self.shadow_nodes.push(sh);
     }
 
     /// Solve with the pings so far (module docs); `errors` for the σ. None with fewer than 3
@@ -287,13 +403,15 @@ impl InMotionAligner {
         let times: Vec<f64> = nodes.iter().map(|n| n.t - t0).collect();
         let g = earth.gravity(self.lat, self.h);
         let window = cur.t - t0;
-        let sigma_heading = heading_sigma(&times, window, self.lat, g, earth.rate(), errors);
+        let heading = euler_from_dcm(&c_bn).0;
+        let fixed = self.fit_variance(&alpha, &track.beta, &m, &c_nn0, errors);
+        let sigma_heading = (white_variance(&times, window, self.lat, g, earth.rate(), &AlignmentErrors { dvl_noise: 0.0, ..*errors }) + fixed).sqrt();
         let a = &errors.imu.accel;
         let sigma_tilt = (a.bias.powi(2) + a.markov_sigma.powi(2)).sqrt() / g;
         Some(InMotionSolution {
             t: cur.t,
             c_bn,
-            heading: euler_from_dcm(&c_bn).0,
+            heading,
             vel,
             lat,
             lon,
@@ -304,6 +422,66 @@ impl InMotionAligner {
             pings: k,
             window,
         })
+    }
+}
+
+impl InMotionAligner {
+    /// The heading variance from the IMU's body-fixed errors and from every DVL error
+    /// (module docs, "The σ of the errors through the fit"), about the solution's C_n0^r =
+    /// `m0`, β and hand-over rotation `c_nn0`; rad². Infinite when the fit's gradient
+    /// cannot be formed.
+    fn fit_variance(&self, alpha: &[Vector3<f64>], beta: &[Vector3<f64>], m0: &Matrix3<f64>, c_nn0: &Matrix3<f64>, e: &AlignmentErrors) -> f64 {
+        let Some(cur) = self.cur else { return f64::INFINITY };
+        // The heading at the hand-over from C_n0^r and the gyro attitude at the end.
+        let head = |m: &Matrix3<f64>, c_end: &Matrix3<f64>| euler_from_dcm(&(c_nn0.transpose() * m.transpose() * c_end)).0;
+        let b0 = fit_matrix(alpha, beta);
+        let Some(g) = heading_gradient(&b0, m0, c_nn0, &cur.c) else { return f64::INFINITY };
+        // δψ from a change δα of α (and of the end attitude): G : δB, δB = Σ δα̃_k β̃_kᵀ.
+        let psi0 = head(m0, &cur.c);
+        // IMU: each shadow's α and end attitude.
+        let (gy, ac) = (&e.imu.gyro, &e.imu.accel);
+        let (gb, ab) = ((gy.bias.powi(2) + gy.markov_sigma.powi(2)).sqrt(), (ac.bias.powi(2) + ac.markov_sigma.powi(2)).sqrt());
+        let mut var = 0.0;
+        for (j, sh) in self.shadows.iter().enumerate() {
+            let sigma = [gb, ab, gy.scale_factor, ac.scale_factor][j / 3];
+            if sigma == 0.0 {
+                continue;
+            }
+            let da: Vec<Vector3<f64>> = self.nodes.iter().zip(&self.shadow_nodes).zip(alpha).map(|((n, s), a)| (s[j].0 * n.v - s[j].1) - a).collect();
+            let d = g.component_mul(&fit_matrix(&da, beta)).sum() + wrap(head(m0, &sh[1].c) - psi0);
+            var += (d / SHADOW_STEP[j / 3] * sigma).powi(2);
+        }
+        // DVL: the heading's gradient in each α_k, g_k = G β̃_k (ψ depends on α only
+        // through B, and Σ_k β̃_k = 0).
+        let n = beta.len() as f64;
+        let bm = beta.iter().sum::<Vector3<f64>>() / n;
+        let grad: Vec<Vector3<f64>> = beta.iter().map(|b| g * (b - bm)).collect();
+        let times: Vec<f64> = self.nodes.iter().map(|n| n.t).collect();
+        // White noise, isotropic: σ_v² Σ |g_k|².
+        var += e.dvl_noise.powi(2) * grad.iter().map(|g| g.norm_squared()).sum::<f64>();
+        // The errors as the simulation draws them (crate::sim::sensors): a scale factor on
+        // every axis, an offset along the horizontal velocity and a drift angle turning it
+        // about z (Gauss–Markov, correlated over the window), a misalignment about each axis.
+        let horizontal = |v: &Vector3<f64>| {
+            let n = v.x.hypot(v.y);
+            if n > 0.0 { Vector3::new(v.x / n, v.y / n, 0.0) } else { Vector3::zeros() }
+        };
+        let dvl: [(f64, f64, &dyn Fn(&Vector3<f64>) -> Vector3<f64>); 6] = [
+            (e.dvl_scale, f64::INFINITY, &|v| *v),
+            (e.dvl_offset, e.dvl_offset_time, &horizontal),
+            (e.dvl_drift, e.dvl_drift_time, &|v| Vector3::new(v.y, -v.x, 0.0)),
+            (e.dvl_misalignment, f64::INFINITY, &|v| Vector3::x().cross(v)),
+            (e.dvl_misalignment, f64::INFINITY, &|v| Vector3::y().cross(v)),
+            (e.dvl_misalignment, f64::INFINITY, &|v| Vector3::z().cross(v)),
+        ];
+        for (sigma, tau, f) in dvl {
+            if sigma == 0.0 {
+                continue;
+            }
+            let a: Vec<f64> = self.nodes.iter().zip(&grad).map(|(n, g)| g.dot(&(n.c * f(&n.v_dvl)))).collect();
+            var += sigma * sigma * correlated_sum(&a, &times, tau);
+        }
+        var
     }
 }
 
@@ -390,10 +568,27 @@ pub fn wahba(alpha: &[Vector3<f64>], beta: &[Vector3<f64>]) -> Option<(Matrix3<f
     let n = k as f64;
     let am = alpha[..k].iter().sum::<Vector3<f64>>() / n;
     let bm = beta[..k].iter().sum::<Vector3<f64>>() / n;
+    let b = fit_matrix(&alpha[..k], &beta[..k]);
+    let m = rotation_of(&b)?;
+    let ss: f64 = alpha.iter().zip(beta).map(|(a, be)| ((a - am) - m * (be - bm)).norm_squared()).sum();
+    Some((m, (ss / n).sqrt()))
+}
+
+/// B = Σ α̃_k β̃_kᵀ over the centred sets (module docs, "Wahba's problem").
+fn fit_matrix(alpha: &[Vector3<f64>], beta: &[Vector3<f64>]) -> Matrix3<f64> {
+    let n = alpha.len().min(beta.len()) as f64;
+    let am = alpha.iter().sum::<Vector3<f64>>() / n;
+    let bm = beta.iter().sum::<Vector3<f64>>() / n;
     let mut b = Matrix3::zeros();
     for (a, be) in alpha.iter().zip(beta) {
         b += (a - am) * (be - bm).transpose();
     }
+    b
+}
+
+/// The rotation M = U diag(1, 1, det U det V) Vᵀ of B = U S Vᵀ (module docs, "Wahba's
+/// problem"); None when B is too close to rank one to fix a rotation.
+fn rotation_of(b: &Matrix3<f64>) -> Option<Matrix3<f64>> {
     let svd = b.svd(true, true);
     let (u, vt) = (svd.u?, svd.v_t?);
     let mut s = svd.singular_values;
@@ -402,14 +597,67 @@ pub fn wahba(alpha: &[Vector3<f64>], beta: &[Vector3<f64>]) -> Option<(Matrix3<f
         return None;
     }
     let d = (u.determinant() * vt.determinant()).signum();
-    let m = u * Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, d)) * vt;
-    let ss: f64 = alpha.iter().zip(beta).map(|(a, be)| ((a - am) - m * (be - bm)).norm_squared()).sum();
-    Some((m, (ss / n).sqrt()))
+    Some(u * Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, d)) * vt)
 }
 
-/// The predicted 1σ heading error of an in-motion alignment with pings at `times` (s from the
-/// window's start), over a window of `window` s at latitude `lat` (module docs, "Observability").
+/// ∂ψ/∂B: the first-order change of the hand-over heading with the fit matrix B about its
+/// solution M₀ = C_n0^r (module docs, "The σ of the errors through the fit"). With M =
+/// M₀ exp([θ×]) and F = M₀ᵀ B (symmetric at the optimum), tr(Mᵀ (B + δB)) is largest at
+/// θ = −(tr F · I − F)⁻¹ w(M₀ᵀ δB), w(X) = (X₂₃ − X₃₂, X₃₁ − X₁₃, X₁₂ − X₂₁); the heading of
+/// C_b^n = C_n^n0ᵀ exp(−[θ×]) M₀ᵀ C_b^r is differentiated in θ by central differences (a
+/// smooth function: no SVD inside). None when tr F · I − F is singular.
+fn heading_gradient(b: &Matrix3<f64>, m0: &Matrix3<f64>, c_nn0: &Matrix3<f64>, c_end: &Matrix3<f64>) -> Option<Matrix3<f64>> {
+    let f = m0.transpose() * b;
+    let f = 0.5 * (f + f.transpose());
+    let a_inv = (Matrix3::identity() * f.trace() - f).try_inverse()?;
+    let head = |th: &Vector3<f64>| euler_from_dcm(&(c_nn0.transpose() * rot_exp(&(-th)) * m0.transpose() * c_end)).0;
+    const STEP: f64 = 1e-6;
+    let dpsi = Vector3::from_fn(|i, _| {
+        let mut d = Vector3::zeros();
+        d[i] = STEP;
+        wrap(head(&d) - head(&-d)) / (2.0 * STEP)
+    });
+    let w = |x: &Matrix3<f64>| Vector3::new(x[(1, 2)] - x[(2, 1)], x[(2, 0)] - x[(0, 2)], x[(0, 1)] - x[(1, 0)]);
+    Some(Matrix3::from_fn(|i, j| {
+        let mut e = Matrix3::zeros();
+        e[(i, j)] = 1.0;
+        -dpsi.dot(&(a_inv * w(&(m0.transpose() * e))))
+    }))
+}
+
+/// Σ_jk a_j a_k exp(−|t_j − t_k| / τ) over nodes in time order (τ = ∞: (Σ a)²), by the
+/// recursion L_k = a_k + e^{−(t_k − t_{k−1})/τ} L_{k−1}, Σ = Σ_k a_k (2 L_k − a_k).
+fn correlated_sum(a: &[f64], t: &[f64], tau: f64) -> f64 {
+    let (mut l, mut sum) = (0.0, 0.0);
+    for k in 0..a.len() {
+        let rho = if k == 0 { 0.0 } else if tau.is_finite() { (-(t[k] - t[k - 1]) / tau).exp() } else { 1.0 };
+        l = a[k] + rho * l;
+        sum += a[k] * (2.0 * l - a[k]);
+    }
+    sum
+}
+
+/// The 1σ heading error an in-motion alignment with pings at `times` (s from the window's
+/// start), over a window of `window` s at latitude `lat`, is predicted to have on a straight
+/// leg, before any data (module docs, "Observability"): the white-noise terms and, for the
+/// body-fixed errors, their straight-leg forms (ε/(Ω cos L) for a horizontal gyro error, ε T
+/// for the vertical one, b_a tan L / g for an accelerometer bias; the DVL's scale, offset and
+/// drift add nothing there). The solution's σ ([`InMotionAligner::solve`]) propagates the
+/// body-fixed errors through the window's actual motion instead.
 pub fn heading_sigma(times: &[f64], window: f64, lat: f64, g: f64, omega: f64, e: &AlignmentErrors) -> f64 {
+    let gy = &e.imu.gyro;
+    let bias2 = gy.bias.powi(2) + gy.markov_sigma.powi(2);
+    let w_h = omega * lat.cos();
+    let a = &e.imu.accel;
+    let acc = (a.bias.powi(2) + a.markov_sigma.powi(2)).sqrt() * lat.tan().abs() / g;
+    let vertical = bias2.sqrt() * window;
+    (white_variance(times, window, lat, g, omega, e) + bias2 / (w_h * w_h) + acc * acc + vertical * vertical).sqrt()
+}
+
+/// The heading variance from the white noises (module docs, "Observability"): the gyro's
+/// angle random walk through the fit and over the window (N_g² T, the heading handed over),
+/// the accelerometer's velocity random walk and the DVL's white noise through the fit, rad².
+fn white_variance(times: &[f64], window: f64, lat: f64, g: f64, omega: f64, e: &AlignmentErrors) -> f64 {
     // d̃: t²/2 made orthogonal to {1, t} over the nodes (least squares).
     let n = times.len();
     if n < 3 {
@@ -446,14 +694,10 @@ pub fn heading_sigma(times: &[f64], window: f64, lat: f64, g: f64, omega: f64, e
     }
     let gy = &e.imu.gyro;
     let rate_white2 = gy.white.powi(2) * q.max(0.0) / (sdd_thin * sdd_thin);
-    let bias2 = gy.bias.powi(2) + gy.markov_sigma.powi(2);
     let w_h = omega * lat.cos();
-    let a = &e.imu.accel;
-    let acc = (a.bias.powi(2) + a.markov_sigma.powi(2)).sqrt() * lat.tan().abs() / g;
-    let vertical = bias2.sqrt() * window;
     let dvl = e.dvl_noise / sdd.sqrt() / (g * w_h);
-    let vrw = a.white * q1.max(0.0).sqrt() / sdd_thin / (g * w_h);
-    ((bias2 + rate_white2) / (w_h * w_h) + acc * acc + vertical * vertical + dvl * dvl + vrw * vrw).sqrt()
+    let vrw = e.imu.accel.white * q1.max(0.0).sqrt() / sdd_thin / (g * w_h);
+    rate_white2 / (w_h * w_h) + dvl * dvl + vrw * vrw + gy.white.powi(2) * window
 }
 
 /// The rotation vector of C (log map), rad: for the heading errors of the tests.

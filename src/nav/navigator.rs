@@ -2187,7 +2187,9 @@ impl Navigator {
         let Inner::Aligning(a) = &self.inner else { unreachable!() };
         let Some(o) = &a.oba else { unreachable!() };
         let earth = self.cfg.earth.model();
-        let errors = crate::ins::oba::AlignmentErrors { imu: self.cfg.imu, dvl_noise: self.cfg.dvl.noise_sigma };
+        let d = &self.cfg.dvl;
+        let mis = if self.cfg.filter.layout.dvl_misalignment.is_some() { self.cfg.filter.misalignment_sigma } else { 0.0 };
+        let errors = crate::ins::oba::AlignmentErrors::white(&self.cfg.imu, d.noise_sigma).with_dvl(d.scale_sigma, d.offset_sigma, d.offset_time, d.drift_sigma, d.drift_time).with_misalignment(mis);
         let sol = o.solve(earth.as_ref(), &errors).ok_or_else(|| {
             NavError::Alignment(format!(
                 "in-motion alignment over the first {} s: {} DVL pings with bottom lock and {} IMU samples; at least 3 pings and a vehicle that is not in free fall are needed",

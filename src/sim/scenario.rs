@@ -353,7 +353,7 @@ fn in_motion_start(window: f64, epochs: usize, output_every: usize, imu: &ImuMod
     }
     let times: Vec<f64> = (1..=n).map(|i| i as f64 * dvl.interval).collect();
     let (lat, h) = (traj.latitude.si, -traj.depth.si);
-    let errors = crate::ins::oba::AlignmentErrors { imu: *imu, dvl_noise: dvl.noise_sigma };
+    let errors = crate::ins::oba::AlignmentErrors::white(imu, dvl.noise_sigma).with_dvl(dvl.scale_sigma, dvl.offset_sigma, dvl.offset_time, dvl.drift_sigma, dvl.drift_time);
     let sigma = crate::ins::oba::heading_sigma(&times, window, lat, earth.gravity(lat, h), earth.rate(), &errors);
     if !(sigma <= crate::ins::oba::MAX_IN_MOTION_HEADING_SIGMA) {
         invalid!(
