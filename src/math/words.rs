@@ -169,6 +169,17 @@ impl ChunkPlan<'_> {
             }
             return Ok(());
         }
+        // A single chunk is computed on the calling thread, as rayon would (a one-item range is
+        // not split), without starting the thread pool: `simulate --runs 1` spawned a worker
+        // per core that only spun and slept (docs/performance.md, session 12).
+        if range.len() == 1 {
+            let c = range.start;
+            let out = compute(c)?;
+            if let ChunkPlan::Shard { sink, .. } = self {
+                sink(c, encode(&out))?;
+            }
+            return fold(out);
+        }
         let window = 4 * rayon::current_num_threads().max(1);
         let mut start = range.start;
         while start < range.end {
