@@ -115,33 +115,53 @@ pub(crate) fn validate(sc: &Scenario, a: &SimulateOptions) -> Result<()> {
     Ok(())
 }
 
-/// nav.csv written as the rows come: each row is formatted by [`nav_rows_table`] (the table's
-/// own cell formatting), so the file is byte for byte the one the whole table writes.
+/// nav.csv written as the rows come: the rows are formatted by [`nav_rows_table`] (the table's
+/// own cell formatting), so the file is byte for byte the one the whole table writes. They are
+/// formatted [`NAV_BATCH`] at a time: a one-row table built and dropped for every row was a
+/// third of the sink's instructions (docs/performance.md, session 12).
 struct NavCsvSink {
     path: std::path::PathBuf,
-    w: std::sync::Mutex<csv::Writer<std::fs::File>>,
+    /// The writer and the rows not yet written (fewer than [`NAV_BATCH`]).
+    w: std::sync::Mutex<(csv::Writer<std::fs::File>, Vec<closed_loop::NavRow>)>,
     /// The rows kept for the report page, thinned.
     page: std::sync::Mutex<Option<Thinned<closed_loop::NavRow>>>,
 }
+
+/// Rows of nav.csv formatted as one table by [`NavCsvSink`].
+const NAV_BATCH: usize = 64;
 
 impl NavCsvSink {
     fn create(path: &std::path::Path, page_rows: bool) -> Result<std::sync::Arc<NavCsvSink>> {
         let mut w = csv::Writer::from_path(path).map_err(|e| crate::error::Error::write(path, e))?;
         w.write_record(nav_rows_table(&[]).headers()).map_err(|e| crate::error::Error::write(path, e))?;
         let page = std::sync::Mutex::new(page_rows.then(|| Thinned::new(MAX_DRAWN_POINTS)));
-        Ok(std::sync::Arc::new(NavCsvSink { path: path.to_path_buf(), w: std::sync::Mutex::new(w), page }))
+        Ok(std::sync::Arc::new(NavCsvSink { path: path.to_path_buf(), w: std::sync::Mutex::new((w, Vec::with_capacity(NAV_BATCH))), page }))
     }
     fn write(&self, row: &closed_loop::NavRow) -> Result<()> {
         if let Some(t) = self.page.lock().unwrap_or_else(|p| p.into_inner()).as_mut() {
-            t.push(row.clone());
+            t.push(*row);
         }
-        let t = nav_rows_table(std::slice::from_ref(row));
-        let cells: Vec<String> = (0..t.columns.len()).map(|j| t.cell(0, j)).collect();
-        let mut w = self.w.lock().unwrap_or_else(|p| p.into_inner());
-        w.write_record(&cells).map_err(|e| crate::error::Error::write(&self.path, e))
+        let mut g = self.w.lock().unwrap_or_else(|p| p.into_inner());
+        let (w, batch) = &mut *g;
+        batch.push(*row);
+        if batch.len() < NAV_BATCH {
+            return Ok(());
+        }
+        self.write_batch(w, batch)
+    }
+    /// Write the rows of `batch` and empty it.
+    fn write_batch(&self, w: &mut csv::Writer<std::fs::File>, batch: &mut Vec<closed_loop::NavRow>) -> Result<()> {
+        let t = nav_rows_table(batch);
+        for i in 0..batch.len() {
+            w.write_record((0..t.columns.len()).map(|j| t.cell(i, j))).map_err(|e| crate::error::Error::write(&self.path, e))?;
+        }
+        batch.clear();
+        Ok(())
     }
     fn finish(&self) -> Result<()> {
-        let mut w = self.w.lock().unwrap_or_else(|p| p.into_inner());
+        let mut g = self.w.lock().unwrap_or_else(|p| p.into_inner());
+        let (w, batch) = &mut *g;
+        self.write_batch(w, batch)?;
         w.flush().map_err(|e| crate::error::Error::io("write", &self.path, e))
     }
 }
