@@ -11,8 +11,9 @@
 //! The products skip the exact zeros of Φ, H and I − K H and equal the dense expressions above
 //! bit for bit; the dense forms stay in the tests as the oracle. For N ≤ 32 (the seed's 13
 //! states) Φ P Φᵀ, Φ x and (I − K H) P run over row blocks of four with Φ's structure cached
-//! between steps (crate::math::blocked), compiled with AVX when the CPU has it (the same IEEE
-//! operations, so the same bits); otherwise, and for P Hᵀ and K H, crate::math::structured.
+//! between steps (crate::math::blocked), compiled with AVX-512F/VL or else AVX when the CPU has
+//! it (the same IEEE operations, so the same bits), and P Hᵀ and I − K H's observed columns are
+//! summed over H's non-zeros directly (no per-call pattern); for N > 32, crate::math::structured.
 
 use super::{normalised_innovation, FilterError, Innovation, KalmanFilter};
 use crate::math::real::Real;
@@ -47,9 +48,15 @@ impl<T: Real, const N: usize> Covariance<T, N> {
     fn predict(&mut self, phi: &SMatrix<T, N, N>, q: &SMatrix<T, N, N>) {
         if N <= MAX_N {
             #[cfg(target_arch = "x86_64")]
-            if std::arch::is_x86_feature_detected!("avx") {
-                // SAFETY: the CPU has AVX.
-                return unsafe { self.predict_avx(phi, q) };
+            {
+                if std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("avx512vl") {
+                    // SAFETY: the CPU has AVX-512F and AVX-512VL.
+                    return unsafe { self.predict_avx512(phi, q) };
+                }
+                if std::arch::is_x86_feature_detected!("avx") {
+                    // SAFETY: the CPU has AVX.
+                    return unsafe { self.predict_avx(phi, q) };
+                }
             }
             return self.predict_blocked(phi, q);
         }
@@ -62,6 +69,12 @@ impl<T: Real, const N: usize> Covariance<T, N> {
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx")]
     fn predict_avx(&mut self, phi: &SMatrix<T, N, N>, q: &SMatrix<T, N, N>) {
+        self.predict_blocked(phi, q)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f,avx512vl")]
+    fn predict_avx512(&mut self, phi: &SMatrix<T, N, N>, q: &SMatrix<T, N, N>) {
         self.predict_blocked(phi, q)
     }
 
@@ -83,9 +96,15 @@ impl<T: Real, const N: usize> Covariance<T, N> {
     ) -> Result<Innovation<T, N, M>, FilterError> {
         if N <= MAX_N {
             #[cfg(target_arch = "x86_64")]
-            if std::arch::is_x86_feature_detected!("avx") {
-                // SAFETY: the CPU has AVX.
-                return unsafe { self.update_avx(form, z, h, r) };
+            {
+                if std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("avx512vl") {
+                    // SAFETY: the CPU has AVX-512F and AVX-512VL.
+                    return unsafe { self.update_avx512(form, z, h, r) };
+                }
+                if std::arch::is_x86_feature_detected!("avx") {
+                    // SAFETY: the CPU has AVX.
+                    return unsafe { self.update_avx(form, z, h, r) };
+                }
             }
             return self.update_blocked(form, z, h, r);
         }
@@ -117,6 +136,18 @@ impl<T: Real, const N: usize> Covariance<T, N> {
         self.update_blocked(form, z, h, r)
     }
 
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f,avx512vl")]
+    fn update_avx512<const M: usize>(
+        &mut self,
+        form: Form,
+        z: &SVector<T, M>,
+        h: &SMatrix<T, M, N>,
+        r: &SMatrix<T, M, M>,
+    ) -> Result<Innovation<T, N, M>, FilterError> {
+        self.update_blocked(form, z, h, r)
+    }
+
     /// The update over I − K H's structure (math::blocked), bit for bit the dense formulas.
     #[inline(always)]
     fn update_blocked<const M: usize>(
@@ -127,7 +158,22 @@ impl<T: Real, const N: usize> Covariance<T, N> {
         r: &SMatrix<T, M, M>,
     ) -> Result<Innovation<T, N, M>, FilterError> {
         let nu = z - h * self.x;
-        let pht = mul_sparse_t(&self.p, h);
+        // P Hᵀ: column m is Σ_{k: H_mk ≠ 0} P[:, k] H_mk in increasing k, as
+        // `mul_sparse_t(&self.p, h)` sums it (no pattern built: H has M ≤ a few rows).
+        let mut pht = SMatrix::<T, N, M>::zeros();
+        for m in 0..M {
+            let mut acc = [T::zero(); N];
+            for c in 0..N {
+                let hm = h[(m, c)];
+                if hm != T::zero() {
+                    let col = &self.p.as_slice()[c * N..c * N + N];
+                    for i in 0..N {
+                        acc[i] += col[i] * hm;
+                    }
+                }
+            }
+            pht.as_mut_slice()[m * N..m * N + N].copy_from_slice(&acc);
+        }
         let s = h * pht + r;
         let (s_inv, nis) = normalised_innovation(&nu, &s)?;
         let k = pht * s_inv;

@@ -20,10 +20,11 @@
 //! and one add a term, no fused multiply–add. Each lane here adds the same products in the same
 //! order and leaves out only terms whose A factor is ±0. As in crate::math::structured the only
 //! differences possible are the sign of an exact-zero entry and non-finite inputs (∞ · 0). The
-//! callers (crate::filters::standard) run these with AVX enabled when the CPU has it: the
-//! operations are the same IEEE multiplications and additions four lanes at a time (Rust never
-//! contracts a multiply and an add into an FMA), so the bits do not depend on the instruction
-//! set. tests/structured_kernels.rs checks the filter step against the dense formulas bit for
+//! callers (crate::filters::standard) run these with AVX-512F/VL or AVX enabled when the CPU
+//! has it: the operations are the same IEEE multiplications and additions, several lanes at a
+//! time (Rust never contracts a multiply and an add into an FMA, with or without the `fma`
+//! feature that AVX-512F implies), so the bits do not depend on the instruction set; AVX-512VL
+//! only lets a broadcast B_kj be a memory operand of the multiplication. tests/structured_kernels.rs checks the filter step against the dense formulas bit for
 //! bit, over random structured Φ, random H and random SPD P, and with Φ's pattern changing
 //! between calls.
 
@@ -176,17 +177,36 @@ fn fits<T: Real, const N: usize>(a: &SMatrix<T, N, N>, outside: &SMatrix<T, N, N
 
 /// A · B over `blocks` (a superset of A's non-zeros by row blocks); equal to `a * b`.
 ///
-/// Four columns of B at a time: a block's four four-lane accumulators stay in registers while
-/// each of its columns k of A is loaded once for the four, every B_kj broadcast from memory.
+/// For C ≤ 16 (the filter's 13×13 and 13×1 products) all C columns of a row block at once: the
+/// block's C four-lane accumulators stay in registers while each of its columns k of A is loaded
+/// once for all of them, every B_kj broadcast from memory. Wider B goes four columns at a time.
+/// Every entry of the output is written once (no zero fill first).
 #[inline(always)]
 pub fn mul_blocks<T: Real, const N: usize, const C: usize>(
     a: &SMatrix<T, N, N>,
     blocks: &Blocks<N>,
     b: &SMatrix<T, N, C>,
 ) -> SMatrix<T, N, C> {
-    let mut out = SMatrix::<T, N, C>::zeros();
-    let o_s = out.as_mut_slice();
+    let mut out = std::mem::MaybeUninit::<SMatrix<T, N, C>>::uninit();
+    // SMatrix<T, N, C> is N·C contiguous T, column-major (nalgebra's ArrayStorage); the row
+    // blocks 0 … ⌈N/4⌉ − 1 cover every row and the column tiles every column, so every entry is
+    // written below before `assume_init`.
+    let o_s = (out.as_mut_ptr() as *mut T, N * C);
     let (a_s, b_s) = (a.as_slice(), b.as_slice());
+    if C <= 16 {
+        for blk in 0..N / LANES {
+            block_columns::<T, N, LANES, C>(a_s, b_s, o_s, blocks, blk, 0);
+        }
+        // The last, partial block (the match is resolved at compile time).
+        match N % LANES {
+            1 => block_columns::<T, N, 1, C>(a_s, b_s, o_s, blocks, N / LANES, 0),
+            2 => block_columns::<T, N, 2, C>(a_s, b_s, o_s, blocks, N / LANES, 0),
+            3 => block_columns::<T, N, 3, C>(a_s, b_s, o_s, blocks, N / LANES, 0),
+            _ => {}
+        }
+        // SAFETY: every entry written (above).
+        return unsafe { out.assume_init() };
+    }
     let mut j0 = 0;
     while j0 + 4 <= C {
         for blk in 0..N / LANES {
@@ -214,7 +234,8 @@ pub fn mul_blocks<T: Real, const N: usize, const C: usize>(
         }
         j0 += 1;
     }
-    out
+    // SAFETY: every entry written (above).
+    unsafe { out.assume_init() }
 }
 
 /// Rows 4·blk … 4·blk + W − 1 of columns j0 … j0 + J − 1 of A · B (B and the output N×C
@@ -223,13 +244,13 @@ pub fn mul_blocks<T: Real, const N: usize, const C: usize>(
 fn block_columns<T: Real, const N: usize, const W: usize, const J: usize>(
     a_s: &[T],
     b_s: &[T],
-    o_s: &mut [T],
+    o_s: (*mut T, usize),
     blocks: &Blocks<N>,
     blk: usize,
     j0: usize,
 ) {
     let r0 = blk * LANES;
-    assert!(r0 + W <= N && (j0 + J) * N <= b_s.len() && a_s.len() == N * N && o_s.len() == b_s.len());
+    assert!(r0 + W <= N && (j0 + J) * N <= b_s.len() && a_s.len() == N * N && o_s.1 == b_s.len());
     let mut acc = [[T::zero(); W]; J];
     for &k in &blocks.ks[blk][..blocks.len[blk] as usize] {
         let k = k as usize;
@@ -238,17 +259,22 @@ fn block_columns<T: Real, const N: usize, const W: usize, const J: usize>(
         unsafe {
             let p = a_s.as_ptr().add(k * N + r0);
             let bk = b_s.as_ptr().add(k + j0 * N);
+            let mut col = [T::zero(); W];
+            for e in 0..W {
+                col[e] = *p.add(e);
+            }
             for j in 0..J {
                 let c = *bk.add(j * N);
                 for e in 0..W {
-                    acc[j][e] += *p.add(e) * c;
+                    acc[j][e] += col[e] * c;
                 }
             }
         }
     }
     for j in 0..J {
-        let o = (j0 + j) * N + r0;
-        o_s[o..o + W].copy_from_slice(&acc[j]);
+        // SAFETY: (j0 + j)·N + r0 + W ≤ N·C = o_s.1 (the assertion above), o_s.0 points to N·C
+        // writable T (possibly uninitialised: written, never read).
+        unsafe { std::ptr::copy_nonoverlapping(acc[j].as_ptr(), o_s.0.add((j0 + j) * N + r0), W) };
     }
 }
 
@@ -259,9 +285,11 @@ pub fn mul_rows_t<T: Real, const R: usize, const N: usize>(
     rows: &Rows<N>,
     a: &SMatrix<T, N, N>,
 ) -> SMatrix<T, R, N> {
-    let mut out = SMatrix::<T, R, N>::zeros();
+    let mut out = std::mem::MaybeUninit::<SMatrix<T, R, N>>::uninit();
+    // SMatrix<T, R, N> is R·N contiguous T, column-major; every column j is written below
+    // before `assume_init`.
+    let o_s = out.as_mut_ptr() as *mut T;
     let (a_s, b_s) = (a.as_slice(), b.as_slice());
-    let o_s = out.as_mut_slice();
     for j in 0..N {
         let mut acc = [T::zero(); R];
         for &k in &rows.ks[j][..rows.len[j] as usize] {
@@ -276,9 +304,11 @@ pub fn mul_rows_t<T: Real, const R: usize, const N: usize>(
                 }
             }
         }
-        o_s[j * R..j * R + R].copy_from_slice(&acc);
+        // SAFETY: j·R + R ≤ R·N entries of `out` (written, never read before).
+        unsafe { std::ptr::copy_nonoverlapping(acc.as_ptr(), o_s.add(j * R), R) };
     }
-    out
+    // SAFETY: every column written (above).
+    unsafe { out.assume_init() }
 }
 
 /// Φ P Φᵀ with `plan` prepared for Φ; equal to `phi * p * phi.transpose()`.
