@@ -321,3 +321,137 @@ fn diagnostic_per_beam_scale() {
     let mean = z.iter().map(|x| x.0).sum::<f64>() / z.len() as f64;
     println!("per-beam, scale pinned and exact: dvl_misalignment_z Σ(e/σ)² {s2:.1}, mean e/σ {mean:+.2}");
 }
+
+/// Every ping counted once (used, rejected, no lock, dropout, unused or the alignment's), the
+/// per-beam ones among them; `lo..=hi`: the bounds of the per-beam updates' share of the
+/// updates (a mixed run has both kinds).
+fn assert_counted_once(runs: &[RunResult], lo: f64, hi: f64) {
+    for r in runs {
+        let c = &r.counts;
+        assert_eq!(c.pings, c.updates + c.rejected + c.no_bottom_lock + c.dropouts + c.unused + c.alignment, "{c:?}");
+        assert!(c.beam_updates + c.beam_dropped <= c.beam_pings && c.beam_updates <= c.updates, "{c:?}");
+        let share = c.beam_updates as f64 / c.updates as f64;
+        assert!(share >= lo && share <= hi, "per-beam share {share:.3}: {c:?}");
+        assert!(c.updates as f64 > 0.9 * c.pings as f64, "{c:?}");
+    }
+}
+
+fn summary(name: &str, z: &[(f64, f64)]) -> (f64, f64) {
+    let s2: f64 = z.iter().map(|(v, _)| v * v).sum();
+    let mean = z.iter().map(|x| x.0).sum::<f64>() / z.len() as f64;
+    println!("  {name}: Σ(e/σ)² {s2:.1}, mean e/σ {mean:+.2} (standard error {:.2})", 1.0 / (z.len() as f64).sqrt());
+    (s2, mean)
+}
+
+/// The linearisation point of the per-beam misalignment columns: the yaw misalignment of
+/// [`per_beam_misalignment_is_estimated_within_its_sigma`]'s 32 runs (every ping per-beam)
+/// against the whole-velocity update of the same runs (no `[dvl.beams]`), whose H_δm is at the
+/// measured velocity, and the paired difference of e/σ run by run (the seeds' common part taken
+/// out). The per-beam H_δm is at the prediction (crate::aiding::beams, "Calibration states"):
+/// whether its fluctuation with the INS velocity biases the estimate as the scale column's did
+/// (38.5, −0.52 per-beam; 48.7, −0.69 whole; paired +0.17 ± 0.10: it does not; at the held
+/// velocity instead, 38.9 and [`per_beam_misalignment_and_time_offset_together`] 21.8 → 82.1).
+/// Asserted: the per-beam Σ(e/σ)² inside the 99 % χ²(32) interval, its mean e/σ with the
+/// prior's pull of the fixed truth taken out within 3 standard errors of 0, and the paired mean
+/// difference within 3 of its standard errors of 0 (the per-beam estimate not biased relative
+/// to the whole-velocity one on the same runs).
+#[test]
+fn per_beam_misalignment_against_whole_velocity_on_the_same_runs() {
+    let cut = |mut sc: Scenario| {
+        sc = sc.with_imu_rate(20.0).unwrap();
+        sc.epochs = (2400.0 / sc.dvl.interval) as usize;
+        sc
+    };
+    let beams = cut(per_beam_only("scenarios/calibration.toml", "calibration-beams"));
+    let whole = cut(Scenario::from_file(&root().join("scenarios/calibration.toml")).unwrap());
+    let rb = runs(&beams, 32);
+    assert_per_beam(&rb);
+    let rw = runs(&whole, 32);
+    let (zb, zw) = (normalised(&rb, "dvl_misalignment_z"), normalised(&rw, "dvl_misalignment_z"));
+    println!("per-beam:");
+    let (s2, _) = summary("dvl_misalignment_z", &zb);
+    summary("dvl_scale", &normalised(&rb, "dvl_scale"));
+    println!("whole-velocity:");
+    summary("dvl_misalignment_z", &zw);
+    summary("dvl_scale", &normalised(&rw, "dvl_scale"));
+    // The truth is a fixed 0.5° (1σ of the prior), not drawn from the prior: the posterior
+    // mean is pulled towards the prior's 0 by σ²/σ_p² of the truth, an expected e/σ of
+    // −σ m/σ_p² in each run (−0.6 at σ ≈ 0.3°), which both updates share. Taken out:
+    let prior = beams.filter.misalignment_sigma.to_degrees();
+    let unshrunk = |rs: &[RunResult]| -> Vec<f64> {
+        rs.iter()
+            .map(|r| {
+                let cal = r.calibration.as_ref().unwrap();
+                let i = cal.iter().position(|c| c.name == "dvl_misalignment_z").unwrap();
+                (cal[i].value - r.calibration_truth[i]) / cal[i].sigma + cal[i].sigma * r.calibration_truth[i] / (prior * prior)
+            })
+            .collect()
+    };
+    let mut means = vec![];
+    for (label, rs) in [("per-beam", &rb), ("whole-velocity", &rw)] {
+        let u = unshrunk(rs);
+        let m = u.iter().sum::<f64>() / u.len() as f64;
+        println!("{label}: dvl_misalignment_z mean e/σ + σ m/σ_p² {m:+.2} (standard error {:.2})", 1.0 / (u.len() as f64).sqrt());
+        means.push(m);
+    }
+    assert!(means[0].abs() <= 3.0 / (zb.len() as f64).sqrt(), "per-beam mean e/σ + σ m/σ_p² {:+.2}", means[0]);
+    let d: Vec<f64> = zb.iter().zip(&zw).map(|(b, w)| b.0 - w.0).collect();
+    let n = d.len() as f64;
+    let mean = d.iter().sum::<f64>() / n;
+    let se = (d.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt() / n.sqrt();
+    println!("paired difference per-beam − whole: mean {mean:+.3} ± {se:.3} (standard error)");
+    let (c_lo, c_hi) = (chi2_quantile(0.005, zb.len()), chi2_quantile(0.995, zb.len()));
+    assert!(s2 >= c_lo && s2 <= c_hi, "per-beam dvl_misalignment_z: Σ(e/σ)² {s2:.1}");
+    assert!(mean.abs() <= 3.0 * se, "paired difference {mean:+.3} ± {se:.3}");
+}
+
+/// Mixed pings (a real DVL: per-beam on some pings, whole-velocity on others), 32 runs each:
+/// (i) the first 40 minutes of scenarios/calibration.toml with `[dvl.beams]`
+///     `min_beams_for_3d = 4` and `loss_probability = 10 %`: a ping with all four beams is a
+///     whole-velocity update (0.9⁴ ≈ 66 %), one with two or three a per-beam one (≈ 34 %),
+///     randomly interleaved; the yaw misalignment and the DVL scale within their σ;
+/// (ii) scenarios/time-offset.toml with a 0.5° yaw misalignment and the block (as
+///     [`per_beam_misalignment_and_time_offset_together`]), beam 4 lost for the first half of
+///     the run: per-beam updates, then whole-velocity ones; the clock offset and the yaw
+///     within their σ.
+/// Both: Σ(e/σ)² inside the 99 % χ²(32) interval with the binomial 1σ/2σ counts, the position
+/// NEES averaged after the first minute inside its interval, every ping counted once and both
+/// kinds of update present. (The held velocity is one state fed once a ping, by whichever
+/// update the ping makes: crate::aiding::beams, "The held velocity".)
+#[test]
+fn mixed_whole_and_per_beam_pings() {
+    let mut sc = {
+        let text = std::fs::read_to_string(root().join("scenarios/calibration.toml")).unwrap().replace(
+            "[depth_sensor]",
+            "[dvl.beams]\nangle = \"30 deg\"\nsigma = \"0.01 m/s\"\nmin_beams_for_3d = 4\nloss_probability = \"10 %\"\n\n[depth_sensor]",
+        );
+        Scenario::from_str(&text, "calibration-mixed").unwrap().with_imu_rate(20.0).unwrap()
+    };
+    sc.epochs = (2400.0 / sc.dvl.interval) as usize;
+    let rs = runs(&sc, 32);
+    assert_counted_once(&rs, 0.25, 0.45);
+    let prior = sc.filter.misalignment_sigma.to_degrees();
+    println!("(i) alternating at random:");
+    check("dvl_misalignment_z", &normalised(&rs, "dvl_misalignment_z"), prior, true);
+    check("dvl_scale", &normalised(&rs, "dvl_scale"), 100.0 * sc.dvl.scale_sigma, true);
+    let (avg, inside, lo, hi) = nees(&rs, 60);
+    println!("position NEES {avg:.3} (one epoch's 99 % interval {lo:.3} … {hi:.3}), {:.1} % of the epochs inside", 100.0 * inside);
+    assert!(avg >= lo && avg <= hi, "NEES {avg}");
+
+    let text = std::fs::read_to_string(root().join("scenarios/time-offset.toml"))
+        .unwrap()
+        .replace("clock_offset = \"0.3 s\"", "clock_offset = \"0.3 s\"\nmisalignment = [\"0 deg\", \"0 deg\", \"0.5 deg\"]")
+        .replace("\"dvl_scale\", \"time_offset\"]", "\"dvl_scale\", \"time_offset\", \"dvl_misalignment\"]\n\n[filter.calibration]\ndvl_misalignment = \"0.5 deg\"")
+        .replace("[depth_sensor]", "[dvl.beams]\nangle = \"30 deg\"\nsigma = \"0.01 m/s\"\nmin_beams_for_3d = 4\n[[dvl.beams.outage]]\nbeams = [4]\nstart = \"0 s\"\nend = \"HALF s\"\n\n[depth_sensor]");
+    let probe = Scenario::from_str(&text.replace("HALF", "1"), "probe").unwrap();
+    let half = (probe.epochs as f64 * probe.dvl.interval / 2.0).round();
+    let sc = Scenario::from_str(&text.replace("HALF", &format!("{half}")), "time-offset-switch").unwrap();
+    let rs = runs(&sc, 32);
+    assert_counted_once(&rs, 0.4, 0.6);
+    println!("(ii) per-beam, then whole-velocity from {half} s:");
+    check("time_offset", &normalised(&rs, "time_offset"), 0.5, true);
+    check("dvl_misalignment_z", &normalised(&rs, "dvl_misalignment_z"), 0.5, true);
+    let (avg, inside, lo, hi) = nees(&rs, 60);
+    println!("position NEES {avg:.3} (one epoch's 99 % interval {lo:.3} … {hi:.3}), {:.1} % of the epochs inside", 100.0 * inside);
+    assert!(avg >= lo && avg <= hi, "NEES {avg}");
+}

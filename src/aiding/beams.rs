@@ -149,7 +149,17 @@
 //! ā's lag of half a ping interval. With the vertical eliminated the columns are projected by
 //! Qᵀ with the rest of H (Q depends on the prediction only). The columns are at the predicted
 //! velocity, except the seed's DVL-error columns in the named layouts ("The held velocity"
-//! below). Observability is that of the
+//! below). The misalignment's stay at the prediction, where the whole-velocity update takes
+//! them at the measured velocity: their fluctuation with the INS velocity is about
+//! perpendicular to what it moves in z (for δm_z, (δv × g_i)_z against g_i · δv, zero for a
+//! horizontally isotropic δv), and over the 32 runs of
+//! `per_beam_misalignment_against_whole_velocity_on_the_same_runs` (tests/beams_calibration.rs)
+//! the per-beam yaw estimate is not biased against the whole-velocity one (Σ(e/σ)² 38.5 vs
+//! 48.7; paired mean difference of e/σ +0.17 ± 0.10; both means, −0.52 and −0.69, are the
+//! prior's pull of a fixed 0.5° truth, −σ m/σ_p² a run). At the held velocity instead they
+//! were worse where the speed changes within the 30-ping mean (scenarios/time-offset.toml's
+//! ±1 m/s in 10 s with a yaw misalignment: Σ(e/σ)² 21.8 → 82.1, outside 15.1 … 56.3; the
+//! held velocity lags the speed, the columns' gain with it). Observability is that of the
 //! whole-velocity update: δm_z through the turns, δm_x, δm_y through the vertical velocity
 //! (climbs and dives), δτ through the accelerations. The test
 //! `calibration_columns_match_finite_differences_of_the_beam_model` differentiates a nonlinear
