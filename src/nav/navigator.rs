@@ -812,6 +812,9 @@ struct Core<E: EarthModel + Copy, const N: usize> {
     time_offset: f64,
     /// The time-offset H column of the update being formed.
     h_tau: Option<Vector2<f64>>,
+    /// The last whole-velocity DVL ping's time-offset linearisation: ā (body, m/s²), H_δτ
+    /// (E, N) and the δt̂ its prediction carried ([`Navigator::time_offset_linearisation`]).
+    tau_lin: Option<(Vector3<f64>, Vector2<f64>, f64)>,
     /// The corrected body specific force of the last mechanized samples, m/s² (the
     /// time-offset block's body-frame acceleration).
     last_force: Vector3<f64>,
@@ -917,6 +920,7 @@ impl<E: EarthModel + Copy, const N: usize> Core<E, N> {
             current: Vector2::zeros(),
             time_offset: 0.0,
             h_tau: None,
+            tau_lin: None,
             last_force: Vector3::new(0.0, 0.0, earth.gravity(nav0.lat, nav0.h)),
             water_noise: cfg.water_track.map(|w| w.noise_sigma),
             dvl_lin: None,
@@ -1281,6 +1285,7 @@ impl<E: EarthModel + Copy, const N: usize> Core<E, N> {
                             // offset's H column (crate::aiding::dvl, "Clock offset").
                             let a_b = self.ping_rate(&nav, mech, water);
                             self.h_tau = Some(time_offset_h(&nav.c_bn, &a_b));
+                            self.tau_lin = Some((a_b, time_offset_h(&nav.c_bn, &a_b), self.time_offset));
                             v + self.time_offset * a_b
                         } else {
                             v
@@ -2578,6 +2583,17 @@ impl Navigator {
     #[doc(hidden)]
     pub fn attitude_linearisation(&self) -> Option<Vector3<f64>> {
         with_core!(&self.inner, c => c.att_lin, _a => None)
+    }
+
+    /// Diagnostic: the time-offset block's linearisation at the last whole-velocity DVL ping
+    /// (bottom or water track; crate::aiding::dvl, "Clock offset"): the body-frame rate ā,
+    /// m/s² (the interval-mean head-velocity rate, or the instantaneous one at the first ping
+    /// and after a gap), the H column H_δτ = (C_b^n ā)_{E,N}, and the estimate δt̂, s, the
+    /// prediction carried (v_used = ṽ_b + δt̂ ā, before this ping's update). None without the
+    /// block, before such a ping, and during an alignment.
+    #[doc(hidden)]
+    pub fn time_offset_linearisation(&self) -> Option<(Vector3<f64>, Vector2<f64>, f64)> {
+        with_core!(&self.inner, c => c.tau_lin, _a => None)
     }
 
     /// Diagnostic: the specific force in the navigation frame the truth implies at `nav`.
