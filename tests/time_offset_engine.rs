@@ -24,6 +24,19 @@ use std::path::PathBuf;
 
 #[test]
 fn the_engines_time_offset_column_is_the_interval_mean_rate_of_the_truth() {
+    drive(0.3);
+}
+
+/// The same for a DVL stamping early (δt = −0.3 s): the engine holds each ping until the IMU
+/// reaches t − δt̂ (crate::aiding::dvl, "Clock offset"); before that (the ping extrapolated by
+/// δt̂ ā, with ā lagging T/2 behind t while the ping reports t + 0.3 s) the noise-free
+/// estimate was 0.014 s off, and ā here off by 1.3e-3 m/s².
+#[test]
+fn a_dvl_stamping_early_is_estimated_without_bias() {
+    drive(-0.3);
+}
+
+fn drive(dt_true: f64) {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
     let sc = Scenario::from_file(&root.join("scenarios/time-offset.toml")).expect("scenario");
     let earth = Wgs84;
@@ -43,26 +56,30 @@ fn the_engines_time_offset_column_is_the_interval_mean_rate_of_the_truth() {
         let w_eb = w_ib - c_nb * earth_rate_n(&earth, lat);
         c_nb * k.vel + w_eb.cross(&l)
     };
-    let (dt_true, period) = (0.3, sc.dvl.interval);
+    let period = sc.dvl.interval;
     let dt = tr.dt;
     let per_ping = (period / dt).round() as usize;
     let (mut checked, mut told_apart, mut accelerating_late) = (0, 0, 0);
     let (mut worst_ratio, mut z2, mut term2): (f64, f64, f64) = (0.0, 0.0, 0.0);
     let mut worst: f64 = 0.0;
+    // The time the last ping was applied at (its record's t: the stamp, or for δt̂ < 0 the
+    // stamp − δt̂ the engine held it to).
+    let mut last_applied: Option<f64> = None;
     for (j, s) in tr.imu.iter().enumerate() {
-        let t = (j + 1) as f64 * dt;
-        nav.imu(&ImuEvent { t, dt, dtheta: s.dtheta, dv: s.dv }).expect("imu");
-        if (j + 1) % per_ping != 0 || t > p.duration - 1e-9 {
-            continue;
+        let ti = (j + 1) as f64 * dt;
+        nav.imu(&ImuEvent { t: ti, dt, dtheta: s.dtheta, dv: s.dv }).expect("imu");
+        if (j + 1) % per_ping == 0 && ti <= p.duration - 1e-9 {
+            nav.dvl(&DvlEvent { t: ti, velocity: Some(head(ti - dt_true)), covariance: None }).expect("dvl");
         }
-        nav.dvl(&DvlEvent { t, velocity: Some(head(t - dt_true)), covariance: None }).expect("dvl");
-        let rec = nav.take_records().filter(|r| matches!(r.aid, Aid::Dvl)).last().expect("the ping's record");
+        let Some(rec) = nav.take_records().filter(|r| matches!(r.aid, Aid::Dvl)).last() else { continue };
+        let t = rec.t;
         let (a_eng, h_eng, dt_hat) = nav.time_offset_linearisation().expect("time-offset linearisation");
-        if t < 1.5 * period {
+        let Some(t0) = last_applied.replace(t) else {
             continue; // the first ping: the instantaneous rate (no interval yet)
-        }
+        };
+        let interval = t - t0;
         let c_bn = p.kinematics(t).c_bn;
-        let a_mean = (head(t) - head(t - period)) / period;
+        let a_mean = (head(t) - head(t0)) / interval;
         let h_mean = c_bn * a_mean;
         let eps = 1e-3;
         let a_inst = (head(t + eps) - head(t - eps)) / (2.0 * eps);
@@ -86,8 +103,10 @@ fn the_engines_time_offset_column_is_the_interval_mean_rate_of_the_truth() {
         if t > 300.0 && a_mean.norm() > 0.05 {
             accelerating_late += 1;
             let z = Vector2::new(rec.innovation[0], rec.innovation[1]).norm();
-            let term = dt_hat * a_mean.norm();
-            assert!(term > 0.01, "t = {t}: δt̂ ā = {term} m/s");
+            // The size of the effect the prediction accounts for, δt |ā| (for δt̂ > 0 the term
+            // δt̂ ā itself; for δt̂ < 0 the ping's re-timing by −δt̂).
+            let term = dt_true.abs() * a_mean.norm();
+            assert!(dt_hat.abs() > 0.25, "t = {t}: δt̂ = {dt_hat}");
             worst_ratio = worst_ratio.max(z / term);
             z2 += z * z;
             term2 += term * term;
@@ -100,7 +119,7 @@ fn the_engines_time_offset_column_is_the_interval_mean_rate_of_the_truth() {
     );
     assert!(checked > 500, "{checked}");
     assert!(told_apart >= 10, "only {told_apart} pings where the instantaneous rate differs from the interval mean");
-    assert!((est.value - dt_true).abs() < 0.01 && (est.value - dt_true).abs() < 3.0 * est.sigma + 0.002, "δt̂ = {} (σ {}) against {dt_true}", est.value, est.sigma);
+    assert!((est.value - dt_true).abs() < 0.004, "δt̂ = {} (σ {}) against {dt_true}", est.value, est.sigma);
     // Without the term z would be ≈ δt |ā| (ratio ≈ 1), with its sign flipped ≈ 2; what is left
     // is the model's own ½δt(δt − T) ȧ (ā's lag of T/2) at the ramps' ends.
     assert!(accelerating_late >= 10, "{accelerating_late}");

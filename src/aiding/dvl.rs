@@ -54,7 +54,14 @@
 //! δt − δt̂; ∂z/∂δt̂ = −(C_b^n a_b)_{E,N}). The estimate is fed back into this extrapolation,
 //! not into the time the ping is applied at: a positive δt̂ would move the ping into the
 //! past of the mechanized state, which the navigator (no delayed-state buffer) cannot
-//! re-align to. What is neglected: the O(δt² |ä_b|/2) term of the expansion and ā's lag of
+//! re-align to. A negative δt̂ (a DVL stamping early: the ping reports a later instant than
+//! its stamp) is the exception: the Navigator holds a whole-velocity ping (bottom or water
+//! track) until the IMU reaches t − δt̂ and applies it there, extrapolated by the residual
+//! δt̂ − δt̂_h only (δt̂_h the estimate it was held by; one ping is held at a time, a ping
+//! arriving meanwhile is applied at its stamp). Extrapolated by δt̂ ā from t, it biased the
+//! estimate by ≈ +0.014 s at δt = −0.3 s (noise-free): ā lags T/2 behind t while the ping
+//! reports t + |δt| (docs/calibration.md, "The DVL–IMU clock offset"). Per-beam pings are
+//! not held. What is neglected: the O(δt² |ä_b|/2) term of the expansion and ā's lag of
 //! T/2 behind t (with ā the lever-arm rate ω̇ × l is included), and the DVL's own
 //! scale/misalignment acting on the correction δt̂ ā (a product of two small errors). Observability: δτ enters only through a_b, so a straight run
 //! at constant speed — and, for a vehicle that flies along its own x-axis without sideslip, a

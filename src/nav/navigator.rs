@@ -815,6 +815,12 @@ struct Core<E: EarthModel + Copy, const N: usize> {
     /// The last whole-velocity DVL ping's time-offset linearisation: ā (body, m/s²), H_δτ
     /// (E, N) and the δt̂ its prediction carried ([`Navigator::time_offset_linearisation`]).
     tau_lin: Option<(Vector3<f64>, Vector2<f64>, f64)>,
+    /// A whole-velocity ping held while δt̂ < 0 (a DVL stamping early): re-timed to t − δt̂
+    /// and applied when the IMU reaches that time, with the δt̂ it was re-timed by
+    /// (crate::aiding::dvl, "Clock offset").
+    deferred: Option<(Pending, f64)>,
+    /// The re-timing shift of the deferred ping being applied, s (0 for any other).
+    deferred_shift: Option<f64>,
     /// The corrected body specific force of the last mechanized samples, m/s² (the
     /// time-offset block's body-frame acceleration).
     last_force: Vector3<f64>,
@@ -921,6 +927,8 @@ impl<E: EarthModel + Copy, const N: usize> Core<E, N> {
             time_offset: 0.0,
             h_tau: None,
             tau_lin: None,
+            deferred: None,
+            deferred_shift: None,
             last_force: Vector3::new(0.0, 0.0, earth.gravity(nav0.lat, nav0.h)),
             water_noise: cfg.water_track.map(|w| w.noise_sigma),
             dvl_lin: None,
@@ -987,7 +995,7 @@ impl<E: EarthModel + Copy, const N: usize> Core<E, N> {
         };
         self.counts.imu_samples += 1;
         self.t_imu = e.t;
-        if self.queue.is_empty() {
+        if self.queue.is_empty() && self.deferred.is_none() {
             // The usual case: no measurement waits for this sample.
             self.feed(seg);
             if self.half.is_none() && self.t_mech - self.t_filter > self.max_step + TIME_TOL {
@@ -1000,7 +1008,17 @@ impl<E: EarthModel + Copy, const N: usize> Core<E, N> {
         // every further measurement of that same time is due as well).
         let end = seg.end;
         let mut left = Some(seg);
-        while let Some(tm) = self.queue.front().map(Pending::t) {
+        loop {
+            // The earlier of the queue's front and a deferred ping (module docs of
+            // crate::aiding::dvl, "Clock offset": a DVL stamping early).
+            let tq = self.queue.front().map(Pending::t);
+            let td = self.deferred.as_ref().map(|(p, _)| p.t());
+            let (tm, from_deferred) = match (tq, td) {
+                (Some(a), Some(b)) if b < a => (b, true),
+                (Some(a), _) => (a, false),
+                (None, Some(b)) => (b, true),
+                (None, None) => break,
+            };
             if tm > end + TIME_TOL {
                 break;
             }
@@ -1016,14 +1034,21 @@ impl<E: EarthModel + Copy, const N: usize> Core<E, N> {
                 }
             }
             self.flush_half();
-            let p = self.queue.pop_front().expect("front exists");
+            let p = if from_deferred {
+                let (p, shift) = self.deferred.take().expect("deferred exists");
+                self.deferred_shift = Some(shift);
+                p
+            } else {
+                self.queue.pop_front().expect("front exists")
+            };
             self.apply(p);
+            self.deferred_shift = None;
         }
         if let Some(seg) = left {
             self.feed(seg);
         }
         // A long stretch without aiding: propagate the covariance on the way.
-        if self.half.is_none() && self.t_mech - self.t_filter > self.max_step + TIME_TOL && self.queue.is_empty() {
+        if self.half.is_none() && self.t_mech - self.t_filter > self.max_step + TIME_TOL && self.queue.is_empty() && self.deferred.is_none() {
             let t = self.t_mech;
             self.propagate_to(t);
         }
@@ -1230,6 +1255,25 @@ impl<E: EarthModel + Copy, const N: usize> Core<E, N> {
 
     /// Apply an aiding event to the current state (at or just after its time).
     fn apply(&mut self, p: Pending) {
+        // Named layouts with `time_offset`, δt̂ < 0 (the DVL stamps early: the ping stamped t
+        // reports the velocity of t − δt, later than t): a whole-velocity ping is held and
+        // applied at t − δt̂, when the mechanization has reached the instant it reports, and
+        // extrapolated by the residual δt̂ − shift only; one ping is held at a time
+        // (crate::aiding::dvl, "Clock offset"; docs/calibration.md, "The DVL–IMU clock offset").
+        if self.deferred_shift.is_none() && self.deferred.is_none() && self.blocks.layout.time_offset.is_some() && self.time_offset < -TIME_TOL && !self.free_inertial {
+            let shift = self.time_offset;
+            match p {
+                Pending::Dvl(e) if e.velocity.is_some() => {
+                    self.deferred = Some((Pending::Dvl(DvlEvent { t: e.t - shift, ..e }), shift));
+                    return;
+                }
+                Pending::Water(e) if e.velocity.is_some() => {
+                    self.deferred = Some((Pending::Water(DvlEvent { t: e.t - shift, ..e }), shift));
+                    return;
+                }
+                _ => {}
+            }
+        }
         let tm = p.t();
         let water = matches!(p, Pending::Water(_));
         let t_state = self.t_mech;
@@ -1286,7 +1330,7 @@ impl<E: EarthModel + Copy, const N: usize> Core<E, N> {
                             let a_b = self.ping_rate(&nav, mech, water);
                             self.h_tau = Some(time_offset_h(&nav.c_bn, &a_b));
                             self.tau_lin = Some((a_b, time_offset_h(&nav.c_bn, &a_b), self.time_offset));
-                            v + self.time_offset * a_b
+                            v + (self.time_offset - self.deferred_shift.unwrap_or(0.0)) * a_b
                         } else {
                             v
                         };
@@ -2518,7 +2562,7 @@ impl Navigator {
 
     /// Measurements waiting for the IMU to reach their time.
     pub fn pending(&self) -> usize {
-        with_core!(&self.inner, c => c.queue.len(), _a => 0)
+        with_core!(&self.inner, c => c.queue.len() + usize::from(c.deferred.is_some()), _a => 0)
     }
 
     /// The solution at the mechanization's time (None during alignment).
