@@ -57,8 +57,9 @@
 //! re-align to. A negative δt̂ (a DVL stamping early: the ping reports a later instant than
 //! its stamp) is the exception: the Navigator holds a whole-velocity ping (bottom or water
 //! track) until the IMU reaches t − δt̂ and applies it there, extrapolated by the residual
-//! δt̂ − δt̂_h only (δt̂_h the estimate it was held by; one ping is held at a time, a ping
-//! arriving meanwhile is applied at its stamp). Extrapolated by δt̂ ā from t, it biased the
+//! δt̂ − δt̂_h only (δt̂_h the estimate it was held by; one ping is held at a time: when the
+//! next ping arrives first, at t_a, the held one is applied then, extrapolated from its stamp
+//! t_s by δt̂ + t_a − t_s). Extrapolated by δt̂ ā from t, it biased the
 //! estimate by ≈ +0.014 s at δt = −0.3 s (noise-free): ā lags T/2 behind t while the ping
 //! reports t + |δt| (docs/calibration.md, "The DVL–IMU clock offset"). Per-beam pings are
 //! not held. What is neglected: the O(δt² |ä_b|/2) term of the expansion and ā's lag of

@@ -1258,8 +1258,25 @@ impl<E: EarthModel + Copy, const N: usize> Core<E, N> {
         // Named layouts with `time_offset`, δt̂ < 0 (the DVL stamps early: the ping stamped t
         // reports the velocity of t − δt, later than t): a whole-velocity ping is held and
         // applied at t − δt̂, when the mechanization has reached the instant it reports, and
-        // extrapolated by the residual δt̂ − shift only; one ping is held at a time
+        // extrapolated by the residual δt̂ − shift only; one ping is held at a time (above)
         // (crate::aiding::dvl, "Clock offset"; docs/calibration.md, "The DVL–IMU clock offset").
+        // A ping arriving while one is held (|δt̂| near a ping interval or more): the held one
+        // is applied first, at this ping's time t_a, extrapolated from its stamp t_s by
+        // δt̂ + t_a − t_s (the applied times stay in order).
+        if self.deferred_shift.is_none() && matches!(p, Pending::Dvl(_) | Pending::Water(_)) {
+            if let Some((held, shift)) = self.deferred.take() {
+                let ta = p.t();
+                let stamp = held.t() + shift;
+                let now = match held {
+                    Pending::Dvl(e) => Pending::Dvl(DvlEvent { t: ta, ..e }),
+                    Pending::Water(e) => Pending::Water(DvlEvent { t: ta, ..e }),
+                    other => other,
+                };
+                self.deferred_shift = Some(stamp - ta);
+                self.apply(now);
+                self.deferred_shift = None;
+            }
+        }
         if self.deferred_shift.is_none() && self.deferred.is_none() && self.blocks.layout.time_offset.is_some() && self.time_offset < -TIME_TOL && !self.free_inertial {
             let shift = self.time_offset;
             match p {
