@@ -812,6 +812,15 @@ struct Core<E: EarthModel + Copy, const N: usize> {
     time_offset: f64,
     /// The time-offset H column of the update being formed.
     h_tau: Option<Vector2<f64>>,
+    /// The last whole-velocity DVL ping's time-offset linearisation: ā (body, m/s²), H_δτ
+    /// (E, N) and the δt̂ its prediction carried ([`Navigator::time_offset_linearisation`]).
+    tau_lin: Option<(Vector3<f64>, Vector2<f64>, f64)>,
+    /// A whole-velocity ping held while δt̂ < 0 (a DVL stamping early): re-timed to t − δt̂
+    /// and applied when the IMU reaches that time, with the δt̂ it was re-timed by
+    /// (crate::aiding::dvl, "Clock offset").
+    deferred: Option<(Pending, f64)>,
+    /// The re-timing shift of the deferred ping being applied, s (0 for any other).
+    deferred_shift: Option<f64>,
     /// The corrected body specific force of the last mechanized samples, m/s² (the
     /// time-offset block's body-frame acceleration).
     last_force: Vector3<f64>,
@@ -917,6 +926,9 @@ impl<E: EarthModel + Copy, const N: usize> Core<E, N> {
             current: Vector2::zeros(),
             time_offset: 0.0,
             h_tau: None,
+            tau_lin: None,
+            deferred: None,
+            deferred_shift: None,
             last_force: Vector3::new(0.0, 0.0, earth.gravity(nav0.lat, nav0.h)),
             water_noise: cfg.water_track.map(|w| w.noise_sigma),
             dvl_lin: None,
@@ -983,7 +995,7 @@ impl<E: EarthModel + Copy, const N: usize> Core<E, N> {
         };
         self.counts.imu_samples += 1;
         self.t_imu = e.t;
-        if self.queue.is_empty() {
+        if self.queue.is_empty() && self.deferred.is_none() {
             // The usual case: no measurement waits for this sample.
             self.feed(seg);
             if self.half.is_none() && self.t_mech - self.t_filter > self.max_step + TIME_TOL {
@@ -996,7 +1008,17 @@ impl<E: EarthModel + Copy, const N: usize> Core<E, N> {
         // every further measurement of that same time is due as well).
         let end = seg.end;
         let mut left = Some(seg);
-        while let Some(tm) = self.queue.front().map(Pending::t) {
+        loop {
+            // The earlier of the queue's front and a deferred ping (module docs of
+            // crate::aiding::dvl, "Clock offset": a DVL stamping early).
+            let tq = self.queue.front().map(Pending::t);
+            let td = self.deferred.as_ref().map(|(p, _)| p.t());
+            let (tm, from_deferred) = match (tq, td) {
+                (Some(a), Some(b)) if b < a => (b, true),
+                (Some(a), _) => (a, false),
+                (None, Some(b)) => (b, true),
+                (None, None) => break,
+            };
             if tm > end + TIME_TOL {
                 break;
             }
@@ -1012,14 +1034,21 @@ impl<E: EarthModel + Copy, const N: usize> Core<E, N> {
                 }
             }
             self.flush_half();
-            let p = self.queue.pop_front().expect("front exists");
+            let p = if from_deferred {
+                let (p, shift) = self.deferred.take().expect("deferred exists");
+                self.deferred_shift = Some(shift);
+                p
+            } else {
+                self.queue.pop_front().expect("front exists")
+            };
             self.apply(p);
+            self.deferred_shift = None;
         }
         if let Some(seg) = left {
             self.feed(seg);
         }
         // A long stretch without aiding: propagate the covariance on the way.
-        if self.half.is_none() && self.t_mech - self.t_filter > self.max_step + TIME_TOL && self.queue.is_empty() {
+        if self.half.is_none() && self.t_mech - self.t_filter > self.max_step + TIME_TOL && self.queue.is_empty() && self.deferred.is_none() {
             let t = self.t_mech;
             self.propagate_to(t);
         }
@@ -1226,6 +1255,42 @@ impl<E: EarthModel + Copy, const N: usize> Core<E, N> {
 
     /// Apply an aiding event to the current state (at or just after its time).
     fn apply(&mut self, p: Pending) {
+        // Named layouts with `time_offset`, δt̂ < 0 (the DVL stamps early: the ping stamped t
+        // reports the velocity of t − δt, later than t): a whole-velocity ping is held and
+        // applied at t − δt̂, when the mechanization has reached the instant it reports, and
+        // extrapolated by the residual δt̂ − shift only; one ping is held at a time (above)
+        // (crate::aiding::dvl, "Clock offset"; docs/calibration.md, "The DVL–IMU clock offset").
+        // A ping arriving while one is held (|δt̂| near a ping interval or more): the held one
+        // is applied first, at this ping's time t_a, extrapolated from its stamp t_s by
+        // δt̂ + t_a − t_s (the applied times stay in order).
+        if self.deferred_shift.is_none() && matches!(p, Pending::Dvl(_) | Pending::Water(_)) {
+            if let Some((held, shift)) = self.deferred.take() {
+                let ta = p.t();
+                let stamp = held.t() + shift;
+                let now = match held {
+                    Pending::Dvl(e) => Pending::Dvl(DvlEvent { t: ta, ..e }),
+                    Pending::Water(e) => Pending::Water(DvlEvent { t: ta, ..e }),
+                    other => other,
+                };
+                self.deferred_shift = Some(stamp - ta);
+                self.apply(now);
+                self.deferred_shift = None;
+            }
+        }
+        if self.deferred_shift.is_none() && self.deferred.is_none() && self.blocks.layout.time_offset.is_some() && self.time_offset < -TIME_TOL && !self.free_inertial {
+            let shift = self.time_offset;
+            match p {
+                Pending::Dvl(e) if e.velocity.is_some() => {
+                    self.deferred = Some((Pending::Dvl(DvlEvent { t: e.t - shift, ..e }), shift));
+                    return;
+                }
+                Pending::Water(e) if e.velocity.is_some() => {
+                    self.deferred = Some((Pending::Water(DvlEvent { t: e.t - shift, ..e }), shift));
+                    return;
+                }
+                _ => {}
+            }
+        }
         let tm = p.t();
         let water = matches!(p, Pending::Water(_));
         let t_state = self.t_mech;
@@ -1281,7 +1346,8 @@ impl<E: EarthModel + Copy, const N: usize> Core<E, N> {
                             // offset's H column (crate::aiding::dvl, "Clock offset").
                             let a_b = self.ping_rate(&nav, mech, water);
                             self.h_tau = Some(time_offset_h(&nav.c_bn, &a_b));
-                            v + self.time_offset * a_b
+                            self.tau_lin = Some((a_b, time_offset_h(&nav.c_bn, &a_b), self.time_offset));
+                            v + (self.time_offset - self.deferred_shift.unwrap_or(0.0)) * a_b
                         } else {
                             v
                         };
@@ -2513,7 +2579,7 @@ impl Navigator {
 
     /// Measurements waiting for the IMU to reach their time.
     pub fn pending(&self) -> usize {
-        with_core!(&self.inner, c => c.queue.len(), _a => 0)
+        with_core!(&self.inner, c => c.queue.len() + usize::from(c.deferred.is_some()), _a => 0)
     }
 
     /// The solution at the mechanization's time (None during alignment).
@@ -2578,6 +2644,17 @@ impl Navigator {
     #[doc(hidden)]
     pub fn attitude_linearisation(&self) -> Option<Vector3<f64>> {
         with_core!(&self.inner, c => c.att_lin, _a => None)
+    }
+
+    /// Diagnostic: the time-offset block's linearisation at the last whole-velocity DVL ping
+    /// (bottom or water track; crate::aiding::dvl, "Clock offset"): the body-frame rate ā,
+    /// m/s² (the interval-mean head-velocity rate, or the instantaneous one at the first ping
+    /// and after a gap), the H column H_δτ = (C_b^n ā)_{E,N}, and the estimate δt̂, s, the
+    /// prediction carried (v_used = ṽ_b + δt̂ ā, before this ping's update). None without the
+    /// block, before such a ping, and during an alignment.
+    #[doc(hidden)]
+    pub fn time_offset_linearisation(&self) -> Option<(Vector3<f64>, Vector2<f64>, f64)> {
+        with_core!(&self.inner, c => c.tau_lin, _a => None)
     }
 
     /// Diagnostic: the specific force in the navigation frame the truth implies at `nav`.
