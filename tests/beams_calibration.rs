@@ -275,6 +275,19 @@ fn per_beam_misalignment_and_time_offset_together() {
     assert!(avg >= lo && avg <= hi, "NEES {avg}");
 }
 
+/// scenarios/calibration.toml's first 40 minutes at a 20 Hz IMU, every ping per-beam and as
+/// the file has it (whole-velocity).
+fn calibration_40_min() -> (Scenario, Scenario) {
+    let cut = |mut sc: Scenario| {
+        sc = sc.with_imu_rate(20.0).unwrap();
+        sc.epochs = (2400.0 / sc.dvl.interval) as usize;
+        sc
+    };
+    let beams = cut(per_beam_only("scenarios/calibration.toml", "calibration-beams"));
+    let whole = cut(Scenario::from_file(&root().join("scenarios/calibration.toml")).unwrap());
+    (beams, whole)
+}
+
 /// Diagnostic (`--ignored`): the DVL scale (and yaw misalignment) of
 /// [`per_beam_misalignment_is_estimated_within_its_sigma`]'s runs with the misalignment block
 /// left out (the truth without a misalignment), and with the whole-velocity updates (no
@@ -284,13 +297,7 @@ fn per_beam_misalignment_and_time_offset_together() {
 #[ignore]
 fn diagnostic_per_beam_scale() {
     use auvnav::nav::layout::StateLayout;
-    let cut = |mut sc: Scenario| {
-        sc = sc.with_imu_rate(20.0).unwrap();
-        sc.epochs = (2400.0 / sc.dvl.interval) as usize;
-        sc
-    };
-    let beams = cut(per_beam_only("scenarios/calibration.toml", "calibration-beams"));
-    let whole = cut(Scenario::from_file(&root().join("scenarios/calibration.toml")).unwrap());
+    let (beams, whole) = calibration_40_min();
     for (label, base) in [("per-beam", &beams), ("whole-velocity", &whole)] {
         for with_mis in [true, false] {
             let mut sc = base.clone();
@@ -357,13 +364,7 @@ fn summary(name: &str, z: &[(f64, f64)]) -> (f64, f64) {
 /// to the whole-velocity one on the same runs).
 #[test]
 fn per_beam_misalignment_against_whole_velocity_on_the_same_runs() {
-    let cut = |mut sc: Scenario| {
-        sc = sc.with_imu_rate(20.0).unwrap();
-        sc.epochs = (2400.0 / sc.dvl.interval) as usize;
-        sc
-    };
-    let beams = cut(per_beam_only("scenarios/calibration.toml", "calibration-beams"));
-    let whole = cut(Scenario::from_file(&root().join("scenarios/calibration.toml")).unwrap());
+    let (beams, whole) = calibration_40_min();
     let rb = runs(&beams, 32);
     assert_per_beam(&rb);
     let rw = runs(&whole, 32);

@@ -116,13 +116,7 @@ fn interval_mean_rate_makes_no_bias_of_its_own() {
     let p = &sc.profile;
     let (lat, h) = (30f64.to_radians(), -50.0);
     let l = Vector3::new(0.0, 1.2, -0.4);
-    let head = |t: f64| {
-        let k = p.kinematics(t);
-        let c_nb = k.c_bn.transpose();
-        let w_ib = k.w_nb_b + c_nb * (earth_rate_n(&earth, lat) + transport_rate_n(&earth, lat, h, &k.vel));
-        let w_eb = w_ib - c_nb * earth_rate_n(&earth, lat);
-        c_nb * k.vel + w_eb.cross(&l)
-    };
+    let head = |t: f64| common::head_velocity(p, &earth, lat, h, &l, t);
     let (dt, tt) = (0.3, 1.0);
     let bias = |lag: f64| {
         let (mut num, mut den) = (0.0, 0.0);

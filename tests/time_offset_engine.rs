@@ -13,9 +13,10 @@
 //!   once it has, the innovations at the accelerating pings are a small fraction of δt |ā|,
 //!   the size of the term (which an omitted or sign-flipped term would leave or double).
 
+mod common;
+
 use auvnav::earth::Wgs84;
 use auvnav::filters::FilterKind;
-use auvnav::ins::{earth_rate_n, transport_rate_n};
 use auvnav::nav::navigator::{Aid, DvlEvent, ImuEvent, Navigator, Start};
 use auvnav::sim::closed_loop::{nav_config, truth};
 use auvnav::sim::scenario::Scenario;
@@ -49,13 +50,7 @@ fn drive(dt_true: f64) {
     let (lat, h) = (r0.nav.lat, r0.nav.h);
     // The scenario's lever arm (dvl.lever_arm), vehicle axes.
     let l = Vector3::new(0.0, 1.2, -0.4);
-    let head = |t: f64| {
-        let k = p.kinematics(t);
-        let c_nb = k.c_bn.transpose();
-        let w_ib = k.w_nb_b + c_nb * (earth_rate_n(&earth, lat) + transport_rate_n(&earth, lat, h, &k.vel));
-        let w_eb = w_ib - c_nb * earth_rate_n(&earth, lat);
-        c_nb * k.vel + w_eb.cross(&l)
-    };
+    let head = |t: f64| common::head_velocity(p, &earth, lat, h, &l, t);
     let period = sc.dvl.interval;
     let dt = tr.dt;
     let per_ping = (period / dt).round() as usize;

@@ -41,3 +41,15 @@ pub fn binomial_interval(n: u64, p: f64) -> (u64, u64) {
     }
     (lo as u64, hi as u64)
 }
+
+/// The velocity a DVL at lever arm `l` (vehicle axes, m) sees at `t` on the profile `p`, in
+/// vehicle axes: C_n^b v^n + ω_eb^b × l, with ω_ib^b from the profile's own turn rate and the
+/// Earth and transport rates at the latitude `lat` and height `h` (held fixed).
+pub fn head_velocity(p: &auvnav::sim::trajectory::Profile, earth: &dyn auvnav::earth::EarthModel, lat: f64, h: f64, l: &nalgebra::Vector3<f64>, t: f64) -> nalgebra::Vector3<f64> {
+    use auvnav::ins::{earth_rate_n, transport_rate_n};
+    let k = p.kinematics(t);
+    let c_nb = k.c_bn.transpose();
+    let w_ib = k.w_nb_b + c_nb * (earth_rate_n(earth, lat) + transport_rate_n(earth, lat, h, &k.vel));
+    let w_eb = w_ib - c_nb * earth_rate_n(earth, lat);
+    c_nb * k.vel + w_eb.cross(l)
+}
