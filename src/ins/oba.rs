@@ -404,8 +404,8 @@ impl InMotionAligner {
         let g = earth.gravity(self.lat, self.h);
         let window = cur.t - t0;
         let heading = euler_from_dcm(&c_bn).0;
-        let fixed = self.fit_variance(&alpha, &track.beta, &m, &c_nn0, errors);
-        let sigma_heading = (white_variance(&times, window, self.lat, g, earth.rate(), &AlignmentErrors { dvl_noise: 0.0, ..*errors }) + fixed).sqrt();
+        let fixed = self.fit_variance(&alpha, &track.beta, &m, &c_nn0, heading, errors);
+        let sigma_heading = (white_variance(&times, window, self.lat, g, earth.rate(), errors).0 + fixed).sqrt();
         let a = &errors.imu.accel;
         let sigma_tilt = (a.bias.powi(2) + a.markov_sigma.powi(2)).sqrt() / g;
         Some(InMotionSolution {
@@ -428,16 +428,16 @@ impl InMotionAligner {
 impl InMotionAligner {
     /// The heading variance from the IMU's body-fixed errors and from every DVL error
     /// (module docs, "The σ of the errors through the fit"), about the solution's C_n0^r =
-    /// `m0`, β and hand-over rotation `c_nn0`; rad². Infinite when the fit's gradient
+    /// `m0`, β, hand-over rotation `c_nn0` and heading `psi0`; rad². Infinite when the fit's gradient
     /// cannot be formed.
-    fn fit_variance(&self, alpha: &[Vector3<f64>], beta: &[Vector3<f64>], m0: &Matrix3<f64>, c_nn0: &Matrix3<f64>, e: &AlignmentErrors) -> f64 {
+    fn fit_variance(&self, alpha: &[Vector3<f64>], beta: &[Vector3<f64>], m0: &Matrix3<f64>, c_nn0: &Matrix3<f64>, psi0: f64, e: &AlignmentErrors) -> f64 {
         let Some(cur) = self.cur else { return f64::INFINITY };
         // The heading at the hand-over from C_n0^r and the gyro attitude at the end.
         let head = |m: &Matrix3<f64>, c_end: &Matrix3<f64>| euler_from_dcm(&(c_nn0.transpose() * m.transpose() * c_end)).0;
         let b0 = fit_matrix(alpha, beta);
         let Some(g) = heading_gradient(&b0, m0, c_nn0, &cur.c) else { return f64::INFINITY };
-        // δψ from a change δα of α (and of the end attitude): G : δB, δB = Σ δα̃_k β̃_kᵀ.
-        let psi0 = head(m0, &cur.c);
+        // δψ from a change δα of α (and of the end attitude): G : δB, δB = Σ δα̃_k β̃_kᵀ, and
+        // the end attitude's turn of the hand-over heading ψ₀ = head(M₀, C_b^r).
         // IMU: each shadow's α and end attitude.
         let (gy, ac) = (&e.imu.gyro, &e.imu.accel);
         let (gb, ab) = ((gy.bias.powi(2) + gy.markov_sigma.powi(2)).sqrt(), (ac.bias.powi(2) + ac.markov_sigma.powi(2)).sqrt());
@@ -651,17 +651,19 @@ pub fn heading_sigma(times: &[f64], window: f64, lat: f64, g: f64, omega: f64, e
     let a = &e.imu.accel;
     let acc = (a.bias.powi(2) + a.markov_sigma.powi(2)).sqrt() * lat.tan().abs() / g;
     let vertical = bias2.sqrt() * window;
-    (white_variance(times, window, lat, g, omega, e) + bias2 / (w_h * w_h) + acc * acc + vertical * vertical).sqrt()
+    let (imu, dvl) = white_variance(times, window, lat, g, omega, e);
+    (imu + dvl + bias2 / (w_h * w_h) + acc * acc + vertical * vertical).sqrt()
 }
 
-/// The heading variance from the white noises (module docs, "Observability"): the gyro's
-/// angle random walk through the fit and over the window (N_g² T, the heading handed over),
-/// the accelerometer's velocity random walk and the DVL's white noise through the fit, rad².
-fn white_variance(times: &[f64], window: f64, lat: f64, g: f64, omega: f64, e: &AlignmentErrors) -> f64 {
+/// The heading variances from the white noises (module docs, "The σ of the errors through the
+/// fit"), rad²: (the IMU's — the gyro's angle random walk through the fit and over the window,
+/// N_g² T, the heading handed over, and the accelerometer's velocity random walk through the
+/// fit — , the DVL's white noise on a straight leg, σ_v / √(Σ d̃_k²) / (g Ω cos L)).
+fn white_variance(times: &[f64], window: f64, lat: f64, g: f64, omega: f64, e: &AlignmentErrors) -> (f64, f64) {
     // d̃: t²/2 made orthogonal to {1, t} over the nodes (least squares).
     let n = times.len();
     if n < 3 {
-        return f64::INFINITY;
+        return (f64::INFINITY, f64::INFINITY);
     }
     let tm = times.iter().sum::<f64>() / n as f64;
     let d: Vec<f64> = times.iter().map(|t| 0.5 * t * t).collect();
@@ -672,7 +674,7 @@ fn white_variance(times: &[f64], window: f64, lat: f64, g: f64, omega: f64, e: &
     let dt: Vec<f64> = times.iter().zip(&d).map(|(t, d)| (d - dm) - slope * (t - tm)).collect();
     let sdd: f64 = dt.iter().map(|x| x * x).sum();
     if !(sdd > 0.0) {
-        return f64::INFINITY;
+        return (f64::INFINITY, f64::INFINITY);
     }
     // Σ_jk d̃_j d̃_k Cov(y_j, y_k), the nodes thinned to ≤ 1000 (the sum is smooth in them).
     let step = n.div_ceil(1000);
@@ -697,7 +699,7 @@ fn white_variance(times: &[f64], window: f64, lat: f64, g: f64, omega: f64, e: &
     let w_h = omega * lat.cos();
     let dvl = e.dvl_noise / sdd.sqrt() / (g * w_h);
     let vrw = e.imu.accel.white * q1.max(0.0).sqrt() / sdd_thin / (g * w_h);
-    rate_white2 / (w_h * w_h) + dvl * dvl + vrw * vrw + gy.white.powi(2) * window
+    (rate_white2 / (w_h * w_h) + vrw * vrw + gy.white.powi(2) * window, dvl * dvl)
 }
 
 /// The rotation vector of C (log map), rad: for the heading errors of the tests.
