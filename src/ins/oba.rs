@@ -49,9 +49,10 @@
 //! swing every body-fixed error round in the navigation frame: a horizontal gyro bias partly
 //! averages out, while an accelerometer bias and the DVL's scale, offset, drift-angle and
 //! misalignment errors — which on a straight leg look like the tilt and the offset the fit
-//! removes — bend α, and the fit takes part of the bend as the heading signal (a 90° turn
-//! inside a 120 s window: an accelerometer bias of 10 µg along the vehicle's axis moves the
-//! heading ≈ 0.18°). So the solution's σ is computed from the window's own motion. A MEMS
+//! removes — bend α, and the fit takes part of the bend as the heading signal (a 60° turn
+//! inside a 120 s window: 10 µg of accelerometer bias on each axis in turn moves the heading
+//! 0.096° root-sum-square, against 0.0003° on a straight leg; tests/alignment_motion.rs,
+//! `body_fixed_errors_move_the_heading_as_the_sigma_says`). So the solution's σ is computed from the window's own motion. A MEMS
 //! gyro whose bias is not small against Ω cos L (≈ 13 °/h at 30°) cannot find North this way:
 //! its σ says so, and the navigator refuses to start with it ([`MAX_IN_MOTION_HEADING_SIGMA`]);
 //! give a heading (a compass, `start.heading`) instead.
