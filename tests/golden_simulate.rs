@@ -4,6 +4,11 @@
 //! oracles. Numbers in summary.json must agree to 1e-12 relative (the engine computes its
 //! intervals as differences of event times where the old loop used the configured constant, a
 //! last-bit change), nav.csv (thinned by the script) to one unit of its last printed digit.
+//! The `--conventional` folders were re-recorded once (same commands) when the conventional
+//! update became P − K (H P) instead of (I − K H) P: an arithmetic change, not a refactoring
+//! (summary numbers moved by ≤ 3.1e-12 relative on seed-straight's 15 000 s, ≤ 1e-13 on the
+//! others; nav.csv unchanged in its printed digits). tests/structured_kernels.rs checks the
+//! new grouping against the old to rounding at every step.
 
 use serde_json::Value;
 use std::path::{Path, PathBuf};

@@ -2,7 +2,9 @@
 //! and I − K H) against the dense formulas it replaced, on the seed's 13-state model.
 //!
 //! Oracle: the dense nalgebra expressions of the covariance filter, written out here
-//! independently of src/filters/standard.rs, and the dense series Φ = Σ (AT)ⁿ/n!. The
+//! independently of src/filters/standard.rs (the conventional update as P − K (H P), the
+//! grouping the filter uses, itself checked against (I − K H) P to rounding at every step:
+//! `regrouping_error`), and the dense series Φ = Σ (AT)ⁿ/n!. The
 //! structured code promises equality bit for bit (up to the sign of exact zeros), which is
 //! stronger than the ~1e-12 relative a reordering would give; checked over 300 epochs of the
 //! seed's covariance run in f64 and f32, for the seed's and Van Loan's Q_k.
@@ -10,7 +12,7 @@
 use auvnav::filters::{Conventional, Joseph, KalmanFilter};
 use auvnav::ins::error_model::{M, N};
 use auvnav::math::discretize::{transition_series, Discretisation};
-use auvnav::math::real::{cast, Real};
+use auvnav::math::real::{cast, widen, Real};
 use auvnav::math::structured::nonzeros;
 use auvnav::paper::params::builtin;
 use auvnav::paper::seed::{NoiseScale, SeedModel};
@@ -39,8 +41,20 @@ impl<T: Real> Dense<T> {
         let k = pht * s_inv;
         self.x += k * nu;
         let ikh = SMatrix::<T, N, N>::identity() - k * h;
-        self.p = if joseph { ikh * self.p * ikh.transpose() + k * r * k.transpose() } else { ikh * self.p };
+        // The conventional form as the filter groups it, P − K (H P) (algebraically (I − K H) P:
+        // `regrouping_error` checks the two agree to rounding).
+        self.p = if joseph { ikh * self.p * ikh.transpose() + k * r * k.transpose() } else { self.p - k * (h * self.p) };
     }
+}
+
+/// max |(P − K (H P)) − (I − K H) P| / max |P| for one conventional update of `p`, in f64: the
+/// rounding of the regrouping, which must stay a few ulps of P.
+fn regrouping_error<const NN: usize, const MM: usize>(p: &SMatrix<f64, NN, NN>, h: &SMatrix<f64, MM, NN>, r: &SMatrix<f64, MM, MM>) -> f64 {
+    let pht = p * h.transpose();
+    let k = pht * (h * pht + r).try_inverse().unwrap();
+    let a = p - k * (h * p);
+    let b = (SMatrix::<f64, NN, NN>::identity() - k * h) * p;
+    (a - b).amax() / p.amax()
 }
 
 fn run<T: Real>(how: Discretisation) {
@@ -61,6 +75,11 @@ fn run<T: Real>(how: Discretisation) {
             let h: SMatrix<T, M, N> = cast(&model.measurement_matrix(k as f64 * model.step));
             // A non-zero innovation so the state path is exercised too.
             let z = SVector::<T, M>::new(T::from_f(0.004 * (k as f64).sin()), T::from_f(-0.003));
+            if !joseph {
+                let (p64, h64, r64) = (widen(&d.p), widen(&h), widen(&r));
+                let e = regrouping_error(&p64, &h64, &r64);
+                assert!(e <= 1e-14, "epoch {k}: P − K (H P) and (I − K H) P differ by {e:e} of max |P|");
+            }
             f.update(&z, &h, &r).unwrap();
             d.update(joseph, &z, &h, &r);
             assert!(same(&f.covariance(), &d.p), "update {k} (joseph {joseph}, {})", T::NAME);
@@ -131,7 +150,7 @@ fn structure_of_the_seed_step() {
 /// bit for bit up to the sign of exact zeros (stronger than the 1e-12 relative a reordering
 /// would allow, which is also asserted so that a failure says how far apart they are).
 mod random_steps {
-    use super::{Dense, M, N};
+    use super::{regrouping_error, Dense, M, N};
     use auvnav::filters::{Conventional, Joseph, KalmanFilter};
     use nalgebra::{SMatrix, SVector};
     use proptest::prelude::*;
@@ -191,6 +210,10 @@ mod random_steps {
                 prop_assert_eq!(bits(&f.covariance()), bits(&d.p), "predict {}", step);
                 prop_assert_eq!(bits(&f.state()), bits(&d.x), "predict state {}", step);
                 // A singular S (H all zeros, R kept) cannot occur: R is SPD.
+                if !joseph {
+                    let e = regrouping_error(&d.p, &h, &r);
+                    prop_assert!(e <= 1e-13, "step {}: P − K (H P) and (I − K H) P differ by {:e} of max |P|", step, e);
+                }
                 f.update(&z, &h, &r).unwrap();
                 d.update(joseph, &z, &h, &r);
                 prop_assert!(close(&f.covariance(), &d.p), "update {}", step);

@@ -2,23 +2,31 @@
 //!
 //! Time update (both): x⁻ = Φ x, P⁻ = Φ P Φᵀ + Q_k.
 //! Measurement update (both): S = H P⁻ Hᵀ + R, K = P⁻ Hᵀ S⁻¹, x⁺ = x⁻ + K (z − H x⁻), and
-//! - conventional (seed; Kalman 1960): P⁺ = (I − K H) P⁻. Exact only for the optimal K; the
-//!   rounding error of K enters P⁺ to first order and nothing keeps P⁺ symmetric.
+//! - conventional (seed; Kalman 1960): P⁺ = (I − K H) P⁻, evaluated as P⁻ − K (H P⁻). Exact
+//!   only for the optimal K; the rounding error of K enters P⁺ to first order and nothing
+//!   keeps P⁺ symmetric.
 //! - Joseph (Bucy & Joseph 1968): P⁺ = (I − K H) P⁻ (I − K H)ᵀ + K R Kᵀ, a sum of a congruence
 //!   and a positive semi-definite term, symmetric by construction and second-order insensitive
 //!   to errors in K.
 //!
 //! The products skip the exact zeros of Φ, H and I − K H and equal the dense expressions above
-//! bit for bit; the dense forms stay in the tests as the oracle. For N ≤ 32 (the seed's 13
-//! states) Φ P Φᵀ, Φ x and (I − K H) P run over row blocks of four with Φ's structure cached
-//! between steps (crate::math::blocked), compiled with AVX-512F/VL or else AVX when the CPU has
-//! it (the same IEEE operations, so the same bits), and P Hᵀ and I − K H's observed columns are
-//! summed over H's non-zeros directly (no per-call pattern); for N > 32, crate::math::structured.
+//! bit for bit (the conventional form's as `p - k * (h * p)`); the dense forms stay in the
+//! tests as the oracle. For N ≤ 32 (the seed's 13 states) Φ P Φᵀ, Φ x and the Joseph form's
+//! (I − K H) P run over row blocks of four with Φ's structure cached between steps
+//! (crate::math::blocked), compiled with AVX-512F/VL or else AVX when the CPU has it (the same
+//! IEEE operations, so the same bits), P Hᵀ, H P and I − K H's observed columns are summed
+//! over H's non-zeros directly (no per-call pattern), and the conventional P⁻ − K (H P⁻) is a
+//! rank-M correction column by column; for N > 32, crate::math::structured.
+//!
+//! The conventional form's grouping changed once (it was (I − K H) P⁻ formed and multiplied):
+//! P⁻ − K (H P⁻) is the same expression, rounded differently (≈ 1e-16 relative a step), at less
+//! than half the flops of the update (docs/performance.md, "The conventional update as a rank-M
+//! correction").
 
 use super::{normalised_innovation, FilterError, Innovation, KalmanFilter};
 use crate::math::real::Real;
 use crate::math::blocked::{congruence_planned, mul_blocks, mul_rows_t, Blocks, Plan, Rows, MAX_N};
-use crate::math::structured::{congruence, left_mul_sparse, mul_sparse, mul_sparse_t};
+use crate::math::structured::{congruence, mul_sparse, mul_sparse_t};
 use nalgebra::{SMatrix, SVector};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -114,13 +122,15 @@ impl<T: Real, const N: usize> Covariance<T, N> {
         let (s_inv, nis) = normalised_innovation(&nu, &s)?;
         let k = pht * s_inv;
         self.x += k * nu;
-        // I − K H is the identity outside the columns H observes: the products skip its zeros
-        // and equal the dense ones bit for bit (math::structured).
-        let ikh = SMatrix::<T, N, N>::identity() - mul_sparse(&k, h);
-        self.p = match form {
-            Form::Conventional => left_mul_sparse(&ikh, &self.p),
-            Form::Joseph => congruence(&ikh, &self.p) + k * r * k.transpose(),
-        };
+        // I − K H is the identity outside the columns H observes: the Joseph form's products
+        // skip its zeros and equal the dense ones bit for bit (math::structured).
+        match form {
+            Form::Conventional => minus_gain_times_hp(&mut self.p, &k, h),
+            Form::Joseph => {
+                let ikh = SMatrix::<T, N, N>::identity() - mul_sparse(&k, h);
+                self.p = congruence(&ikh, &self.p) + k * r * k.transpose();
+            }
+        }
         Ok(Innovation { nu, s, nis, gain: k })
     }
 
@@ -178,11 +188,25 @@ impl<T: Real, const N: usize> Covariance<T, N> {
         let (s_inv, nis) = normalised_innovation(&nu, &s)?;
         let k = pht * s_inv;
         self.x += k * nu;
-        // Column k of I − K H is e_k unless H's column k has a non-zero (NaN counts), so
-        // {k : H[:, k] ≠ 0} ∪ {the row itself} is a superset of its non-zeros by rows and by
-        // row blocks; cached by that column mask. The observed columns are formed as
-        // `identity() - mul_sparse(&k, h)` forms them: e_k − Σ_{m: H_mk ≠ 0} K[:, m] H_mk,
-        // summed in increasing m from zero.
+        match form {
+            Form::Conventional => minus_gain_times_hp(&mut self.p, &k, h),
+            Form::Joseph => {
+                let ikh = self.ikh_planned(&k, h);
+                self.p = mul_rows_t(&mul_blocks(&ikh, &self.ikh_blocks, &self.p), &self.ikh_rows, &ikh) + k * r * k.transpose();
+            }
+        }
+        Ok(Innovation { nu, s, nis, gain: k })
+    }
+
+    /// I − K H, its structure cached in `ikh_blocks` / `ikh_rows` (for the Joseph form).
+    ///
+    /// Column k of I − K H is e_k unless H's column k has a non-zero (NaN counts), so
+    /// {k : H[:, k] ≠ 0} ∪ {the row itself} is a superset of its non-zeros by rows and by
+    /// row blocks; cached by that column mask. The observed columns are formed as
+    /// `identity() - mul_sparse(&k, h)` forms them: e_k − Σ_{m: H_mk ≠ 0} K[:, m] H_mk,
+    /// summed in increasing m from zero.
+    #[inline(always)]
+    fn ikh_planned<const M: usize>(&mut self, k: &SMatrix<T, N, M>, h: &SMatrix<T, M, N>) -> SMatrix<T, N, N> {
         let mut key = 1u64 << 63;
         let mut ikh = SMatrix::<T, N, N>::identity();
         for c in 0..N {
@@ -211,11 +235,52 @@ impl<T: Real, const N: usize> Covariance<T, N> {
             self.ikh_rows = Rows::from_fn(|j, k| observed(k) || j == k);
             self.ikh_key = key;
         }
-        self.p = match form {
-            Form::Conventional => mul_blocks(&ikh, &self.ikh_blocks, &self.p),
-            Form::Joseph => mul_rows_t(&mul_blocks(&ikh, &self.ikh_blocks, &self.p), &self.ikh_rows, &ikh) + k * r * k.transpose(),
-        };
-        Ok(Innovation { nu, s, nis, gain: k })
+        ikh
+    }
+}
+
+/// The conventional update's P⁺ = P − K (H P), bit for bit the dense `p - k * (h * p)` (up to
+/// the sign of exact zeros).
+///
+/// H P is summed over H's non-zero columns only: entry (m, j) is Σ_c H_mc P_cj in increasing
+/// c, as the dense product sums it (a zero H_mc adds ±0, which changes no non-zero sum); then
+/// column j of K (H P) is Σ_m K[:, m] (H P)_mj from zero in increasing m, subtracted from
+/// P[:, j]. Algebraically (I − K H) P, the seed's form: the same first-order sensitivity to
+/// the rounding of K and no symmetry imposed, at 2·nnz(H)·N + 2·M·N² + N² flops on the
+/// non-zeros instead of the 2·nnz(H)·N + N + 2·nnz(I − K H)·N of forming I − K H and
+/// multiplying (seed's DVL update: 1 001 against 2 379; H's four observed columns hold 8
+/// entries, so 1 053 are executed).
+#[inline(always)]
+fn minus_gain_times_hp<T: Real, const N: usize, const M: usize>(p: &mut SMatrix<T, N, N>, k: &SMatrix<T, N, M>, h: &SMatrix<T, M, N>) {
+    // H's non-zero columns, in increasing order.
+    let mut cols = [0usize; N];
+    let mut nc = 0;
+    for c in 0..N {
+        if (0..M).any(|m| h[(m, c)] != T::zero()) {
+            cols[nc] = c;
+            nc += 1;
+        }
+    }
+    let ks = k.as_slice();
+    // Column j of the result needs column j of P only (H P's column j is H P[:, j]): in place.
+    for pj in p.as_mut_slice().chunks_exact_mut(N) {
+        let mut hp = [T::zero(); M];
+        for &c in &cols[..nc] {
+            let pc = pj[c];
+            for m in 0..M {
+                hp[m] += h[(m, c)] * pc;
+            }
+        }
+        let mut acc = [T::zero(); N];
+        for m in 0..M {
+            let km = &ks[m * N..m * N + N];
+            for i in 0..N {
+                acc[i] += km[i] * hp[m];
+            }
+        }
+        for i in 0..N {
+            pj[i] -= acc[i];
+        }
     }
 }
 

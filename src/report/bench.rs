@@ -150,10 +150,10 @@ pub fn predict_flops(nnz_phi: usize) -> f64 {
 }
 
 /// Flops of one structured conventional update with M = 2: ν (2MN), P Hᵀ (2·nnz(H)·N),
-/// S (2M²N + M²), S⁻¹ and νᵀS⁻¹ν (≈ 20), K (2M²N), x (2MN), K H (2·nnz(H)·N), I − K H (N),
-/// (I − K H) P (2·nnz(I − K H)·N).
-pub fn update_flops(nnz_h: usize, nnz_ikh: usize) -> f64 {
-    (2 * M * N + 2 * nnz_h * N + 2 * M * M * N + M * M + 20 + 2 * M * M * N + 2 * M * N + 2 * nnz_h * N + N + 2 * nnz_ikh * N)
+/// S (2M²N + M²), S⁻¹ and νᵀS⁻¹ν (≈ 20), K (2M²N), x (2MN), H P (2·nnz(H)·N), K (H P)
+/// (2MN²), P − K (H P) (N²).
+pub fn update_flops(nnz_h: usize) -> f64 {
+    (2 * M * N + 2 * nnz_h * N + 2 * M * M * N + M * M + 20 + 2 * M * M * N + 2 * M * N + 2 * nnz_h * N + 2 * M * N * N + N * N)
         as f64
 }
 
@@ -258,14 +258,8 @@ pub fn run(opt: &BenchOptions) -> Result<Vec<BenchRow>> {
     let z = SVector::<f64, M>::new(0.004, -0.003);
     let nnz_phi = nonzeros(&phi);
     let nnz_h = nonzeros(&h);
-    let inn = {
-        let mut g = f.clone();
-        KalmanFilter::<f64, N, M>::predict(&mut g, &phi, &q);
-        KalmanFilter::<f64, N, M>::update(&mut g, &z, &h, &r)?
-    };
-    let nnz_ikh = nonzeros(&(SMatrix::<f64, N, N>::identity() - inn.gain * h));
     let fl_p = predict_flops(nnz_phi);
-    let fl_u = update_flops(nnz_h, nnz_ikh);
+    let fl_u = update_flops(nnz_h);
 
     let base = f.clone();
     let mut g = base.clone();
@@ -316,7 +310,7 @@ pub fn run(opt: &BenchOptions) -> Result<Vec<BenchRow>> {
         None,
         Some(us(fl_u)),
         Better::Lower,
-        format!("{fl_u:.0} flops: nnz(H) = {nnz_h}, nnz(I − KH) = {nnz_ikh}"),
+        format!("{fl_u:.0} flops: nnz(H) = {nnz_h}, P − K (H P)"),
     ));
     rows.push(row(
         "filter predict + update",
