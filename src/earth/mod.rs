@@ -36,6 +36,22 @@ pub trait EarthModel: Send + Sync + std::fmt::Debug {
     /// The same bits as [`EarthModel::meridian_radius`], [`EarthModel::transverse_radius`]
     /// and [`EarthModel::gravity`] at a latitude whose sine is `sin_lat`.
     fn radii_gravity(&self, sin_lat: f64, h: f64) -> (f64, f64, f64);
+    /// The model as one of this module's own, if it is one: a caller with a per-sample loop
+    /// (crate::sim::trajectory::TruthGen) then runs it monomorphic, with the model's terms
+    /// inlined, instead of a virtual call a quadrature node. None (the default) for any other
+    /// model, which is then called through the trait object: the same numbers either way.
+    fn known(&self) -> Option<KnownEarth> {
+        None
+    }
+}
+
+/// One of this module's Earth models, by value ([`EarthModel::known`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum KnownEarth {
+    /// A sphere with constant gravity.
+    Sphere(SphericalEarth),
+    /// WGS-84.
+    Wgs84,
 }
 
 /// The seed's spherical Earth with constant gravity.
@@ -71,6 +87,9 @@ impl EarthModel for SphericalEarth {
     #[inline]
     fn radii_gravity(&self, _sin_lat: f64, _h: f64) -> (f64, f64, f64) {
         (self.radius, self.radius, self.gravity)
+    }
+    fn known(&self) -> Option<KnownEarth> {
+        Some(KnownEarth::Sphere(*self))
     }
 }
 
@@ -119,6 +138,9 @@ impl EarthModel for Wgs84 {
         let rm = Self::A * (1.0 - Self::E2) / (x * sx);
         let rn = Self::A / sx;
         (rm, rn, Self::gravity_s2(s2, sx, h))
+    }
+    fn known(&self) -> Option<KnownEarth> {
+        Some(KnownEarth::Wgs84)
     }
 }
 

@@ -25,7 +25,7 @@
 //! the mechanization's). Position is advanced with the same nodes. Error-free sensors fed to the
 //! mechanization then reproduce this truth up to the mechanization's own algorithm error.
 
-use crate::earth::EarthModel;
+use crate::earth::{EarthModel, KnownEarth, Wgs84};
 use crate::ins::{ImuSample, earth_rate_n, specific_force_n, transport_rate_n, NavState};
 use crate::math::units::{Angle, AngularRate, Length, Qty, Time, Velocity};
 use crate::error::{invalid, Result};
@@ -632,6 +632,8 @@ pub struct TruthGen<'a> {
     /// The motion of a node where every channel held still and the turn rate was 0, and the
     /// time span [from, until) over which it is the same bits ([`Profile::still_until`]).
     still: Option<(f64, f64, NodeMotion)>,
+    /// The Earth as one of the crate's own models, for the monomorphic path.
+    known: Option<KnownEarth>,
 }
 
 /// What a quadrature node needs of the kinematics.
@@ -655,7 +657,7 @@ impl<'a> TruthGen<'a> {
     /// A generator starting at t = 0 at (`lat0`, `lon0`), depth `depth0` (positive down),
     /// sample interval `dt`.
     pub fn new(earth: &'a dyn EarthModel, profile: &'a Profile, lat0: f64, lon0: f64, depth0: f64, dt: f64) -> Self {
-        TruthGen { earth, profile, dt, i: 0, lat: lat0, lon: lon0, h: -depth0, dist: 0.0, still: None }
+        TruthGen { earth, profile, dt, i: 0, lat: lat0, lon: lon0, h: -depth0, dist: 0.0, still: None, known: earth.known() }
     }
 
     /// Samples generated so far (the state is that at `samples() · dt`).
@@ -702,47 +704,105 @@ impl<'a> TruthGen<'a> {
     /// tan L as their quotient, and its R_M, R_N, g again from sin L; the kinematics are
     /// reused while the channels hold still ([`Profile::kinematics`] is a pure function of
     /// their values). Outside turns and depth changes a sample takes one transcendental.
+    /// The crate's own Earth models ([`EarthModel::known`]) run monomorphic, their terms
+    /// inlined; any other through the trait object, with the same arithmetic.
     #[inline]
     pub fn next_sample(&mut self) -> ImuSample {
+        match self.known {
+            Some(KnownEarth::Sphere(e)) => self.sample_in(&e),
+            Some(KnownEarth::Wgs84) => self.sample_in(&Wgs84),
+            None => {
+                let earth = self.earth;
+                self.sample_in(earth)
+            }
+        }
+    }
+
+    /// [`TruthGen::next_sample`] on the Earth `earth` (the generator's own, as a concrete type
+    /// or the trait object). When the kept motion covers all three nodes, they read it in
+    /// place and its v_N/(R_M + h), v_D of the node's first-order position are taken once:
+    /// the same operands, so the same bits as node by node.
+    #[inline(always)]
+    fn sample_in<E: EarthModel + ?Sized>(&mut self, earth: &E) -> ImuSample {
         let (nodes, weights) = gauss3();
-        let (earth, dt) = (self.earth, self.dt);
+        let dt = self.dt;
         let (lat, h) = (self.lat, self.h);
         let t0 = self.i as f64 * dt;
-        let mut dth = Vector3::zeros();
-        let mut dv = Vector3::zeros();
-        let mut dpos = Vector3::zeros();
+        let mut acc = NodeSums { dth: Vector3::zeros(), dv: Vector3::zeros(), dpos: Vector3::zeros(), dist: self.dist };
         // The radii at the sample's start, shared by its three nodes.
         let (s0, c0) = lat.sin_cos();
-        let (rm0, rn0, _) = earth.radii_gravity(s0, h);
-        let (rm0, rnc0) = (rm0 + h, (rn0 + h) * c0);
-        let rate = earth.rate();
-        for (x, w) in nodes.iter().zip(weights) {
-            let tau = x * dt;
-            let k = self.motion(t0 + tau);
-            let v = &k.vel;
-            // Position at the node to first order: its O(a·dt²) error (≈1e-5 m) changes the
-            // Earth-dependent terms by ~1e-12 relative, far below anything measured.
-            let pr0 = Vector3::new(v.y / rm0, v.x / rnc0, v.z);
-            let (ln, hn) = (lat + pr0.x * tau, h + pr0.z * tau);
-            let (sin_l, cos_l) = crate::earth::sin_cos_near(s0, c0, lat, ln);
-            let (rm, rn, g) = earth.radii_gravity(sin_l, hn);
-            let (rm, rn) = (rm + hn, rn + hn);
-            let w_ie = Vector3::new(0.0, rate * cos_l, rate * sin_l);
-            let w_en = Vector3::new(-v.y / rm, v.x / rn, v.x * (sin_l / cos_l) / rn);
-            let w_ib = k.w_nb_b + k.c_nb * (w_ie + w_en);
-            let g_n = Vector3::new(0.0, 0.0, -g);
-            let f_b = k.c_nb * (k.vel_dot + (2.0 * w_ie + w_en).cross(v) - g_n);
-            dth += w * dt * w_ib;
-            dv += w * dt * f_b;
-            dpos += w * dt * Vector3::new(v.y / rm, v.x / (rn * cos_l), v.z);
-            self.dist += w * dt * k.speed;
+        let rm0 = earth.radii_gravity(s0, h).0 + h;
+        let start = SampleStart { lat, h, s0, c0, rate: earth.rate(), dt };
+        let taus = [nodes[0] * dt, nodes[1] * dt, nodes[2] * dt];
+        // The node times t0 + τ increase with τ (a rounded sum is monotone in each operand),
+        // so the first at or past `from` and the last before `until` put all three in the span.
+        let kept = match &self.still {
+            Some((from, until, m)) if t0 + taus[0] >= *from && t0 + taus[2] < *until => Some(m),
+            _ => None,
+        };
+        if let Some(k) = kept {
+            let pr0 = (k.vel.y / rm0, k.vel.z);
+            for i in 0..3 {
+                node(earth, &start, k, pr0, taus[i], weights[i], &mut acc);
+            }
+        } else {
+            for i in 0..3 {
+                let k = self.motion(t0 + taus[i]);
+                let pr0 = (k.vel.y / rm0, k.vel.z);
+                node(earth, &start, &k, pr0, taus[i], weights[i], &mut acc);
+            }
         }
-        self.lat += dpos.x;
-        self.lon += dpos.y;
-        self.h += dpos.z;
+        self.dist = acc.dist;
+        self.lat += acc.dpos.x;
+        self.lon += acc.dpos.y;
+        self.h += acc.dpos.z;
         self.i += 1;
-        ImuSample { dtheta: dth, dv }
+        ImuSample { dtheta: acc.dth, dv: acc.dv }
     }
+}
+
+/// What a sample's three nodes share: its start's latitude, height, sin L, cos L, the Earth
+/// rate and the interval.
+struct SampleStart {
+    lat: f64,
+    h: f64,
+    s0: f64,
+    c0: f64,
+    rate: f64,
+    dt: f64,
+}
+
+/// A sample's weighted sums over its nodes so far.
+struct NodeSums {
+    dth: Vector3<f64>,
+    dv: Vector3<f64>,
+    dpos: Vector3<f64>,
+    dist: f64,
+}
+
+/// One quadrature node at `tau` into the sample, weight `w`, its motion `k` and its
+/// first-order position's (v_N/(R_M + h), v_D) at the sample's start `pr0`, added to `acc`.
+#[inline(always)]
+fn node<E: EarthModel + ?Sized>(earth: &E, s: &SampleStart, k: &NodeMotion, pr0: (f64, f64), tau: f64, w: f64, acc: &mut NodeSums) {
+    let v = &k.vel;
+    let dt = s.dt;
+    // Position at the node to first order: its O(a·dt²) error (≈1e-5 m) changes the
+    // Earth-dependent terms by ~1e-12 relative, far below anything measured.
+    let (ln, hn) = (s.lat + pr0.0 * tau, s.h + pr0.1 * tau);
+    let (sin_l, cos_l) = crate::earth::sin_cos_near(s.s0, s.c0, s.lat, ln);
+    let (rm, rn, g) = earth.radii_gravity(sin_l, hn);
+    let (rm, rn) = (rm + hn, rn + hn);
+    let rate = s.rate;
+    let w_ie = Vector3::new(0.0, rate * cos_l, rate * sin_l);
+    let w_en = Vector3::new(-v.y / rm, v.x / rn, v.x * (sin_l / cos_l) / rn);
+    let w_ib = k.w_nb_b + k.c_nb * (w_ie + w_en);
+    let g_n = Vector3::new(0.0, 0.0, -g);
+    let f_b = k.c_nb * (k.vel_dot + (2.0 * w_ie + w_en).cross(v) - g_n);
+    acc.dth += w * dt * w_ib;
+    acc.dv += w * dt * f_b;
+    // v_N/(R_M + h) is −w_en.x: (−a)/b and −(a/b) are the same bits.
+    acc.dpos += w * dt * Vector3::new(-w_en.x, v.x / (rn * cos_l), v.z);
+    acc.dist += w * dt * k.speed;
 }
 
 impl Iterator for TruthGen<'_> {
