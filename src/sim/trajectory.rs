@@ -742,9 +742,9 @@ impl<'a> TruthGen<'a> {
         };
         if let Some(k) = kept {
             let pr0 = (k.vel.y / rm0, k.vel.z);
-            for i in 0..3 {
-                node(earth, &start, k, pr0, taus[i], weights[i], &mut acc);
-            }
+            node(earth, &start, k, pr0, taus[0], weights[0], &mut acc);
+            node(earth, &start, k, pr0, taus[1], weights[1], &mut acc);
+            node(earth, &start, k, pr0, taus[2], weights[2], &mut acc);
         } else {
             for i in 0..3 {
                 let k = self.motion(t0 + taus[i]);
@@ -1018,6 +1018,56 @@ mod tests {
         }
         // The straight legs (55 s of 215 s) were served from the kept motion.
         assert!(kept > n / 5, "{kept} of {n}");
+    }
+
+    /// An Earth model the generator does not know ([`EarthModel::known`] is None): it runs
+    /// through the trait object.
+    #[derive(Debug)]
+    struct Opaque<'a>(&'a dyn EarthModel);
+    impl EarthModel for Opaque<'_> {
+        fn meridian_radius(&self, lat: f64) -> f64 {
+            self.0.meridian_radius(lat)
+        }
+        fn transverse_radius(&self, lat: f64) -> f64 {
+            self.0.transverse_radius(lat)
+        }
+        fn gravity(&self, lat: f64, h: f64) -> f64 {
+            self.0.gravity(lat, h)
+        }
+        fn rate(&self) -> f64 {
+            self.0.rate()
+        }
+        fn radii_gravity(&self, sin_lat: f64, h: f64) -> (f64, f64, f64) {
+            self.0.radii_gravity(sin_lat, h)
+        }
+    }
+
+    #[test]
+    fn monomorphic_truth_is_the_trait_objects_bit_for_bit() {
+        // Oracle: the same generator over the model hidden behind a trait object, through a
+        // hold, a turn, a speed change and a depth change, on both of the crate's Earths.
+        let s = spec(
+            "[[segment]]\ntype = \"straight\"\nduration = \"20 s\"\n\
+             [[segment]]\ntype = \"turn\"\nangle = \"-60 deg\"\nrate = \"3 deg/s\"\n\
+             [[segment]]\ntype = \"speed\"\nto = \"3 m/s\"\nduration = \"30 s\"\n\
+             [[segment]]\ntype = \"depth\"\nto = \"80 m\"\nduration = \"40 s\"\n",
+        );
+        let (sphere, wgs) = (SphericalEarth::SEED, crate::earth::Wgs84);
+        for earth in [&sphere as &dyn EarthModel, &wgs] {
+            assert!(earth.known().is_some());
+            let p = s.profile(earth).unwrap();
+            let hidden = Opaque(earth);
+            assert!(hidden.known().is_none());
+            let (mut a, mut b) = (TruthGen::new(earth, &p, 0.4, 2.0, 50.0, 0.01), TruthGen::new(&hidden, &p, 0.4, 2.0, 50.0, 0.01));
+            let bits = |v: &Vector3<f64>| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            for i in 0..(p.duration / 0.01) as usize {
+                let (x, y) = (a.next_sample(), b.next_sample());
+                assert_eq!(bits(&x.dtheta), bits(&y.dtheta), "sample {i}");
+                assert_eq!(bits(&x.dv), bits(&y.dv), "sample {i}");
+                let (r, q) = (a.record(), b.record());
+                assert_eq!([r.nav.lat, r.nav.lon, r.nav.h, r.distance].map(f64::to_bits), [q.nav.lat, q.nav.lon, q.nav.h, q.distance].map(f64::to_bits), "sample {i}");
+            }
+        }
     }
 
     #[test]
