@@ -746,10 +746,10 @@ impl<'a> TruthGen<'a> {
             node(earth, &start, k, pr0, taus[1], weights[1], &mut acc);
             node(earth, &start, k, pr0, taus[2], weights[2], &mut acc);
         } else {
-            for i in 0..3 {
-                let k = self.motion(t0 + taus[i]);
+            for (tau, w) in taus.into_iter().zip(weights) {
+                let k = self.motion(t0 + tau);
                 let pr0 = (k.vel.y / rm0, k.vel.z);
-                node(earth, &start, &k, pr0, taus[i], weights[i], &mut acc);
+                node(earth, &start, &k, pr0, tau, w, &mut acc);
             }
         }
         self.dist = acc.dist;
