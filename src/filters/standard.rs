@@ -242,33 +242,37 @@ impl<T: Real, const N: usize> Covariance<T, N> {
 /// The conventional update's P⁺ = P − K (H P), bit for bit the dense `p - k * (h * p)` (up to
 /// the sign of exact zeros).
 ///
-/// H P is summed over H's non-zero columns only: entry (m, j) is Σ_c H_mc P_cj in increasing
-/// c, as the dense product sums it (a zero H_mc adds ±0, which changes no non-zero sum); then
+/// H P is summed over H's non-zeros only: entry (m, j) is Σ_{c: H_mc ≠ 0} H_mc P_cj in
+/// increasing c, as the dense product sums it (a zero H_mc adds ±0, which changes no non-zero
+/// sum); then
 /// column j of K (H P) is Σ_m K[:, m] (H P)_mj from zero in increasing m, subtracted from
 /// P[:, j]. Algebraically (I − K H) P, the seed's form: the same first-order sensitivity to
 /// the rounding of K and no symmetry imposed, at 2·nnz(H)·N + 2·M·N² + N² flops on the
 /// non-zeros instead of the 2·nnz(H)·N + N + 2·nnz(I − K H)·N of forming I − K H and
-/// multiplying (seed's DVL update: 1 001 against 2 379; H's four observed columns hold 8
-/// entries, so 1 053 are executed).
+/// multiplying (seed's DVL update with its 6 non-zeros of H: 1 001 against 2 379).
 #[inline(always)]
 fn minus_gain_times_hp<T: Real, const N: usize, const M: usize>(p: &mut SMatrix<T, N, N>, k: &SMatrix<T, N, M>, h: &SMatrix<T, M, N>) {
-    // H's non-zero columns, in increasing order.
-    let mut cols = [0usize; N];
-    let mut nc = 0;
-    for c in 0..N {
-        if (0..M).any(|m| h[(m, c)] != T::zero()) {
-            cols[nc] = c;
-            nc += 1;
+    // H's non-zeros by rows, each row's in increasing column order.
+    let mut cols = [[0usize; N]; M];
+    let mut vals = [[T::zero(); N]; M];
+    let mut len = [0usize; M];
+    for m in 0..M {
+        for c in 0..N {
+            let v = h[(m, c)];
+            if v != T::zero() {
+                cols[m][len[m]] = c;
+                vals[m][len[m]] = v;
+                len[m] += 1;
+            }
         }
     }
     let ks = k.as_slice();
     // Column j of the result needs column j of P only (H P's column j is H P[:, j]): in place.
     for pj in p.as_mut_slice().chunks_exact_mut(N) {
         let mut hp = [T::zero(); M];
-        for &c in &cols[..nc] {
-            let pc = pj[c];
-            for m in 0..M {
-                hp[m] += h[(m, c)] * pc;
+        for m in 0..M {
+            for e in 0..len[m] {
+                hp[m] += vals[m][e] * pj[cols[m][e]];
             }
         }
         let mut acc = [T::zero(); N];
