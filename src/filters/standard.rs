@@ -25,7 +25,7 @@
 
 use super::{normalised_innovation, FilterError, Innovation, KalmanFilter};
 use crate::math::real::Real;
-use crate::math::blocked::{congruence_planned, mul_blocks, mul_rows_t, Blocks, Plan, Rows, MAX_N};
+use crate::math::blocked::{congruence_planned_add_in_place, mul_blocks, mul_rows_t, Blocks, Plan, Rows, MAX_N};
 use crate::math::structured::{congruence, mul_sparse, mul_sparse_t};
 use nalgebra::{SMatrix, SVector};
 
@@ -92,7 +92,7 @@ impl<T: Real, const N: usize> Covariance<T, N> {
     fn predict_blocked(&mut self, phi: &SMatrix<T, N, N>, q: &SMatrix<T, N, N>) {
         self.phi_plan.prepare(phi);
         self.x = mul_blocks(phi, &self.phi_plan.blocks, &self.x);
-        self.p = congruence_planned(phi, &self.phi_plan, &self.p) + q;
+        congruence_planned_add_in_place(phi, &self.phi_plan, &mut self.p, q);
     }
 
     fn update<const M: usize>(

@@ -188,9 +188,23 @@ pub fn mul_blocks<T: Real, const N: usize, const C: usize>(
     b: &SMatrix<T, N, C>,
 ) -> SMatrix<T, N, C> {
     let mut out = std::mem::MaybeUninit::<SMatrix<T, N, C>>::uninit();
+    mul_blocks_into(a, blocks, b, &mut out);
+    // SAFETY: `mul_blocks_into` writes every entry.
+    unsafe { out.assume_init() }
+}
+
+/// [`mul_blocks`] written into `out` (every entry; `out` may be uninitialised), so that a
+/// caller keeping the product on its stack does not copy it.
+#[inline(always)]
+pub fn mul_blocks_into<T: Real, const N: usize, const C: usize>(
+    a: &SMatrix<T, N, N>,
+    blocks: &Blocks<N>,
+    b: &SMatrix<T, N, C>,
+    out: &mut std::mem::MaybeUninit<SMatrix<T, N, C>>,
+) {
     // SMatrix<T, N, C> is N·C contiguous T, column-major (nalgebra's ArrayStorage); the row
     // blocks 0 … ⌈N/4⌉ − 1 cover every row and the column tiles every column, so every entry is
-    // written below before `assume_init`.
+    // written below.
     let o_s = (out.as_mut_ptr() as *mut T, N * C);
     let (a_s, b_s) = (a.as_slice(), b.as_slice());
     if C <= 16 {
@@ -204,8 +218,7 @@ pub fn mul_blocks<T: Real, const N: usize, const C: usize>(
             3 => block_columns::<T, N, 3, C>(a_s, b_s, o_s, blocks, N / LANES, 0),
             _ => {}
         }
-        // SAFETY: every entry written (above).
-        return unsafe { out.assume_init() };
+        return;
     }
     let mut j0 = 0;
     while j0 + 4 <= C {
@@ -234,8 +247,6 @@ pub fn mul_blocks<T: Real, const N: usize, const C: usize>(
         }
         j0 += 1;
     }
-    // SAFETY: every entry written (above).
-    unsafe { out.assume_init() }
 }
 
 /// Rows 4·blk … 4·blk + W − 1 of columns j0 … j0 + J − 1 of A · B (B and the output N×C
@@ -289,21 +300,8 @@ pub fn mul_rows_t<T: Real, const R: usize, const N: usize>(
     // SMatrix<T, R, N> is R·N contiguous T, column-major; every column j is written below
     // before `assume_init`.
     let o_s = out.as_mut_ptr() as *mut T;
-    let (a_s, b_s) = (a.as_slice(), b.as_slice());
     for j in 0..N {
-        let mut acc = [T::zero(); R];
-        for &k in &rows.ks[j][..rows.len[j] as usize] {
-            let k = k as usize;
-            // SAFETY: j, k < N (Rows lists columns of an N×N matrix): j + k·N < N·N and
-            // k·R + e < R·N.
-            unsafe {
-                let c = *a_s.get_unchecked(j + k * N);
-                let col = b_s.as_ptr().add(k * R);
-                for e in 0..R {
-                    acc[e] += *col.add(e) * c;
-                }
-            }
-        }
+        let acc = row_t_column(b, rows, a, j);
         // SAFETY: j·R + R ≤ R·N entries of `out` (written, never read before).
         unsafe { std::ptr::copy_nonoverlapping(acc.as_ptr(), o_s.add(j * R), R) };
     }
@@ -311,11 +309,54 @@ pub fn mul_rows_t<T: Real, const R: usize, const N: usize>(
     unsafe { out.assume_init() }
 }
 
+/// Column j of B · Aᵀ: Σ_{k ∈ rows[j]} B\[:, k\] A_jk in increasing k, from zero.
+#[inline(always)]
+fn row_t_column<T: Real, const R: usize, const N: usize>(b: &SMatrix<T, R, N>, rows: &Rows<N>, a: &SMatrix<T, N, N>, j: usize) -> [T; R] {
+    let (a_s, b_s) = (a.as_slice(), b.as_slice());
+    assert!(j < N);
+    let mut acc = [T::zero(); R];
+    for &k in &rows.ks[j][..rows.len[j] as usize] {
+        let k = k as usize;
+        // SAFETY: j, k < N (Rows lists columns of an N×N matrix): j + k·N < N·N and
+        // k·R + e < R·N.
+        unsafe {
+            let c = *a_s.get_unchecked(j + k * N);
+            let col = b_s.as_ptr().add(k * R);
+            for e in 0..R {
+                acc[e] += *col.add(e) * c;
+            }
+        }
+    }
+    acc
+}
+
 /// Φ P Φᵀ with `plan` prepared for Φ; equal to `phi * p * phi.transpose()`.
 #[inline(always)]
 pub fn congruence_planned<T: Real, const N: usize>(phi: &SMatrix<T, N, N>, plan: &Plan<T, N>, p: &SMatrix<T, N, N>) -> SMatrix<T, N, N> {
     let phi_p = mul_blocks(phi, &plan.blocks, p);
     mul_rows_t(&phi_p, &plan.rows, phi)
+}
+
+/// P ← Φ P Φᵀ + Q in place, with `plan` prepared for Φ; equal to
+/// `phi * p * phi.transpose() + q`: each entry of (Φ P) Φᵀ is summed as [`mul_rows_t`] sums
+/// it and Q's entry added to the finished sum, as the matrix addition after it would. Φ P is
+/// formed on the stack ([`mul_blocks_into`]), and nothing is copied: the second product is
+/// stored straight into P, which it no longer reads.
+#[inline(always)]
+pub fn congruence_planned_add_in_place<T: Real, const N: usize>(phi: &SMatrix<T, N, N>, plan: &Plan<T, N>, p: &mut SMatrix<T, N, N>, q: &SMatrix<T, N, N>) {
+    let mut phi_p = std::mem::MaybeUninit::<SMatrix<T, N, N>>::uninit();
+    mul_blocks_into(phi, &plan.blocks, p, &mut phi_p);
+    // SAFETY: `mul_blocks_into` wrote every entry.
+    let phi_p = unsafe { phi_p.assume_init_ref() };
+    let q_s = q.as_slice();
+    let o_s = p.as_mut_slice();
+    for j in 0..N {
+        let acc = row_t_column(phi_p, &plan.rows, phi, j);
+        let (oj, qj) = (&mut o_s[j * N..j * N + N], &q_s[j * N..j * N + N]);
+        for e in 0..N {
+            oj[e] = acc[e] + qj[e];
+        }
+    }
 }
 
 #[cfg(test)]
@@ -332,6 +373,10 @@ mod tests {
         let mut plan = Plan::default();
         assert!(plan.prepare(&phi));
         assert_eq!(congruence_planned(&phi, &plan, &p), phi * p * phi.transpose());
+        let q = SMatrix::<f64, 13, 13>::from_fn(|i, k| if i == k { 1e-6 * (i + 1) as f64 } else { 0.0 });
+        let mut in_place = p;
+        congruence_planned_add_in_place(&phi, &plan, &mut in_place, &q);
+        assert_eq!(in_place, phi * p * phi.transpose() + q);
         assert_eq!(mul_blocks(&phi, &plan.blocks, &p), phi * p);
         let x = nalgebra::SVector::<f64, 13>::from_fn(|i, _| i as f64 - 6.5);
         assert_eq!(mul_blocks(&phi, &plan.blocks, &x), phi * x);
