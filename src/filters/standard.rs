@@ -19,8 +19,9 @@
 //! rank-M correction column by column; for N > 32, crate::math::structured.
 //!
 //! The conventional form's grouping changed once (it was (I − K H) P⁻ formed and multiplied):
-//! P⁻ − K (H P⁻) is the same expression, rounded differently (≈ 1e-16 relative a step), at less
-//! than half the flops of the update (docs/performance.md, "The conventional update as a rank-M
+//! P⁻ − K (H P⁻) is the same expression, rounded differently (within 1e-14 of max |P⁻| a step
+//! on the seed's run, 1e-13 on random ones: tests/structured_kernels.rs), at less than half
+//! the flops of the update (docs/performance.md, "The conventional update as a rank-M
 //! correction").
 
 use super::{normalised_innovation, FilterError, Innovation, KalmanFilter};
