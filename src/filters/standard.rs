@@ -126,7 +126,7 @@ impl<T: Real, const N: usize> Covariance<T, N> {
         // I − K H is the identity outside the columns H observes: the Joseph form's products
         // skip its zeros and equal the dense ones bit for bit (math::structured).
         match form {
-            Form::Conventional => minus_gain_times_hp(&mut self.p, &k, h),
+            Form::Conventional => minus_gain_times_hp(&mut self.p, &k, &RowNonzeros::of(h)),
             Form::Joseph => {
                 let ikh = SMatrix::<T, N, N>::identity() - mul_sparse(&k, h);
                 self.p = congruence(&ikh, &self.p) + k * r * k.transpose();
@@ -169,18 +169,18 @@ impl<T: Real, const N: usize> Covariance<T, N> {
         r: &SMatrix<T, M, M>,
     ) -> Result<Innovation<T, N, M>, FilterError> {
         let nu = z - h * self.x;
+        // H's non-zeros listed once, for P Hᵀ here and H P in the conventional update.
+        let hnz = RowNonzeros::of(h);
         // P Hᵀ: column m is Σ_{k: H_mk ≠ 0} P[:, k] H_mk in increasing k, as
         // `mul_sparse_t(&self.p, h)` sums it (no pattern built: H has M ≤ a few rows).
         let mut pht = SMatrix::<T, N, M>::zeros();
         for m in 0..M {
             let mut acc = [T::zero(); N];
-            for c in 0..N {
-                let hm = h[(m, c)];
-                if hm != T::zero() {
-                    let col = &self.p.as_slice()[c * N..c * N + N];
-                    for i in 0..N {
-                        acc[i] += col[i] * hm;
-                    }
+            for e in 0..hnz.len[m] {
+                let (c, hm) = hnz.at(m, e);
+                let col = &self.p.as_slice()[c * N..c * N + N];
+                for i in 0..N {
+                    acc[i] += col[i] * hm;
                 }
             }
             pht.as_mut_slice()[m * N..m * N + N].copy_from_slice(&acc);
@@ -190,7 +190,7 @@ impl<T: Real, const N: usize> Covariance<T, N> {
         let k = pht * s_inv;
         self.x += k * nu;
         match form {
-            Form::Conventional => minus_gain_times_hp(&mut self.p, &k, h),
+            Form::Conventional => minus_gain_times_hp(&mut self.p, &k, &hnz),
             Form::Joseph => {
                 let ikh = self.ikh_planned(&k, h);
                 self.p = mul_rows_t(&mul_blocks(&ikh, &self.ikh_blocks, &self.p), &self.ikh_rows, &ikh) + k * r * k.transpose();
@@ -240,40 +240,58 @@ impl<T: Real, const N: usize> Covariance<T, N> {
     }
 }
 
+/// The non-zeros of an M×N matrix (H) by rows, each row's in increasing column order (NaN
+/// counts as non-zero).
+struct RowNonzeros<T, const N: usize, const M: usize> {
+    cols: [[usize; N]; M],
+    vals: [[T; N]; M],
+    len: [usize; M],
+}
+
+impl<T: Real, const N: usize, const M: usize> RowNonzeros<T, N, M> {
+    #[inline(always)]
+    fn of(h: &SMatrix<T, M, N>) -> Self {
+        let mut nz = RowNonzeros { cols: [[0usize; N]; M], vals: [[T::zero(); N]; M], len: [0usize; M] };
+        for m in 0..M {
+            for c in 0..N {
+                let v = h[(m, c)];
+                if v != T::zero() {
+                    nz.cols[m][nz.len[m]] = c;
+                    nz.vals[m][nz.len[m]] = v;
+                    nz.len[m] += 1;
+                }
+            }
+        }
+        nz
+    }
+
+    /// Row m's e-th (column, value) pair, e < `len[m]`, in increasing column order.
+    #[inline(always)]
+    fn at(&self, m: usize, e: usize) -> (usize, T) {
+        (self.cols[m][e], self.vals[m][e])
+    }
+}
+
 /// The conventional update's P⁺ = P − K (H P), bit for bit the dense `p - k * (h * p)` (up to
-/// the sign of exact zeros).
+/// the sign of exact zeros), with H given by its non-zeros.
 ///
 /// H P is summed over H's non-zeros only: entry (m, j) is Σ_{c: H_mc ≠ 0} H_mc P_cj in
 /// increasing c, as the dense product sums it (a zero H_mc adds ±0, which changes no non-zero
-/// sum); then
-/// column j of K (H P) is Σ_m K[:, m] (H P)_mj from zero in increasing m, subtracted from
-/// P[:, j]. Algebraically (I − K H) P, the seed's form: the same first-order sensitivity to
-/// the rounding of K and no symmetry imposed, at 2·nnz(H)·N + 2·M·N² + N² flops on the
-/// non-zeros instead of the 2·nnz(H)·N + N + 2·nnz(I − K H)·N of forming I − K H and
-/// multiplying (seed's DVL update with its 6 non-zeros of H: 1 001 against 2 379).
+/// sum); then column j of K (H P) is Σ_m K[:, m] (H P)_mj from zero in increasing m,
+/// subtracted from P[:, j]. Algebraically (I − K H) P, the seed's form: the same first-order
+/// sensitivity to the rounding of K and no symmetry imposed, at 2·nnz(H)·N + 2·M·N² + N²
+/// flops on the non-zeros instead of the 2·nnz(H)·N + N + 2·nnz(I − K H)·N of forming
+/// I − K H and multiplying (seed's DVL update with its 6 non-zeros of H: 1 001 against 2 379).
 #[inline(always)]
-fn minus_gain_times_hp<T: Real, const N: usize, const M: usize>(p: &mut SMatrix<T, N, N>, k: &SMatrix<T, N, M>, h: &SMatrix<T, M, N>) {
-    // H's non-zeros by rows, each row's in increasing column order.
-    let mut cols = [[0usize; N]; M];
-    let mut vals = [[T::zero(); N]; M];
-    let mut len = [0usize; M];
-    for m in 0..M {
-        for c in 0..N {
-            let v = h[(m, c)];
-            if v != T::zero() {
-                cols[m][len[m]] = c;
-                vals[m][len[m]] = v;
-                len[m] += 1;
-            }
-        }
-    }
+fn minus_gain_times_hp<T: Real, const N: usize, const M: usize>(p: &mut SMatrix<T, N, N>, k: &SMatrix<T, N, M>, h: &RowNonzeros<T, N, M>) {
     let ks = k.as_slice();
     // Column j of the result needs column j of P only (H P's column j is H P[:, j]): in place.
     for pj in p.as_mut_slice().chunks_exact_mut(N) {
         let mut hp = [T::zero(); M];
         for m in 0..M {
-            for e in 0..len[m] {
-                hp[m] += vals[m][e] * pj[cols[m][e]];
+            for e in 0..h.len[m] {
+                let (c, hm) = h.at(m, e);
+                hp[m] += hm * pj[c];
             }
         }
         let mut acc = [T::zero(); N];
