@@ -5,7 +5,7 @@
 //! between lanes and lags — and the determinism the Monte Carlo relies on: a stream's deviates
 //! do not depend on how many lanes it is drawn with.
 
-use auvnav::math::normal_lanes::{stream_state, BufferedNormals, NormalLanes, NormalSource, ZIG_F, ZIG_R, ZIG_X};
+use auvnav::math::normal_lanes::{stream_state, NormalLanes, ZIG_F, ZIG_R, ZIG_X};
 use rand::{RngCore, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 use statrs::distribution::{ContinuousCDF, Normal};
@@ -192,28 +192,3 @@ mod monte_carlo {
         assert_eq!(rows1, rows2);
     }
 }
-
-/// `BufferedNormals<8>` (the simulator's IMU noise): its lanes are seeded from the next 32
-/// words of the given generator, 4 a lane, and it hands out lane 0 … 7 of a step before the
-/// next step; each lane is the one-lane generator on that state.
-#[test]
-fn buffered_normals_are_the_lanes_in_step_order_seeded_from_the_rng() {
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
-    let mut copy = rng.clone();
-    let states: Vec<[u64; 4]> = (0..8).map(|_| [copy.next_u64(), copy.next_u64(), copy.next_u64(), copy.next_u64()]).collect();
-    let mut buffered = BufferedNormals::<8>::from_rng(&mut rng);
-    assert_eq!(rng.next_u64(), copy.next_u64(), "from_rng takes exactly 32 words");
-    let mut lanes: Vec<NormalLanes<1>> = states.iter().map(|s| NormalLanes::<1>::from_states(&[*s])).collect();
-    for k in 0..80_000 {
-        let want = lanes[k % 8].next_normal()[0];
-        assert_eq!(buffered.normal().to_bits(), want.to_bits(), "deviate {k}");
-    }
-    // An RngCore is a NormalSource through rand_distr's StandardNormal, bit for bit.
-    let mut a = rand_chacha::ChaCha8Rng::seed_from_u64(4);
-    let mut b = a.clone();
-    for _ in 0..1000 {
-        let x: f64 = rand::Rng::sample(&mut b, rand_distr::StandardNormal);
-        assert_eq!(a.normal().to_bits(), x.to_bits());
-    }
-}
-

@@ -244,65 +244,6 @@ impl<const L: usize> NormalLanes<L> {
     }
 }
 
-/// A source of standard normal deviates taken one at a time: what a sensor simulator draws its
-/// noise from ([`crate::sim::imu::ImuSim::measure`]). Every [`rand::RngCore`] is one (rand_distr's
-/// ziggurat, `StandardNormal`, one deviate a call); [`BufferedNormals`] is the lane-wise
-/// generator behind a buffer.
-pub trait NormalSource {
-    /// The next standard normal deviate.
-    fn normal(&mut self) -> f64;
-}
-
-impl<R: RngCore> NormalSource for R {
-    #[inline]
-    fn normal(&mut self) -> f64 {
-        rand_distr::Distribution::sample(&rand_distr::StandardNormal, self)
-    }
-}
-
-/// One sequence of standard normal deviates drawn L at a time by [`NormalLanes<L>`]: the
-/// deviates of lanes 0, 1, …, L − 1 of the first step, then of the second step, and so on.
-/// The lanes are L independent xoshiro256++ streams, so the sequence is L interleaved
-/// independent ones; it is the same for a given set of states whatever else the program does.
-/// Cost: one lane-wise step (≈ 2 ns a deviate, bench row "normal deviates") and a buffer read,
-/// against ≈ 11 ns a deviate for rand_distr's ziggurat over ChaCha8.
-#[derive(Debug, Clone)]
-pub struct BufferedNormals<const L: usize> {
-    lanes: NormalLanes<L>,
-    buf: [f64; L],
-    next: usize,
-}
-
-impl<const L: usize> BufferedNormals<L> {
-    /// Lanes whose xoshiro256++ states are the next 4·L words of `rng` (lane b's four words
-    /// after lane b − 1's; an all-zero state, probability 2⁻²⁵⁶, replaced as in
-    /// [`stream_state`]). A simulator keyed by (seed, run) seeds these from that run's stream,
-    /// so the deviates depend only on the seed and the run.
-    pub fn from_rng<R: RngCore>(rng: &mut R) -> Self {
-        let mut states = [[0u64; 4]; L];
-        for st in states.iter_mut() {
-            *st = [rng.next_u64(), rng.next_u64(), rng.next_u64(), rng.next_u64()];
-            if *st == [0; 4] {
-                *st = [0x9E37_79B9_7F4A_7C15, 0, 0, 0];
-            }
-        }
-        BufferedNormals { lanes: NormalLanes::from_states(&states), buf: [0.0; L], next: L }
-    }
-}
-
-impl<const L: usize> NormalSource for BufferedNormals<L> {
-    #[inline(always)]
-    fn normal(&mut self) -> f64 {
-        if self.next == L {
-            self.buf = self.lanes.next_normal();
-            self.next = 0;
-        }
-        let x = self.buf[self.next];
-        self.next += 1;
-        x
-    }
-}
-
 /// The ziggurat's x₀ … x₂₅₆ (module docs), from rand_distr 0.4 (`ziggurat_tables.rs`, MIT or
 /// Apache-2.0, the Rand project developers).
 #[rustfmt::skip]

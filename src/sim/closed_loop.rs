@@ -874,9 +874,6 @@ pub fn run_once(sc: &Scenario, truth: &dyn TruthSource, kind: FilterKind, seed: 
     let imu_model = opt.truth_imu.unwrap_or(sc.imu);
     let dvl_model = opt.truth_dvl.clone().unwrap_or_else(|| sc.dvl.clone());
     let mut imu = ImuSim::new(&imu_model, dt, &mut rng_imu);
-    // The per-sample noise: 8 xoshiro256++ lanes seeded from the run's IMU stream after its
-    // constants (math::normal_lanes::BufferedNormals), ≈ 2 ns a deviate against ≈ 11 ns.
-    let mut imu_noise = crate::math::normal_lanes::BufferedNormals::<8>::from_rng(&mut rng_imu);
     if let Some(b) = opt.inject.gyro_bias {
         imu.set_gyro_bias(&b);
     }
@@ -933,7 +930,7 @@ pub fn run_once(sc: &Scenario, truth: &dyn TruthSource, kind: FilterKind, seed: 
         }
         // The IMU samples of (t_{k−1}, t_k], and the depth readings among them.
         while j < k * sc.epoch_samples {
-            let m = imu.measure(&cursor.next_imu(), &mut imu_noise);
+            let m = imu.measure(&cursor.next_imu(), &mut rng_imu);
             j += 1;
             let tj = j as f64 * dt;
             if !aids.pending.is_empty() {

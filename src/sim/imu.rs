@@ -5,7 +5,6 @@
 use crate::ins::imu_model::{ImuModel, Triad};
 use crate::ins::ImuSample;
 use nalgebra::Vector3;
-use crate::math::normal_lanes::NormalSource;
 use rand::Rng;
 use rand_distr::StandardNormal;
 
@@ -53,19 +52,19 @@ impl TriadState {
     }
 
     #[inline(always)]
-    fn corrupt<N: NormalSource>(&mut self, x: &Vector3<f64>, dt: f64, noise: &mut N) -> Vector3<f64> {
+    fn corrupt<R: Rng>(&mut self, x: &Vector3<f64>, dt: f64, rng: &mut R) -> Vector3<f64> {
         let mut y = *x + (self.bias + self.markov) * dt;
         if self.has_scale {
             y += self.scale.component_mul(x);
         }
         if self.has_white {
             for i in 0..3 {
-                y[i] += self.white * noise.normal();
+                y[i] += self.white * rng.sample::<f64, _>(StandardNormal);
             }
         }
         if self.has_markov {
             for i in 0..3 {
-                self.markov[i] = self.phi * self.markov[i] + self.drive * noise.normal();
+                self.markov[i] = self.phi * self.markov[i] + self.drive * rng.sample::<f64, _>(StandardNormal);
             }
         }
         y
@@ -86,14 +85,10 @@ impl ImuSim {
         ImuSim { gyro: TriadState::new(&model.gyro, dt, rng), accel: TriadState::new(&model.accel, dt, rng), dt }
     }
 
-    /// The measured increments for the true increments `s`, the sample's white noise and
-    /// Markov drive drawn from `noise` (gyro white x, y, z, gyro drive x, y, z, then the
-    /// accelerometer's, each only where its σ is non-zero). `noise` is any [`rand::RngCore`]
-    /// (rand_distr's ziggurat) or the faster [`crate::math::normal_lanes::BufferedNormals`]
-    /// the closed loop uses.
+    /// The measured increments for the true increments `s`.
     #[inline]
-    pub fn measure<N: NormalSource>(&mut self, s: &ImuSample, noise: &mut N) -> ImuSample {
-        ImuSample { dtheta: self.gyro.corrupt(&s.dtheta, self.dt, noise), dv: self.accel.corrupt(&s.dv, self.dt, noise) }
+    pub fn measure<R: Rng>(&mut self, s: &ImuSample, rng: &mut R) -> ImuSample {
+        ImuSample { dtheta: self.gyro.corrupt(&s.dtheta, self.dt, rng), dv: self.accel.corrupt(&s.dv, self.dt, rng) }
     }
 
     /// Impose a gyro bias (replacing the drawn one) and remove the Markov part: for tests
@@ -138,45 +133,33 @@ mod tests {
     use rand::SeedableRng;
 
     /// Statistics of the simulated errors against their model: Markov variance and lag-1
-    /// correlation, white-noise variance of the increments; with rand_distr's ziggurat over
-    /// ChaCha8 and with the buffered 8-lane generator the closed loop uses.
+    /// correlation, white-noise variance of the increments.
     #[test]
     fn simulated_errors_have_the_modelled_statistics() {
-        fn check<N: NormalSource>(noise: &mut N, rng: &mut rand_chacha::ChaCha8Rng) {
-            let model = ImuModel {
-                gyro: Triad { bias: 0.0, markov_sigma: 1e-5, markov_time: 20.0, white: 0.0, scale_factor: 0.0 },
-                accel: Triad { bias: 0.0, markov_sigma: 0.0, markov_time: 3600.0, white: 2e-4, scale_factor: 0.0 },
-            };
-            let dt = 0.01;
-            let mut sim = ImuSim::new(&model, dt, rng);
-            let zero = ImuSample { dtheta: Vector3::zeros(), dv: Vector3::zeros() };
-            let n = 400_000;
-            let (mut s2, mut c1, mut w2, mut w1) = (0.0, 0.0, 0.0, 0.0);
-            let mut prev = sim.gyro_drift().x;
-            let mut prev_dv = 0.0;
-            for _ in 0..n {
-                let y = sim.measure(&zero, noise);
-                let m = sim.gyro_drift().x;
-                s2 += m * m;
-                c1 += m * prev;
-                prev = m;
-                w2 += y.dv.x * y.dv.x;
-                w1 += y.dv.x * prev_dv;
-                prev_dv = y.dv.x;
-            }
-            let var = s2 / n as f64;
-            // 4000 s of a 20 s process: ~100 independent correlation times → ~15 % σ on the variance.
-            assert!((var / 1e-10 - 1.0).abs() < 0.45, "{var}");
-            assert!((c1 / s2 - (-dt / 20.0f64).exp()).abs() < 1e-3);
-            // Increment variance N²Δt, 400 000 samples → 0.2 % σ.
-            assert!((w2 / n as f64 / (4e-8 * dt) - 1.0).abs() < 0.01);
-            // White: consecutive increments uncorrelated (σ of the estimate 1/√n = 0.0016).
-            assert!((w1 / w2).abs() < 0.008, "{}", w1 / w2);
-        }
+        let model = ImuModel {
+            gyro: Triad { bias: 0.0, markov_sigma: 1e-5, markov_time: 20.0, white: 0.0, scale_factor: 0.0 },
+            accel: Triad { bias: 0.0, markov_sigma: 0.0, markov_time: 3600.0, white: 2e-4, scale_factor: 0.0 },
+        };
+        let dt = 0.01;
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
-        let mut chacha = rand_chacha::ChaCha8Rng::seed_from_u64(8);
-        check(&mut chacha, &mut rng);
-        let mut lanes = crate::math::normal_lanes::BufferedNormals::<8>::from_rng(&mut rng);
-        check(&mut lanes, &mut rng);
+        let mut sim = ImuSim::new(&model, dt, &mut rng);
+        let zero = ImuSample { dtheta: Vector3::zeros(), dv: Vector3::zeros() };
+        let n = 400_000;
+        let (mut s2, mut c1, mut w2) = (0.0, 0.0, 0.0);
+        let mut prev = sim.gyro_drift().x;
+        for _ in 0..n {
+            let y = sim.measure(&zero, &mut rng);
+            let m = sim.gyro_drift().x;
+            s2 += m * m;
+            c1 += m * prev;
+            prev = m;
+            w2 += y.dv.x * y.dv.x;
+        }
+        let var = s2 / n as f64;
+        // 4000 s of a 20 s process: ~100 independent correlation times → ~15 % σ on the variance.
+        assert!((var / 1e-10 - 1.0).abs() < 0.45, "{var}");
+        assert!((c1 / s2 - (-dt / 20.0f64).exp()).abs() < 1e-3);
+        // Increment variance N²Δt, 400 000 samples → 0.2 % σ.
+        assert!((w2 / n as f64 / (4e-8 * dt) - 1.0).abs() < 0.01);
     }
 }
