@@ -44,9 +44,9 @@ use crate::nav::{Aid, BeamsEvent, Corrections, DepthEvent, DvlEvent, Event, FixE
 use std::collections::{BTreeMap, VecDeque};
 use crate::filters::{FilterKind, RejectReason};
 use crate::sim::imu::ImuSim;
-use crate::ins::{euler_from_dcm, rot_exp, NavState};
+use crate::ins::{euler_from_dcm, rot_exp, ImuSample, NavState};
 use crate::sim::scenario::Scenario;
-use crate::sim::trajectory::{StreamedTruth, Truth, TruthRecord, TruthSource};
+use crate::sim::trajectory::{Prefetch, StreamedTruth, Truth, TruthCursor, TruthRecord, TruthSource};
 use crate::earth::EarthModel;
 use crate::error::Result;
 use crate::math::words::{ChunkPlan, WordError, WordReader, WordWriter};
@@ -582,6 +582,11 @@ pub struct RunOptions {
     /// ([`RunResult::nis_windows`]) instead of keeping each ([`RunResult::update_nis`] stays
     /// empty): memory 24 B per window instead of 16 B per update. None by default.
     pub nis_window: Option<usize>,
+    /// Generate the truth ahead of the run on a second thread
+    /// ([`crate::sim::trajectory::Prefetch`]): the same bits, about a third less wall time
+    /// when a core would otherwise be idle (fewer runs than threads). Ignored with
+    /// `oracle_linearization`, which reads the truth ahead itself. Off by default.
+    pub prefetch_truth: bool,
 }
 
 impl RunOptions {
@@ -836,15 +841,67 @@ fn rng(seed: u64, stream: u64) -> ChaCha8Rng {
     r
 }
 
+/// The truth as a run reads it: a cursor on this thread, or generated ahead on another
+/// ([`RunOptions::prefetch_truth`]); the same samples and records, bit for bit.
+enum Reader<'a> {
+    Direct(TruthCursor<'a>),
+    Ahead(Prefetch),
+}
+
+impl Reader<'_> {
+    #[inline]
+    fn next_imu(&mut self) -> ImuSample {
+        match self {
+            Reader::Direct(c) => c.next_imu(),
+            Reader::Ahead(p) => p.next_imu(),
+        }
+    }
+    fn record(&self) -> TruthRecord {
+        match self {
+            Reader::Direct(c) => c.record(),
+            Reader::Ahead(p) => p.record(),
+        }
+    }
+    /// The record `n` samples ahead, the reader left where it is (a direct cursor only:
+    /// `run_once` does not prefetch when it needs this).
+    fn record_ahead(&self, n: usize) -> Result<TruthRecord> {
+        match self {
+            Reader::Direct(c) => {
+                let mut ahead = c.clone();
+                for _ in 0..n {
+                    ahead.next_imu();
+                }
+                Ok(ahead.record())
+            }
+            Reader::Ahead(_) => Err(crate::error::Error::invalid("RunOptions", "oracle_linearization reads the truth ahead: it cannot be combined with prefetch_truth")),
+        }
+    }
+}
+
+/// The threads the Monte Carlo may use, as rayon's global pool counts them
+/// (`RAYON_NUM_THREADS` when set to a positive number, else the machine's parallelism),
+/// without starting the pool.
+fn thread_budget() -> usize {
+    std::env::var("RAYON_NUM_THREADS").ok().and_then(|v| v.trim().parse::<usize>().ok()).filter(|&n| n > 0).unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
+}
+
 /// One closed-loop run.
 pub fn run_once(sc: &Scenario, truth: &dyn TruthSource, kind: FilterKind, seed: u64, run: u64, opt: &RunOptions) -> Result<RunResult> {
+    if opt.prefetch_truth && !opt.oracle_linearization {
+        let samples = sc.epochs * sc.epoch_samples;
+        std::thread::scope(|s| run_with(sc, Reader::Ahead(Prefetch::spawn(s, truth, samples, sc.record_every)), truth.dt(), kind, seed, run, opt))
+    } else {
+        run_with(sc, Reader::Direct(truth.cursor()), truth.dt(), kind, seed, run, opt)
+    }
+}
+
+fn run_with(sc: &Scenario, mut cursor: Reader<'_>, truth_dt: f64, kind: FilterKind, seed: u64, run: u64, opt: &RunOptions) -> Result<RunResult> {
     let mut rng_init = rng(seed, 4 * run);
     let mut rng_imu = rng(seed, 4 * run + 1);
     let mut rng_dvl = rng(seed, 4 * run + 2);
     let mut rng_depth = rng(seed, 4 * run + 3);
     let dt = sc.dt;
-    debug_assert_eq!(dt, truth.dt(), "the truth's IMU interval is the scenario's");
-    let mut cursor = truth.cursor();
+    debug_assert_eq!(dt, truth_dt, "the truth's IMU interval is the scenario's");
     let r0 = &cursor.record();
     let earth = sc.earth.model();
     let earth = earth.as_ref();
@@ -920,11 +977,7 @@ pub fn run_once(sc: &Scenario, truth: &dyn TruthSource, kind: FilterKind, seed: 
             // A at the truth of t_{k−1}, H at the truth of t_k (what `auvnav paper` does).
             // The cursor is at t_{k−1}; a copy of it reads ahead to t_k.
             let rp = &cursor.record();
-            let mut ahead = cursor.clone();
-            for _ in 0..sc.epoch_samples {
-                ahead.next_imu();
-            }
-            let rk = &ahead.record();
+            let rk = &cursor.record_ahead(sc.epoch_samples)?;
             let force = crate::ins::specific_force_n(earth, &rp.nav, &Vector3::zeros());
             nav.set_linearisation(Some(Linearisation { nav: rp.nav, force, vel_h: rk.nav.vel }));
         }
@@ -2026,6 +2079,9 @@ pub fn monte_carlo_streamed(
     let n_chunks = chunks(runs);
     let with_aids = sc.usbl.is_some() || sc.gps.is_some() || sc.beacons.is_some() || sc.heading_sensor.is_some();
     let nis_window = test.map(|t| t.window);
+    // Fewer chunks than threads leaves a core idle: generate the truth on it (same bits).
+    let threads = thread_budget();
+    let prefetch_truth = n_chunks < threads;
     let compute = |c: usize| -> Result<Part> {
         let mut stats = vec![EpochStats::default(); sc.output_epochs()];
         let mut counts = Counts::default();
@@ -2037,7 +2093,7 @@ pub fn monte_carlo_streamed(
         let mut alignment = sc.in_motion.map(|_| AlignmentStats::default());
         for r in c * CHUNK..((c + 1) * CHUNK).min(runs) {
             let (row_sink, record_sink) = if r == 0 { (rows.clone(), records.clone()) } else { (None, None) };
-            let opt = RunOptions { keep_rows: r == 0, row_sink, record_sink, smooth, nis_window, ..Default::default() };
+            let opt = RunOptions { keep_rows: r == 0, row_sink, record_sink, smooth, nis_window, prefetch_truth, ..Default::default() };
             let res = run_once(sc, truth, kind, seed, r as u64, &opt)?;
             for (s, e) in stats.iter_mut().zip(&res.epochs) {
                 s.add(e);
@@ -2131,7 +2187,7 @@ pub fn monte_carlo_streamed(
         (ChunkPlan::Shard { .. }, _) => return Ok(None),
         (_, Some(r)) => r,
         // A merge: run 0's trajectory again (deterministic; its sums came from the shard).
-        (_, None) => run_once(sc, truth, kind, seed, 0, &RunOptions { keep_rows: true, row_sink: rows.clone(), record_sink: records.clone(), smooth, nis_window, ..Default::default() })?,
+        (_, None) => run_once(sc, truth, kind, seed, 0, &RunOptions { keep_rows: true, row_sink: rows.clone(), record_sink: records.clone(), smooth, nis_window, prefetch_truth: threads > 1, ..Default::default() })?,
     };
     let times = run0.epochs.iter().map(|e| e.t).collect();
     let aids = with_aids.then(|| AidMetrics::of_samples(sc, &all_aids, Some(&run0)));

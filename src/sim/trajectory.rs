@@ -872,6 +872,103 @@ impl TruthCursor<'_> {
     }
 }
 
+/// The truth generated ahead of its reader on a second thread: while one core runs the
+/// navigator on sample j, the other generates the samples after it, in blocks. A study of
+/// one run (or fewer runs than threads) otherwise leaves a core idle, and the truth generator
+/// is about a third of a run's work (docs/performance.md, "One run on two cores").
+///
+/// The producer is a [`TruthCursor`] of the same source, read in the same order, so the
+/// samples and records are the same bits as reading the cursor directly (tested); only where
+/// the arithmetic runs changes. Memory: at most four blocks of [`Prefetch::BLOCK`] samples
+/// and their records, recycled (no allocation once the first four exist), whatever the
+/// mission's length. As with a stored truth, [`Prefetch::record`] is available after a
+/// multiple of `every` samples only (the scenario's record interval).
+pub struct Prefetch {
+    rx: std::sync::mpsc::Receiver<TruthBlock>,
+    back: std::sync::mpsc::Sender<TruthBlock>,
+    cur: TruthBlock,
+    pos: usize,
+    every: usize,
+    r0: TruthRecord,
+}
+
+/// A block of prefetched truth: samples `start + 1 …= start + imu.len()` (1-based counts of
+/// samples given), and the record after every `every`-th.
+struct TruthBlock {
+    start: usize,
+    imu: Vec<ImuSample>,
+    records: Vec<TruthRecord>,
+}
+
+impl Prefetch {
+    /// Samples a block (rounded up to a multiple of the record interval).
+    pub const BLOCK: usize = 4096;
+
+    /// Start generating the first `samples` samples of `truth` on a thread of `scope`, with a
+    /// record after every `every`-th (`every` ≥ 1 must divide `samples`, and, for a stored
+    /// truth, be a multiple of its record interval). The thread ends when it has given them
+    /// all or when the reader is dropped.
+    pub fn spawn<'scope, 'env>(scope: &'scope std::thread::Scope<'scope, 'env>, truth: &'env dyn TruthSource, samples: usize, every: usize) -> Prefetch {
+        let every = every.max(1);
+        let block = Self::BLOCK.div_ceil(every) * every;
+        let (tx, rx) = std::sync::mpsc::sync_channel::<TruthBlock>(2);
+        let (back, back_rx) = std::sync::mpsc::channel::<TruthBlock>();
+        let r0 = truth.cursor().record();
+        scope.spawn(move || {
+            let mut c = truth.cursor();
+            let mut given = 0usize;
+            while given < samples {
+                let mut b = back_rx.try_recv().unwrap_or_else(|_| TruthBlock { start: 0, imu: Vec::with_capacity(block), records: Vec::with_capacity(block / every) });
+                b.start = given;
+                b.imu.clear();
+                b.records.clear();
+                for _ in 0..block.min(samples - given) {
+                    b.imu.push(c.next_imu());
+                    given += 1;
+                    if given % every == 0 {
+                        b.records.push(c.record());
+                    }
+                }
+                if tx.send(b).is_err() {
+                    return;
+                }
+            }
+        });
+        Prefetch { rx, back, cur: TruthBlock { start: 0, imu: Vec::new(), records: Vec::new() }, pos: 0, every, r0 }
+    }
+
+    /// The next sample's error-free increments. Reading past the `samples` the producer was
+    /// given is a caller's error (it panics: nothing is left to read).
+    #[inline]
+    pub fn next_imu(&mut self) -> ImuSample {
+        if self.pos == self.cur.imu.len() {
+            let next = self.rx.recv().expect("Prefetch: read past the samples it was spawned for");
+            let done = std::mem::replace(&mut self.cur, next);
+            // The producer may have finished: then the buffer is simply dropped.
+            let _ = self.back.send(done);
+            self.pos = 0;
+        }
+        let s = self.cur.imu[self.pos];
+        self.pos += 1;
+        s
+    }
+
+    /// The truth now; after a multiple of `every` samples only (see the type's docs).
+    pub fn record(&self) -> TruthRecord {
+        let n = self.samples();
+        if n == 0 {
+            return self.r0;
+        }
+        debug_assert_eq!(n % self.every, 0, "no prefetched truth record at sample {n}");
+        self.cur.records[self.pos / self.every - 1]
+    }
+
+    /// Samples given so far.
+    pub fn samples(&self) -> usize {
+        self.cur.start + self.pos
+    }
+}
+
 impl TruthSource for Truth {
     fn dt(&self) -> f64 {
         self.dt
