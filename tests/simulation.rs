@@ -379,6 +379,29 @@ fn monte_carlo_is_bit_identical_for_any_thread_count() {
     assert_ne!(a.stats, c.stats);
 }
 
+/// The truth generated ahead on a second thread (`RunOptions::prefetch_truth`, what a study
+/// of fewer runs than threads uses) gives the run of the truth read on the run's own thread,
+/// bit for bit: every epoch, row and count, from a stored and from a streamed truth, on a
+/// mission with depth changes, lock loss, outliers and every filter output.
+#[test]
+fn prefetched_truth_gives_the_same_run_bit_for_bit() {
+    let sc = scenario("scenarios/dive-transit-survey.toml").with_imu_rate(20.0).unwrap();
+    let stored = closed_loop::truth(&sc);
+    let streamed = closed_loop::truth_stream(&sc);
+    for truth in [&stored as &dyn auvnav::sim::trajectory::TruthSource, &streamed] {
+        let run = |prefetch_truth: bool| {
+            let opt = RunOptions { keep_rows: true, prefetch_truth, ..Default::default() };
+            closed_loop::run_once(&sc, truth, FilterKind::Joseph, 3, 1, &opt).unwrap()
+        };
+        let (a, b) = (run(false), run(true));
+        assert!(!a.epochs.is_empty() && a.rows.len() == a.epochs.len());
+        assert_eq!(format!("{:?}", a.epochs), format!("{:?}", b.epochs));
+        assert_eq!(format!("{:?}", a.rows), format!("{:?}", b.rows));
+        assert_eq!(format!("{:?}", a.counts), format!("{:?}", b.counts));
+        assert_eq!(a.truth_distance.to_bits(), b.truth_distance.to_bits());
+    }
+}
+
 /// Altitude-limited bottom lock and outliers, on the dive–transit–survey mission: a ping has
 /// no bottom lock exactly when the true altitude (seabed depth − depth) exceeds the maximum;
 /// the χ² gate rejects the injected 0.5 m/s outliers (50 σ of the DVL noise) and almost no good

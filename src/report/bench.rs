@@ -392,16 +392,19 @@ pub fn run(opt: &BenchOptions) -> Result<Vec<BenchRow>> {
 
     // Whole jobs, timed once each (they last longer than a kernel's budget).
     if opt.whole {
-        let paper = crate::report::api::PaperOptions { runs: 1000, ..Default::default() };
-        let t0 = Instant::now();
-        black_box(crate::report::paper::run(&paper, &|_| {})?);
-        rows.push(row("paper --runs 1000 (no outputs written)", "s", t0.elapsed().as_secs_f64(), Some(0.1), None, Better::Lower, format!("{} threads", rayon::current_num_threads())));
-        // As `simulate --runs 1` runs it: the truth generated as it is consumed.
+        // As `simulate --runs 1` runs it: the truth generated as it is consumed, ahead on a
+        // second thread when there is one (closed_loop::RunOptions::prefetch_truth); and on
+        // one thread, for the per-core rate.
         let sc = Scenario::from_str(SEED_SCENARIO, "seed-straight")?;
-        let t0 = Instant::now();
-        let truth = closed_loop::truth_stream(&sc);
-        black_box(closed_loop::run_once(&sc, &truth, crate::filters::FilterKind::Conventional, 1, 1, &closed_loop::RunOptions { keep_rows: true, ..Default::default() })?);
-        let t_run = t0.elapsed().as_secs_f64();
+        let threads = closed_loop::thread_budget();
+        let time_run = |prefetch_truth: bool| -> Result<f64> {
+            let t0 = Instant::now();
+            let truth = closed_loop::truth_stream(&sc);
+            black_box(closed_loop::run_once(&sc, &truth, crate::filters::FilterKind::Conventional, 1, 1, &closed_loop::RunOptions { keep_rows: true, prefetch_truth, ..Default::default() })?);
+            Ok(t0.elapsed().as_secs_f64())
+        };
+        let t_one = time_run(false)?;
+        let t_run = if threads > 1 { time_run(true)? } else { t_one };
         rows.push(row(
             "simulate: one 15 000 s 100 Hz run",
             "s",
@@ -409,17 +412,21 @@ pub fn run(opt: &BenchOptions) -> Result<Vec<BenchRow>> {
             Some(0.3),
             None,
             Better::Lower,
-            "truth generated as consumed, sensors, mechanization, filter; no outputs written".into(),
+            if threads > 1 { "as `simulate --runs 1`: truth generated ahead on a second thread; no outputs written".into() } else { "one thread (no second for the truth); no outputs written".into() },
         ));
         rows.push(row(
-            "simulate: end to end",
+            "simulate: end to end, one core",
             "M IMU samples/s",
-            sc.samples() as f64 / t_run * 1e-6,
+            sc.samples() as f64 / t_one * 1e-6,
             Some(5.0),
             None,
             Better::Higher,
-            format!("{} samples, one thread", sc.samples()),
+            format!("{} samples, truth on the same thread", sc.samples()),
         ));
+        let paper = crate::report::api::PaperOptions { runs: 1000, ..Default::default() };
+        let t0 = Instant::now();
+        black_box(crate::report::paper::run(&paper, &|_| {})?);
+        rows.push(row("paper --runs 1000 (no outputs written)", "s", t0.elapsed().as_secs_f64(), Some(0.1), None, Better::Lower, format!("{} threads", rayon::current_num_threads())));
     }
     Ok(rows)
 }

@@ -878,10 +878,13 @@ impl Reader<'_> {
     }
 }
 
-/// The threads the Monte Carlo may use, as rayon's global pool counts them
-/// (`RAYON_NUM_THREADS` when set to a positive number, else the machine's parallelism),
-/// without starting the pool.
-fn thread_budget() -> usize {
+/// The threads the Monte Carlo may use: those of the rayon pool it runs in, or, outside one,
+/// the global pool's as rayon counts them (`RAYON_NUM_THREADS` when set to a positive number,
+/// else the machine's parallelism), without starting that pool.
+pub fn thread_budget() -> usize {
+    if rayon::current_thread_index().is_some() {
+        return rayon::current_num_threads();
+    }
     std::env::var("RAYON_NUM_THREADS").ok().and_then(|v| v.trim().parse::<usize>().ok()).filter(|&n| n > 0).unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
 }
 

@@ -1167,6 +1167,50 @@ mod tests {
         }
     }
 
+    /// The prefetched truth is the cursor's, sample for sample and record for record, for a
+    /// streamed and a stored truth, with a record interval that does not divide the block (so
+    /// blocks are rounded to it) and a sample count that is not a whole number of blocks; a
+    /// reader dropped early ends its producer (the scope returns).
+    #[test]
+    fn prefetched_truth_is_the_cursors_bit_for_bit() {
+        let s = spec(
+            "[[segment]]\ntype = \"straight\"\nduration = \"30 s\"\n\
+             [[segment]]\ntype = \"turn\"\nangle = \"45 deg\"\nrate = \"3 deg/s\"\n\
+             [[segment]]\ntype = \"depth\"\nto = \"70 m\"\nduration = \"40 s\"\n",
+        );
+        let earth = crate::earth::Wgs84;
+        let p = s.profile(&earth).unwrap();
+        let dt = 0.01;
+        let every = 7;
+        let samples = ((p.duration / dt) as usize / every) * every;
+        assert!(samples % Prefetch::BLOCK != 0 && Prefetch::BLOCK % every != 0 && samples > 2 * Prefetch::BLOCK);
+        let streamed = StreamedTruth { earth: std::sync::Arc::new(earth), profile: p.clone(), start: (0.4, 2.0, 50.0), dt };
+        let stored = generate(&earth, &p, 0.4, 2.0, 50.0, dt, samples, every);
+        let rec_bits = |r: &TruthRecord| [r.t, r.nav.lat, r.nav.lon, r.nav.h, r.nav.vel.x, r.nav.c_bn[(0, 1)], r.heading, r.w_ib_b.z, r.distance].map(f64::to_bits);
+        for source in [&streamed as &dyn TruthSource, &stored] {
+            std::thread::scope(|sc| {
+                let mut ahead = Prefetch::spawn(sc, source, samples, every);
+                let mut direct = source.cursor();
+                assert_eq!(rec_bits(&ahead.record()), rec_bits(&direct.record()));
+                for i in 1..=samples {
+                    let (a, d) = (ahead.next_imu(), direct.next_imu());
+                    assert_eq!([a.dtheta.x, a.dtheta.y, a.dtheta.z, a.dv.x, a.dv.y, a.dv.z].map(f64::to_bits), [d.dtheta.x, d.dtheta.y, d.dtheta.z, d.dv.x, d.dv.y, d.dv.z].map(f64::to_bits), "sample {i}");
+                    assert_eq!(ahead.samples(), i);
+                    if i % every == 0 {
+                        assert_eq!(rec_bits(&ahead.record()), rec_bits(&direct.record()), "record after sample {i}");
+                    }
+                }
+            });
+            // Dropped after a few samples: the producer, blocked on a full channel, ends.
+            std::thread::scope(|sc| {
+                let mut ahead = Prefetch::spawn(sc, source, samples, every);
+                for _ in 0..10 {
+                    ahead.next_imu();
+                }
+            });
+        }
+    }
+
     #[test]
     fn bad_segments_are_named() {
         let s = spec("[[segment]]\ntype = \"turn\"\nangle = \"5 deg\"\nrate = \"3 deg/s\"\n");
