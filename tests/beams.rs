@@ -413,24 +413,33 @@ heading = "0.05 deg"
 [filter]
 kind = "joseph"
 discretisation = "van-loan"
-states = ["nav", "gyro_bias", "dvl_offset", "dvl_drift_angle", "dvl_scale", "current"]
+states = ["nav", "gyro_bias", "dvl_offset", "dvl_drift_angle", "dvl_scale", "accel_bias", "accel_scale", "current"]
 
 [filter.current]
 sigma = "0.1 m/s"
 correlation_time = "48 h"
 "#;
 
-/// Monte Carlo, 32 paired runs of [`WATER_BEAMS`] with per-beam water track and with the
+/// Monte Carlo, 64 paired runs of [`WATER_BEAMS`] with per-beam water track and with the
 /// water-track pings of fewer than three beams dropped (the DVL's random numbers do not depend
 /// on the choice). Oracles: the simulated truth (RMS horizontal error over the water-track
-/// epochs: per-beam below dropping) and χ² intervals: over the water-track epochs the mean
-/// position NEES over runs (2 dof: χ²₆₄/32, 99 % interval [1.27, 2.91] per epoch) averaged
-/// within 2 ± 0.4, and the per-beam NIS per degree of freedom (k − 1 for k beams, the vertical
-/// eliminated) within 1 ± 0.1 over the water-track per-beam updates (thousands: standard error
-/// < 3 %).
+/// epochs: per-beam below dropping), the position NEES's expectation, 2 (2 dof), and χ² of the
+/// per-beam NIS: the mean over runs of each run's mean NEES over the water-track epochs within
+/// 3 standard errors of 2, the standard error taken from the spread of the per-run means (a
+/// run's errors are correlated over the whole stretch, so the epochs are not independent
+/// draws) and required below 0.3 so that the check has power; the per-beam NIS per degree of
+/// freedom (k − 1 for k beams, the vertical eliminated) within 1 ± 0.1 over the water-track
+/// per-beam updates (thousands: standard error < 3 %).
+///
+/// The filter carries the accelerometer's bias and scale factor (`accel_bias`, `accel_scale`):
+/// the truth's navigation-grade IMU has both (10 µg, 50 ppm), and without them the climb and
+/// the turn expose errors that the bottom track had absorbed into the tilt, which in water
+/// track the filter can only book to the current — the mean NEES was 3.27 ± 0.25 over 128
+/// runs (docs/postprocessing.md, "Per-beam water track").
 #[test]
 fn per_beam_water_track_beats_dropping_and_is_consistent() {
-    let runs = 32u64;
+    let runs = 64u64;
+    let mut run_means = Vec::new();
     let mut rms = [0.0f64; 2];
     let mut counts = [(0u64, 0u64, 0u64, 0u64); 2];
     let (mut nees_mean, mut nis_sum, mut k_sum, mut n_beam) = (0.0, 0.0, 0.0, 0u64);
@@ -454,7 +463,12 @@ fn per_beam_water_track_beats_dropping_and_is_consistent() {
                     water_epochs[k] = true;
                 }
             }
+            let (mut run_nees, mut run_epochs) = (0.0, 0.0);
             for (k, e) in r.epochs.iter().enumerate() {
+                if water_epochs[k] {
+                    run_nees += e.nees;
+                    run_epochs += 1.0;
+                }
                 nees[k] += e.nees / runs as f64;
                 if !water_epochs[k] {
                     continue;
@@ -467,6 +481,9 @@ fn per_beam_water_track_beats_dropping_and_is_consistent() {
                     n_beam += 1;
                 }
             }
+            if per_beam {
+                run_means.push(run_nees / run_epochs);
+            }
         }
         rms[m] = (ms / count as f64).sqrt();
         if per_beam {
@@ -475,15 +492,19 @@ fn per_beam_water_track_beats_dropping_and_is_consistent() {
         }
     }
     let nis = nis_sum / k_sum;
+    let n = run_means.len() as f64;
+    let mean_of_runs = run_means.iter().sum::<f64>() / n;
+    let se = (run_means.iter().map(|x| (x - mean_of_runs).powi(2)).sum::<f64>() / (n - 1.0) / n).sqrt();
     println!(
-        "water track, 32 runs: RMS over the water-track epochs per-beam {:.3} m, dropping {:.3} m; NEES mean (per-beam) {nees_mean:.3}; per-beam NIS / dof {nis:.3} over {n_beam} updates; (pings with < 3 beams, per-beam updates, dropped, water-track updates) per-beam {:?}, dropping {:?}",
+        "water track, {runs} runs: RMS over the water-track epochs per-beam {:.3} m, dropping {:.3} m; NEES mean (per-beam) {nees_mean:.3} (mean of the runs' means {mean_of_runs:.3} ± {se:.3}); per-beam NIS / dof {nis:.3} over {n_beam} updates; (pings with < 3 beams, per-beam updates, dropped, water-track updates) per-beam {:?}, dropping {:?}",
         rms[0], rms[1], counts[0], counts[1]
     );
     assert_eq!(counts[0].0, counts[1].0, "the same pings lack beams in both modes");
     assert!(counts[0].1 > 0 && counts[1].1 == 0 && counts[1].2 == counts[1].0, "{counts:?}");
     assert!(counts[0].3 > counts[1].3, "per-beam water-track pings count among the water-track updates: {counts:?}");
     assert!(rms[0] < rms[1], "per-beam RMS {} m not below dropping {} m", rms[0], rms[1]);
-    assert!((nees_mean - 2.0).abs() < 0.4, "NEES {nees_mean}");
+    assert!((nees_mean - mean_of_runs).abs() < 1e-9 * nees_mean, "two orders of the same average: {nees_mean} vs {mean_of_runs}");
+    assert!(se < 0.3 && (mean_of_runs - 2.0).abs() < 3.0 * se, "NEES {mean_of_runs} ± {se} (standard error of the per-run means)");
     assert!(n_beam > 1000 && (nis - 1.0).abs() < 0.1, "NIS per degree of freedom {nis} over {n_beam}");
 }
 
