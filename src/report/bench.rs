@@ -423,6 +423,8 @@ pub fn run(opt: &BenchOptions) -> Result<Vec<BenchRow>> {
             Better::Higher,
             format!("{} samples, truth on the same thread", sc.samples()),
         ));
+        // After the simulate rows: rayon's workers keep spinning for a while after `paper`,
+        // and would take the core the prefetched truth runs on.
         let paper = crate::report::api::PaperOptions { runs: 1000, ..Default::default() };
         let t0 = Instant::now();
         black_box(crate::report::paper::run(&paper, &|_| {})?);

@@ -890,21 +890,21 @@ pub fn thread_budget() -> usize {
 
 /// One closed-loop run.
 pub fn run_once(sc: &Scenario, truth: &dyn TruthSource, kind: FilterKind, seed: u64, run: u64, opt: &RunOptions) -> Result<RunResult> {
+    debug_assert_eq!(sc.dt, truth.dt(), "the truth's IMU interval is the scenario's");
     if opt.prefetch_truth && !opt.oracle_linearization {
         let samples = sc.epochs * sc.epoch_samples;
-        std::thread::scope(|s| run_with(sc, Reader::Ahead(Prefetch::spawn(s, truth, samples, sc.record_every)), truth.dt(), kind, seed, run, opt))
+        std::thread::scope(|s| run_with(sc, Reader::Ahead(Prefetch::spawn(s, truth, samples, sc.record_every)), kind, seed, run, opt))
     } else {
-        run_with(sc, Reader::Direct(truth.cursor()), truth.dt(), kind, seed, run, opt)
+        run_with(sc, Reader::Direct(truth.cursor()), kind, seed, run, opt)
     }
 }
 
-fn run_with(sc: &Scenario, mut cursor: Reader<'_>, truth_dt: f64, kind: FilterKind, seed: u64, run: u64, opt: &RunOptions) -> Result<RunResult> {
+fn run_with(sc: &Scenario, mut cursor: Reader<'_>, kind: FilterKind, seed: u64, run: u64, opt: &RunOptions) -> Result<RunResult> {
     let mut rng_init = rng(seed, 4 * run);
     let mut rng_imu = rng(seed, 4 * run + 1);
     let mut rng_dvl = rng(seed, 4 * run + 2);
     let mut rng_depth = rng(seed, 4 * run + 3);
     let dt = sc.dt;
-    debug_assert_eq!(dt, truth_dt, "the truth's IMU interval is the scenario's");
     let r0 = &cursor.record();
     let earth = sc.earth.model();
     let earth = earth.as_ref();
