@@ -492,9 +492,7 @@ fn per_beam_water_track_beats_dropping_and_is_consistent() {
         }
     }
     let nis = nis_sum / k_sum;
-    let n = run_means.len() as f64;
-    let mean_of_runs = run_means.iter().sum::<f64>() / n;
-    let se = (run_means.iter().map(|x| (x - mean_of_runs).powi(2)).sum::<f64>() / (n - 1.0) / n).sqrt();
+    let (mean_of_runs, se) = mean_and_standard_error(&run_means);
     println!(
         "water track, {runs} runs: RMS over the water-track epochs per-beam {:.3} m, dropping {:.3} m; NEES mean (per-beam) {nees_mean:.3} (mean of the runs' means {mean_of_runs:.3} ± {se:.3}); per-beam NIS / dof {nis:.3} over {n_beam} updates; (pings with < 3 beams, per-beam updates, dropped, water-track updates) per-beam {:?}, dropping {:?}",
         rms[0], rms[1], counts[0], counts[1]
@@ -506,6 +504,68 @@ fn per_beam_water_track_beats_dropping_and_is_consistent() {
     assert!((nees_mean - mean_of_runs).abs() < 1e-9 * nees_mean, "two orders of the same average: {nees_mean} vs {mean_of_runs}");
     assert!(se < 0.3 && (mean_of_runs - 2.0).abs() < 3.0 * se, "NEES {mean_of_runs} ± {se} (standard error of the per-run means)");
     assert!(n_beam > 1000 && (nis - 1.0).abs() < 0.1, "NIS per degree of freedom {nis} over {n_beam}");
+}
+
+/// The mean of `xs` and its standard error from their spread, √(s² / n).
+fn mean_and_standard_error(xs: &[f64]) -> (f64, f64) {
+    let n = xs.len() as f64;
+    let mean = xs.iter().sum::<f64>() / n;
+    (mean, (xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0) / n).sqrt())
+}
+
+/// Diagnostic of the water-track NEES (docs/postprocessing.md, "Per-beam water track"): the
+/// per-beam runs of [`WATER_BEAMS`] (`RUNS`, default 128), each run's mean position NEES over
+/// the water-track epochs, their mean ± standard error, the whole-velocity water-track updates'
+/// mean NIS (2 dof), and every 75 epochs the current's NEES (2 states), RMS error and σ. `DIAG_WATER` changes the scenario: `without_accel_states` (the filter
+/// without `accel_bias`, `accel_scale`: the test's filter before), `truth_accel_zero` (that
+/// filter, the truth's accelerometer bias and scale 0), `current_mean_zero` (that filter, the
+/// current's constant part 0), `current_sigma_small` (that, and the current's σ 1 mm/s in truth
+/// and filter); unset: the test's scenario.
+#[test]
+#[ignore = "diagnostic printout"]
+fn diagnostic_water_track_nees() {
+    let runs: u64 = std::env::var("RUNS").ok().and_then(|v| v.parse().ok()).unwrap_or(128);
+    let variant = std::env::var("DIAG_WATER").unwrap_or_default();
+    let without = |t: String| t.replace(r#""dvl_scale", "accel_bias", "accel_scale", "current""#, r#""dvl_scale", "current""#);
+    let mean_zero = |t: String| t.replace("east = \"0.2 m/s\"\nnorth = \"-0.1 m/s\"", "east = \"0 m/s\"\nnorth = \"0 m/s\"");
+    let text = match variant.as_str() {
+        "" => WATER_BEAMS.to_string(),
+        "without_accel_states" => without(WATER_BEAMS.to_string()),
+        "truth_accel_zero" => without(WATER_BEAMS.to_string()).replace("rate = \"20 Hz\"\n", "rate = \"20 Hz\"\n[imu.accel]\nbias = \"0 ug\"\nwhite = \"10 ug/sqrt(Hz)\"\nscale_factor = \"0 ppm\"\n"),
+        "current_mean_zero" => mean_zero(without(WATER_BEAMS.to_string())),
+        "current_sigma_small" => mean_zero(without(WATER_BEAMS.to_string())).replace("markov_sigma = \"0.1 m/s\"", "markov_sigma = \"0.001 m/s\"").replace("sigma = \"0.1 m/s\"\ncorrelation_time", "sigma = \"0.001 m/s\"\ncorrelation_time"),
+        other => panic!("DIAG_WATER: unknown variant `{other}`"),
+    };
+    assert!(variant.is_empty() || text != WATER_BEAMS, "DIAG_WATER={variant} changed nothing");
+    let sc = Scenario::from_str(&text, "water-beams").unwrap();
+    let truth = closed_loop::truth(&sc);
+    let mut run_means = Vec::new();
+    let (mut current_nees, mut times) = (vec![0.0; sc.epochs], vec![0.0; sc.epochs]);
+    let mut current_ms = vec![[0.0f64; 3]; sc.epochs];
+    let (mut nis, mut n_nis) = (0.0, 0u64);
+    for run in 0..runs {
+        let r = closed_loop::run_once(&sc, &truth, FilterKind::Joseph, 9, run, &RunOptions::default()).unwrap();
+        let water: Vec<bool> = r.current.iter().map(|c| c.t > 600.0).collect();
+        let w: Vec<f64> = r.epochs.iter().zip(&water).filter(|(_, &w)| w).map(|(e, _)| e.nees).collect();
+        run_means.push(w.iter().sum::<f64>() / w.len() as f64);
+        for (e, _) in r.epochs.iter().zip(&water).filter(|(e, &w)| w && e.beams_used == 0 && e.nis.is_finite()) {
+            nis += e.nis;
+            n_nis += 1;
+        }
+        for (k, c) in r.current.iter().enumerate() {
+            times[k] = c.t;
+            let (e, [a, b, d]) = (c.error(), c.covariance);
+            current_nees[k] += (d * e[0] * e[0] - 2.0 * b * e[0] * e[1] + a * e[1] * e[1]) / (a * d - b * b) / runs as f64;
+            let ms = &mut current_ms[k];
+            (ms[0], ms[1], ms[2]) = (ms[0] + e[0] * e[0] / runs as f64, ms[1] + e[1] * e[1] / runs as f64, ms[2] + (a + d) / 2.0 / runs as f64);
+        }
+    }
+    let (mean, se) = mean_and_standard_error(&run_means);
+    println!("DIAG_WATER={variant:?}, {runs} runs: water-track position NEES {mean:.3} ± {se:.3} (mean of the runs' means ± standard error); whole-velocity water-track NIS {:.3} over {n_nis} updates", nis / n_nis as f64);
+    for k in (0..sc.epochs).step_by(75) {
+        let ms = current_ms[k];
+        println!("  t {:6.0} s: current NEES {:.3}, RMS error east {:.4} north {:.4} m/s, σ {:.4} m/s", times[k], current_nees[k], ms[0].sqrt(), ms[1].sqrt(), ms[2].sqrt());
+    }
 }
 
 /// The CSV log path of the per-beam water track: the example logs with a water-track leg
